@@ -1,0 +1,223 @@
+"""The `armbug` command line. Exit codes: 0 done, 2 bad input (one line on stderr), 1 internal."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import tempfile
+from pathlib import Path
+from typing import Any, NoReturn, Sequence
+
+from .errors import InputError
+
+EXIT_OK, EXIT_INTERNAL, EXIT_BAD_INPUT = 0, 1, 2
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse with one-line errors and exit code 2."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(EXIT_BAD_INPUT, f"{self.prog}: error: {message}\n")
+
+
+def _non_negative_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a non-negative integer, got {text!r}") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"must be a non-negative integer, got {text!r}")
+    return value
+
+
+def _positive_int(text: str) -> int:
+    value = _non_negative_int(text)
+    if value == 0:
+        raise argparse.ArgumentTypeError("must be at least 1")
+    return value
+
+
+def _finite_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a number, got {text!r}") from None
+    if value != value or value in (float("inf"), float("-inf")):
+        raise argparse.ArgumentTypeError(f"must be finite, got {text!r}")
+    return value
+
+
+def _param_value(text: str) -> Any:
+    try:
+        return float(text)
+    except ValueError:
+        return text
+
+
+def _add_trial_options(p: argparse.ArgumentParser) -> None:
+    from .planners import PLANNERS
+    from .sim import SIM_MODES
+
+    p.add_argument("--planner", choices=list(PLANNERS), default="boundary-following")
+    p.add_argument("--seed", type=_non_negative_int, default=0, help="scenario and trial seed (default 0)")
+    p.add_argument("--suite", choices=["seed", "wide"], default="seed")
+    p.add_argument("--scenario", metavar="FILE.json", help="read the scenario from a JSON file")
+    p.add_argument("--sim", choices=list(SIM_MODES), default="dynamic")
+    p.add_argument("--controller", choices=["dls"], default="dls")
+    p.add_argument("--noise", type=_finite_float, default=0.0, metavar="SIGMA",
+                   help="sensing noise std dev on EE and obstacle positions [m]")
+    p.add_argument("--tangent", choices=["seed", "goal", "up"],
+                   help="boundary-following: how the following plane is chosen (default up)")
+    p.add_argument("--param", action="append", default=[], metavar="NAME=VALUE",
+                   help="planner parameter, e.g. fat_guard=0.02 (repeatable)")
+
+
+def _planner_params(args: argparse.Namespace) -> dict[str, Any]:
+    params: dict[str, Any] = {}
+    for item in args.param:
+        name, sep, value = item.partition("=")
+        if not sep or not name:
+            raise InputError("--param", f"expected NAME=VALUE, got {item!r}")
+        params[name.strip()] = _param_value(value.strip())
+    if args.tangent is not None:
+        params["tangent"] = args.tangent
+    return params
+
+
+def _scenario(args: argparse.Namespace):
+    from .scenario import Scenario, make_scenario
+
+    if args.scenario:
+        return Scenario.from_json(args.scenario)
+    return make_scenario(args.suite, args.seed)
+
+
+def _write_atomically(out_dir: Path, files: dict[str, Any]) -> None:
+    """Write every file into a temporary folder inside out_dir, then move each into place:
+    bad input or a crash leaves no half-written file."""
+    out_dir.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(dir=out_dir, prefix=".tmp-") as tmp:
+        for name, writer in files.items():
+            writer(Path(tmp) / name)
+        for name in files:
+            os.replace(Path(tmp) / name, out_dir / name)
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    from .trial import run_trial
+
+    scenario = _scenario(args)
+    params = _planner_params(args)
+    result = run_trial(scenario, planner=args.planner, sim=args.sim, controller=args.controller,
+                       planner_params=params, noise=args.noise, seed=args.seed, gui=args.gui)
+    result_dict = result.to_dict()
+    result_dict["suite"] = None if args.scenario else args.suite
+    if args.out:
+        _write_atomically(Path(args.out), {
+            "scenario.json": lambda p: p.write_text(scenario.to_json() + "\n"),
+            "trajectory.npz": result.trajectory.save_npz,
+            "result.json": lambda p: p.write_text(json.dumps(result_dict, indent=2) + "\n"),
+        })
+    print(json.dumps(result_dict, indent=2) if args.json else result.summary_line())
+    return EXIT_OK
+
+
+def cmd_scenario(args: argparse.Namespace) -> int:
+    from .scenario import make_scenario
+
+    print(make_scenario(args.suite, args.seed).to_json())
+    return EXIT_OK
+
+
+def cmd_bench(args: argparse.Namespace) -> int:
+    from .experiments.bench import bench_jobs, run_jobs, summarize, write_outputs
+    from .experiments.progress import progress_rows, print_table
+    from .planners import planner_class
+    from .trial import TrialConfig
+
+    planners = [p.strip() for p in args.planners.split(",") if p.strip()]
+    if not planners:
+        raise InputError("--planners", "names no planner")
+    for name in planners:
+        planner_class(name)
+    params = _planner_params(args)
+    params_by_planner = {"boundary-following": params} if params else {}
+    for name, values in params_by_planner.items():
+        planner_class(name).make_params(values)
+    config = TrialConfig(controller=args.controller, sim=args.sim, noise=args.noise)
+    jobs = bench_jobs(planners, args.trials, args.wide, config, params_by_planner)
+    if not jobs:
+        raise InputError("--trials", "with --wide 0 there is nothing to run")
+    workers = args.workers or os.cpu_count() or 1
+    rows = list(progress_rows(run_jobs(jobs, workers), len(jobs)))
+    summary = summarize(rows)
+    print_table(summary)
+    if args.out:
+        meta = {"trials": args.trials, "wide": args.wide, "workers": workers, "sim": args.sim,
+                "controller": args.controller, "noise": args.noise, "planners": planners,
+                "planner_params": params_by_planner, "cpu_count": os.cpu_count()}
+        write_outputs(Path(args.out), rows, summary, meta)
+    return EXIT_OK
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(prog="armbug", description="Reactive obstacle avoidance on a simulated KUKA iiwa.")
+    from . import __version__
+
+    parser.add_argument("--version", action="version", version=f"armbug {__version__}")
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+
+    run = sub.add_parser("run", help="run one trial")
+    _add_trial_options(run)
+    run.add_argument("--out", metavar="DIR", help="write scenario.json, trajectory.npz, result.json here")
+    run.add_argument("--gui", action="store_true", help="PyBullet GUI with the live debug drawing")
+    run.add_argument("--json", action="store_true", help="print the result JSON instead of a summary")
+    run.set_defaults(func=cmd_run)
+
+    scen = sub.add_parser("scenario", help="print a scenario's JSON")
+    scen.add_argument("--suite", choices=["seed", "wide"], default="seed")
+    scen.add_argument("--seed", type=_non_negative_int, default=0)
+    scen.set_defaults(func=cmd_scenario)
+
+    bench = sub.add_parser("bench", help="the write-up's experiment for every planner")
+    bench.add_argument("--planners", default="go-to-goal,potential-field,boundary-following",
+                       help="comma-separated planner names")
+    bench.add_argument("--trials", type=_non_negative_int, default=50, help="seed-suite trials per planner")
+    bench.add_argument("--wide", type=_non_negative_int, default=10, help="wide-suite trials per planner")
+    bench.add_argument("--workers", type=_positive_int, default=None, help="processes (default: all cores)")
+    bench.add_argument("--out", metavar="DIR", help="write results.csv and summary.json here")
+    from .sim import SIM_MODES
+
+    bench.add_argument("--sim", choices=list(SIM_MODES), default="dynamic")
+    bench.add_argument("--controller", choices=["dls"], default="dls")
+    bench.add_argument("--noise", type=_finite_float, default=0.0, metavar="SIGMA")
+    bench.add_argument("--tangent", choices=["seed", "goal", "up"])
+    bench.add_argument("--param", action="append", default=[], metavar="NAME=VALUE",
+                       help="boundary-following parameter (repeatable)")
+    bench.set_defaults(func=cmd_bench)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args.func(args))
+    except InputError as exc:
+        print(f"armbug {args.command}: error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except KeyboardInterrupt:
+        print("armbug: interrupted", file=sys.stderr)
+        return 130
+    except Exception as exc:  # noqa: BLE001 - the CLI's last line of defence
+        if os.environ.get("ARMBUG_DEBUG"):
+            raise
+        print(f"armbug {args.command}: internal error: {type(exc).__name__}: {exc} "
+              "(set ARMBUG_DEBUG=1 for the traceback)", file=sys.stderr)
+        return EXIT_INTERNAL
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

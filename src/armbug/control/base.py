@@ -1,0 +1,43 @@
+"""Controller interface: desired EE velocity [m/s] in, joint velocities [rad/s] out."""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from dataclasses import dataclass, field
+from typing import ClassVar
+
+import numpy as np
+
+from ..sim import LinkProximity
+
+
+@dataclass
+class ControlInput:
+    """What a controller sees each step (world frame)."""
+
+    q_rad: np.ndarray              # (7,)
+    ee_jacobian: np.ndarray        # (3, 7) linear Jacobian of the EE point
+    v_des_world: np.ndarray        # (3,) desired EE velocity [m/s]
+    timestep_s: float
+    proximities: list[LinkProximity] = field(default_factory=list)  # filled if needs_proximity
+
+
+@dataclass
+class ControlOutput:
+    """Joint velocity command and what the controller had to do to produce it."""
+
+    qd_rad_s: np.ndarray           # (7,)
+    speed_scale: float = 1.0       # < 1 when joint speed limits scaled the command down
+    safe_stop: bool = False        # True when the controller found no admissible motion
+    reason: str = ""
+
+
+class Controller(ABC):
+    """Maps a desired end-effector velocity to joint velocities, within the joint limits."""
+
+    name: ClassVar[str]
+    needs_proximity: ClassVar[bool] = False
+
+    @abstractmethod
+    def compute(self, inp: ControlInput) -> ControlOutput:
+        """The joint velocity command for this step."""

@@ -1,0 +1,56 @@
+"""Task-space geometry: shortest paths around a ball, segment tests, random rotations."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+
+def segment_ball_distance_m(a_world: np.ndarray, b_world: np.ndarray,
+                            center_world: np.ndarray) -> float:
+    """Distance [m] from a ball centre to the segment a-b."""
+    ab = b_world - a_world
+    denom = float(ab @ ab)
+    s = 0.0 if denom == 0.0 else min(1.0, max(0.0, float((center_world - a_world) @ ab) / denom))
+    return float(np.linalg.norm(a_world + s * ab - center_world))
+
+
+def shortest_path_around_ball_m(a_world: np.ndarray, b_world: np.ndarray,
+                                center_world: np.ndarray, radius_m: float) -> float:
+    """Length [m] of the shortest path from a to b that stays outside the open ball (c, r).
+
+    |ab| when the segment misses the ball, else the two tangent segments plus the arc between
+    the tangent points: sqrt(a^2 - r^2) + sqrt(b^2 - r^2) + r (theta - acos(r/a) - acos(r/b)).
+    Points inside the ball are projected to its surface first (the path starts there).
+    """
+    a_vec = np.asarray(a_world, float) - center_world
+    b_vec = np.asarray(b_world, float) - center_world
+    a = max(float(np.linalg.norm(a_vec)), radius_m)
+    b = max(float(np.linalg.norm(b_vec)), radius_m)
+    if segment_ball_distance_m(a_vec, b_vec, np.zeros(3)) >= radius_m:
+        return float(np.linalg.norm(b_vec - a_vec))
+    cos_theta = float(a_vec @ b_vec) / (np.linalg.norm(a_vec) * np.linalg.norm(b_vec))
+    theta = math.acos(min(1.0, max(-1.0, cos_theta)))
+    arc = theta - math.acos(radius_m / a) - math.acos(radius_m / b)
+    return (math.sqrt(a * a - radius_m * radius_m) + math.sqrt(b * b - radius_m * radius_m)
+            + radius_m * max(arc, 0.0))
+
+
+def quat_xyzw_to_matrix(quat_xyzw: np.ndarray) -> np.ndarray:
+    """Rotation matrix (3, 3) of a unit quaternion [x, y, z, w]."""
+    x, y, z, w = quat_xyzw
+    return np.array([
+        [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+        [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+        [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+    ])
+
+
+def random_rotation(rng: np.random.Generator) -> np.ndarray:
+    """A rotation matrix (3, 3) drawn uniformly from SO(3) (Shoemake's unit quaternion)."""
+    u1, u2, u3 = rng.random(3)
+    s1, s2 = math.sqrt(1.0 - u1), math.sqrt(u1)
+    quat_xyzw = np.array([s1 * math.sin(2 * math.pi * u2), s1 * math.cos(2 * math.pi * u2),
+                          s2 * math.sin(2 * math.pi * u3), s2 * math.cos(2 * math.pi * u3)])
+    return quat_xyzw_to_matrix(quat_xyzw)

@@ -1,0 +1,78 @@
+"""Metrics of a finished trial, computed from its trajectory and scenario alone."""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from . import robot
+from .geometry import shortest_path_around_ball_m
+from .obstacles import PointObstacle, SphereObstacle
+from .scenario import Scenario
+from .trajectory import Trajectory
+
+STALL_SPEED_M_S = 0.01
+"""Below this EE speed [m/s] (away from the goal) the robot counts as stalled."""
+
+
+def shortest_path_m(scenario: Scenario) -> float | None:
+    """Analytic shortest EE path [m] for one point or sphere obstacle (the ball r + d_min);
+    None when no closed form applies (several obstacles, boxes, moving obstacles)."""
+    if len(scenario.obstacles) != 1:
+        return None
+    obstacle = scenario.obstacles[0]
+    if not isinstance(obstacle, (PointObstacle, SphereObstacle)) or obstacle.moving:
+        return None
+    radius = obstacle.curvature_radius_m + scenario.d_min
+    return shortest_path_around_ball_m(scenario.start, scenario.target, obstacle.center_world, radius)
+
+
+def longest_stall_s(traj: Trajectory, goal_world: np.ndarray, goal_tolerance_m: float) -> float:
+    """Longest stretch [s] with EE speed below STALL_SPEED_M_S while away from the goal."""
+    if len(traj) < 2:
+        return 0.0
+    dt = np.diff(traj.t)
+    speed = np.linalg.norm(np.diff(traj.x, axis=0), axis=1) / dt
+    away = np.linalg.norm(traj.x[1:] - goal_world, axis=1) > goal_tolerance_m
+    stalled = (speed < STALL_SPEED_M_S) & away
+    best = run = 0.0
+    for is_stalled, step in zip(stalled, dt):
+        run = run + step if is_stalled else 0.0
+        best = max(best, run)
+    return float(best)
+
+
+def _finite_or_none(value: float) -> float | None:
+    return float(value) if value is not None and math.isfinite(value) else None
+
+
+def trial_metrics(traj: Trajectory, scenario: Scenario, goal_tolerance_m: float) -> dict[str, Any]:
+    """The metrics named in DESIGN.md (and a few more), JSON-ready."""
+    path_length = float(np.sum(np.linalg.norm(np.diff(traj.x, axis=0), axis=1)))
+    shortest = shortest_path_m(scenario)
+    has_arm = traj.q.shape[1] > 0
+    arm_clearance = float(np.nanmin(traj.d_arm)) if has_arm else math.nan
+    speed_ratio = (float(np.max(np.abs(traj.qd) / robot.JOINT_SPEED_LIMIT_RAD_S)) if has_arm else math.nan)
+    if has_arm:
+        room = np.minimum(traj.q - robot.JOINT_LOWER_RAD, robot.JOINT_UPPER_RAD - traj.q)
+        limit_margin = float(np.min(room))
+    else:
+        limit_margin = math.nan
+    ee_speed = np.linalg.norm(np.diff(traj.x, axis=0), axis=1) / np.diff(traj.t) if len(traj) > 1 else np.zeros(1)
+    return {
+        "time": float(traj.t[-1]),
+        "path_length": path_length,
+        "shortest_path": shortest,
+        "path_ratio": path_length / shortest if shortest else None,
+        "min_clearance_ee": float(np.min(traj.d_ee)),
+        "min_clearance_arm": _finite_or_none(arm_clearance),
+        "mode_switches": int(np.count_nonzero(np.diff(traj.mode))),
+        "max_joint_speed_ratio": _finite_or_none(speed_ratio),
+        "min_joint_limit_margin": _finite_or_none(limit_margin),
+        "max_ee_speed": float(np.max(ee_speed)),
+        "final_error": float(np.linalg.norm(traj.x[-1] - scenario.target)),
+        "longest_stall": longest_stall_s(traj, scenario.target, goal_tolerance_m),
+        "steps": len(traj),
+    }

@@ -1,0 +1,224 @@
+"""Obstacle shapes with analytic surface distance, closest point and outward normal.
+
+Clearance is always measured from the surface; a point's surface is the point itself.
+An obstacle may move with a constant velocity; `advance` moves it (the simulation calls it).
+"""
+
+from __future__ import annotations
+
+import math
+from abc import ABC, abstractmethod
+from dataclasses import dataclass, field, replace
+from typing import Any
+
+import numpy as np
+
+from .geometry import quat_xyzw_to_matrix, segment_ball_distance_m
+
+SEGMENT_SAMPLES = 64
+"""Samples along a segment for shapes without an analytic segment distance."""
+
+IDENTITY_XYZW = np.array([0.0, 0.0, 0.0, 1.0])
+
+
+@dataclass
+class Obstacle(ABC):
+    """An obstacle in the world frame; `center_world` [m], `velocity_world` [m/s]."""
+
+    center_world: np.ndarray
+    velocity_world: np.ndarray = field(default_factory=lambda: np.zeros(3))
+
+    type_name = "abstract"
+
+    @abstractmethod
+    def closest_point_world(self, x_world: np.ndarray) -> np.ndarray:
+        """Closest surface point to x [m], shape (3,)."""
+
+    def surface_distance_m(self, x_world: np.ndarray) -> float:
+        """Signed distance from x to the surface [m] (negative inside)."""
+        return float(self.distance_and_normal(x_world)[0])
+
+    @abstractmethod
+    def distance_and_normal(self, x_world: np.ndarray) -> tuple[float, np.ndarray]:
+        """Signed surface distance [m] and unit outward normal (obstacle -> x), shape (3,)."""
+
+    @property
+    def orientation_xyzw(self) -> np.ndarray:
+        return IDENTITY_XYZW
+
+    @property
+    def curvature_radius_m(self) -> float:
+        """Radius of the ball whose offset by d_min the planner treats as the boundary near the
+        closest point [m]: exact for points (0) and spheres (r); 0 for a box (its corners)."""
+        return 0.0
+
+    def segment_clearance_m(self, a_world: np.ndarray, b_world: np.ndarray) -> float:
+        """Smallest surface distance along the segment a-b [m] (sampled; shapes override)."""
+        s = np.linspace(0.0, 1.0, SEGMENT_SAMPLES)
+        return min(self.surface_distance_m(a_world + si * (b_world - a_world)) for si in s)
+
+    @abstractmethod
+    def create_collision_shape(self, pb: Any, client_id: int, point_radius_m: float) -> int:
+        """A PyBullet collision shape for this obstacle in client `client_id`."""
+
+    @abstractmethod
+    def create_visual_shape(self, pb: Any, client_id: int, point_radius_m: float,
+                            rgba: tuple[float, ...]) -> int:
+        """A PyBullet visual shape for this obstacle in client `client_id`."""
+
+    def body_surface_offset_m(self, point_radius_m: float) -> float:
+        """What to add to PyBullet's distance to the body to get the distance to the surface [m]."""
+        return 0.0
+
+    @property
+    def moving(self) -> bool:
+        return bool(np.any(self.velocity_world != 0.0))
+
+    def advance(self, dt_s: float) -> bool:
+        """Move by velocity * dt; True when the obstacle moved."""
+        if not self.moving:
+            return False
+        self.center_world = self.center_world + self.velocity_world * dt_s
+        return True
+
+    def clone(self) -> "Obstacle":
+        return replace(self, center_world=self.center_world.copy(),
+                       velocity_world=self.velocity_world.copy())
+
+    def to_dict(self) -> dict[str, Any]:
+        out: dict[str, Any] = {"type": self.type_name, "center": self.center_world.tolist()}
+        out.update(self._shape_dict())
+        if self.moving:
+            out["velocity"] = self.velocity_world.tolist()
+        return out
+
+    def _shape_dict(self) -> dict[str, Any]:
+        return {}
+
+
+@dataclass
+class PointObstacle(Obstacle):
+    """A point: the seed's obstacle. Its surface is the point itself."""
+
+    type_name = "point"
+
+    def closest_point_world(self, x_world: np.ndarray) -> np.ndarray:
+        return self.center_world.copy()
+
+    def distance_and_normal(self, x_world: np.ndarray) -> tuple[float, np.ndarray]:
+        d = x_world - self.center_world
+        r = math.sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2])
+        if r == 0.0:
+            return 0.0, np.array([0.0, 0.0, 1.0])
+        return r, d / r
+
+    def create_collision_shape(self, pb: Any, client_id: int, point_radius_m: float) -> int:
+        return pb.createCollisionShape(pb.GEOM_SPHERE, radius=point_radius_m,
+                                       physicsClientId=client_id)
+
+    def create_visual_shape(self, pb: Any, client_id: int, point_radius_m: float,
+                            rgba: tuple[float, ...]) -> int:
+        return pb.createVisualShape(pb.GEOM_SPHERE, radius=max(point_radius_m, 0.01),
+                                    rgbaColor=rgba, physicsClientId=client_id)
+
+    def body_surface_offset_m(self, point_radius_m: float) -> float:
+        return point_radius_m
+
+    def segment_clearance_m(self, a_world: np.ndarray, b_world: np.ndarray) -> float:
+        return segment_ball_distance_m(a_world, b_world, self.center_world)
+
+
+@dataclass
+class SphereObstacle(Obstacle):
+    """A solid ball of `radius_m` [m]."""
+
+    radius_m: float = 0.05
+    type_name = "sphere"
+
+    def closest_point_world(self, x_world: np.ndarray) -> np.ndarray:
+        _, n = self.distance_and_normal(x_world)
+        return self.center_world + self.radius_m * n
+
+    def distance_and_normal(self, x_world: np.ndarray) -> tuple[float, np.ndarray]:
+        d = x_world - self.center_world
+        r = math.sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2])
+        if r == 0.0:
+            return -self.radius_m, np.array([0.0, 0.0, 1.0])
+        return r - self.radius_m, d / r
+
+    def create_collision_shape(self, pb: Any, client_id: int, point_radius_m: float) -> int:
+        return pb.createCollisionShape(pb.GEOM_SPHERE, radius=self.radius_m,
+                                       physicsClientId=client_id)
+
+    def create_visual_shape(self, pb: Any, client_id: int, point_radius_m: float,
+                            rgba: tuple[float, ...]) -> int:
+        return pb.createVisualShape(pb.GEOM_SPHERE, radius=self.radius_m, rgbaColor=rgba,
+                                    physicsClientId=client_id)
+
+    def _shape_dict(self) -> dict[str, Any]:
+        return {"radius": self.radius_m}
+
+    @property
+    def curvature_radius_m(self) -> float:
+        return self.radius_m
+
+    def segment_clearance_m(self, a_world: np.ndarray, b_world: np.ndarray) -> float:
+        return segment_ball_distance_m(a_world, b_world, self.center_world) - self.radius_m
+
+
+@dataclass
+class BoxObstacle(Obstacle):
+    """An oriented box: `half_extents_m` (3,) [m] in its own frame, rotated by `quat_xyzw`."""
+
+    half_extents_m: np.ndarray = field(default_factory=lambda: np.full(3, 0.05))
+    quat_xyzw: np.ndarray = field(default_factory=lambda: IDENTITY_XYZW.copy())
+    type_name = "box"
+
+    def __post_init__(self) -> None:
+        self._rotation_box_to_world = quat_xyzw_to_matrix(self.quat_xyzw)  # (3, 3)
+
+    @property
+    def orientation_xyzw(self) -> np.ndarray:
+        return self.quat_xyzw
+
+    def distance_and_normal(self, x_world: np.ndarray) -> tuple[float, np.ndarray]:
+        rot = self._rotation_box_to_world
+        p_box = rot.T @ (x_world - self.center_world)
+        h = self.half_extents_m
+        excess = np.abs(p_box) - h
+        if np.any(excess > 0.0):
+            outside = np.maximum(excess, 0.0) * np.sign(p_box)
+            dist = float(np.linalg.norm(outside))
+            return dist, rot @ (outside / dist)
+        axis = int(np.argmax(excess))           # the nearest face, from inside
+        n_box = np.zeros(3)
+        n_box[axis] = 1.0 if p_box[axis] >= 0.0 else -1.0
+        return float(excess[axis]), rot @ n_box
+
+    def closest_point_world(self, x_world: np.ndarray) -> np.ndarray:
+        d, n = self.distance_and_normal(x_world)
+        return x_world - d * n
+
+    def create_collision_shape(self, pb: Any, client_id: int, point_radius_m: float) -> int:
+        return pb.createCollisionShape(pb.GEOM_BOX, halfExtents=self.half_extents_m.tolist(),
+                                       physicsClientId=client_id)
+
+    def create_visual_shape(self, pb: Any, client_id: int, point_radius_m: float,
+                            rgba: tuple[float, ...]) -> int:
+        return pb.createVisualShape(pb.GEOM_BOX, halfExtents=self.half_extents_m.tolist(),
+                                    rgbaColor=rgba, physicsClientId=client_id)
+
+    def clone(self) -> "BoxObstacle":
+        return replace(self, center_world=self.center_world.copy(),
+                       velocity_world=self.velocity_world.copy(),
+                       half_extents_m=self.half_extents_m.copy(), quat_xyzw=self.quat_xyzw.copy())
+
+    def _shape_dict(self) -> dict[str, Any]:
+        out: dict[str, Any] = {"half_extents": self.half_extents_m.tolist()}
+        if not np.allclose(self.quat_xyzw, IDENTITY_XYZW):
+            out["orientation"] = self.quat_xyzw.tolist()
+        return out
+
+
+OBSTACLE_TYPES: dict[str, type[Obstacle]] = {
+    "point": PointObstacle, "sphere": SphereObstacle, "box": BoxObstacle}

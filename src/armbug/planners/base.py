@@ -1,0 +1,102 @@
+"""Planner interface: pure task-space logic (no PyBullet), x [m] in, v_des [m/s] out."""
+
+from __future__ import annotations
+
+import math
+from abc import ABC, abstractmethod
+from dataclasses import dataclass, fields
+from enum import IntEnum
+from typing import Any, ClassVar, Sequence
+
+import numpy as np
+
+from ..errors import InputError
+from ..obstacles import Obstacle
+
+MAX_SPEED_M_S = 0.3
+"""Default Cartesian speed cap of the end effector [m/s]."""
+ATTRACTIVE_GAIN_1_S = 8.0
+"""Default attractive-potential gain k in v = k (x_goal - x) [1/s]; saturates at the speed cap
+beyond max_speed / k = 37.5 mm from the goal."""
+
+
+class Mode(IntEnum):
+    """The planner's discrete state, recorded every step in trajectory.npz's `mode`."""
+
+    GO_TO_GOAL = 0
+    FOLLOW_BOUNDARY = 1
+
+
+MODE_NAMES = {int(m): m.name for m in Mode}
+
+
+@dataclass(frozen=True)
+class PlannerOutput:
+    """What a planner commands this step, in the world frame."""
+
+    v_des_world: np.ndarray              # (3,) desired EE velocity [m/s]
+    mode: Mode
+    tangent_world: np.ndarray | None = None   # (3,) unit direction followed, FOLLOW_BOUNDARY only
+    normal_world: np.ndarray | None = None    # (3,) unit outward obstacle normal at x
+
+
+@dataclass(frozen=True)
+class PlannerParams:
+    """Parameters common to every planner; subclasses add their own fields."""
+
+    max_speed: float = MAX_SPEED_M_S          # [m/s]
+    attractive_gain: float = ATTRACTIVE_GAIN_1_S  # [1/s]
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if isinstance(value, float) and (not math.isfinite(value) or value < 0.0):
+                raise InputError(f.name, f"must be a finite number >= 0, got {value}")
+        if self.max_speed <= 0.0:
+            raise InputError("max_speed", "must be > 0")
+
+
+def cap_speed(v: np.ndarray, max_speed: float) -> np.ndarray:
+    """v scaled down (direction kept) so that |v| <= max_speed."""
+    speed = math.sqrt(float(v @ v))
+    return v * (max_speed / speed) if speed > max_speed else v
+
+
+def attractive_velocity(x_world: np.ndarray, goal_world: np.ndarray, params: PlannerParams) -> np.ndarray:
+    """-grad of U = k/2 |x - goal|^2, capped at the speed limit [m/s]."""
+    return cap_speed(params.attractive_gain * (goal_world - x_world), params.max_speed)
+
+
+class Planner(ABC):
+    """A task-space planner. `reset` before a trial, then `plan` once per control step."""
+
+    name: ClassVar[str]
+    Params: ClassVar[type[PlannerParams]] = PlannerParams
+
+    def __init__(self, goal_world: np.ndarray, d_min: float, params: PlannerParams | None = None) -> None:
+        self.goal_world = np.asarray(goal_world, dtype=float).copy()
+        self.d_min = float(d_min)
+        self.params = self.Params() if params is None else params
+
+    def reset(self, rng: np.random.Generator) -> None:
+        """Start a new trial; any random choice the planner makes comes from `rng`."""
+
+    @abstractmethod
+    def plan(self, x_world: np.ndarray, obstacles: Sequence[Obstacle]) -> PlannerOutput:
+        """Desired EE velocity at x [m] given the obstacles as sensed now."""
+
+    @classmethod
+    def make_params(cls, values: dict[str, Any]) -> PlannerParams:
+        """Params from a name -> value mapping; unknown names raise InputError."""
+        allowed = {f.name: f for f in fields(cls.Params)}
+        for key, value in values.items():
+            if key not in allowed:
+                raise InputError(f"{cls.name}.{key}", f"unknown parameter; allowed: {sorted(allowed)}")
+            default = getattr(cls.Params(), key)
+            if isinstance(default, float) and (isinstance(value, bool) or not isinstance(value, (int, float))):
+                raise InputError(f"{cls.name}.{key}", f"must be a number, got {value!r}")
+            if isinstance(default, str) and not isinstance(value, str):
+                raise InputError(f"{cls.name}.{key}", f"must be a string, got {value!r}")
+        coerced = {k: float(v) if isinstance(getattr(cls.Params(), k), float) else v
+                   for k, v in values.items()}
+        return cls.Params(**coerced)

@@ -1,0 +1,168 @@
+"""The hybrid boundary-following planner (the write-up's method, after Egerstedt's Bug-like
+automaton).
+
+GO_TO_GOAL (attractive potential) until the end effector meets the boundary -- the surface
+at d_min from the obstacle -- with the goal behind it; then FOLLOW_BOUNDARY: move along the
+boundary in a plane fixed when following began (a "longitudinal" great circle on the d_min
+sphere of a point obstacle), holding the distance at d_min. Back to GO_TO_GOAL when both of
+Egerstedt's rules hold, each shifted by the fat guard eps [m]:
+
+  progress:    |x - x_goal| < |x_tau - x_goal| - eps   (x_tau: where following began)
+  clear shot:  n . (x_goal - x) > eps                  (n: outward normal, obstacle -> x)
+
+Tangent plane (`tangent`):
+  seed -- the write-up: a fixed random rotation R (drawn once per trial from the trial's
+          generator) turns the entry normal n0 into R n0; the plane has normal n0 x R n0.
+  goal -- the write-up's improvement 1: the plane through the obstacle, the robot and the
+          goal (so the robot turns towards the goal), falling back to R when collinear.
+  up   -- as goal, but when collinear (every seed scenario: the obstacle is the midpoint) the
+          plane holds the vertical and the detour goes over the top of the obstacle. This
+          is the default: with the iiwa's elbow-up posture the links then stay clear of the
+          obstacle, where a random R sweeps them through it (see the README's measurements).
+
+Look-ahead (`lookahead` [m]): with 0 the automaton is the write-up's exactly -- following
+starts on the boundary, head-on. With L > 0, following starts as soon as the straight line
+to the goal is blocked and the boundary is nearer than L: the robot then heads along the
+tangent from x to the boundary within the same plane (Tangent Bug), which is exactly the
+boundary's tangent once on it, so the path is the shortest one round a ball.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Sequence
+
+import numpy as np
+
+from ..errors import InputError
+from ..geometry import random_rotation
+from ..obstacles import Obstacle
+from .base import Mode, Planner, PlannerOutput, PlannerParams, attractive_velocity, cap_speed
+
+TANGENT_CHOICES = ("seed", "goal", "up")
+COLLINEAR_SIN = 1e-3
+"""`goal` tangent: below this sine of the angle between normal and goal direction, the three
+points count as collinear and R decides the plane."""
+PARALLEL_EPS = 1e-9
+WORLD_UP = np.array([0.0, 0.0, 1.0])
+"""`up` tangent: when obstacle, robot and goal are collinear, the detour goes over the top."""
+
+
+@dataclass(frozen=True)
+class BoundaryFollowingParams(PlannerParams):
+    fat_guard: float = 0.01        # eps [m]
+    tangent: str = "up"            # seed | goal | up
+    lookahead: float = 0.1         # L [m]; 0 is the write-up's automaton exactly
+    radial_gain: float = 10.0      # holds |x - c| at d_min while following [1/s]
+    plane_gain: float = 10.0       # pulls x back into the following plane [1/s]
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if self.tangent not in TANGENT_CHOICES:
+            raise InputError("boundary-following.tangent",
+                             f"unknown tangent {self.tangent!r}; use one of {list(TANGENT_CHOICES)}")
+
+
+def _unit(v: np.ndarray) -> tuple[np.ndarray, float]:
+    norm = math.sqrt(float(v @ v))
+    return (v / norm if norm > PARALLEL_EPS else v), norm
+
+
+class BoundaryFollowingPlanner(Planner):
+    """See the module docstring. State: mode, followed obstacle, x_tau, plane."""
+
+    name = "boundary-following"
+    Params = BoundaryFollowingParams
+
+    def __init__(self, goal_world: np.ndarray, d_min: float,
+                 params: BoundaryFollowingParams | None = None) -> None:
+        super().__init__(goal_world, d_min, params)
+        self.rotation = np.eye(3)
+        self.reset(np.random.default_rng(0))
+
+    def reset(self, rng: np.random.Generator) -> None:
+        self.rotation = random_rotation(rng)   # the write-up's fixed R
+        self.mode = Mode.GO_TO_GOAL
+        self.followed: int | None = None
+        self.x_tau_world = np.zeros(3)
+        self.plane_normal_world = np.zeros(3)
+        self.plane_offset_from_obstacle = np.zeros(3)   # a point of the plane, relative to the centre
+
+    # -- guards -----------------------------------------------------------------------------
+    def _blocked(self, x: np.ndarray, to_goal: np.ndarray, obstacle: Obstacle) -> tuple[bool, np.ndarray]:
+        d, n = obstacle.distance_and_normal(x)
+        if d <= self.d_min:
+            return float(n @ to_goal) < 0.0, n          # on the boundary heading inwards
+        if d > self.d_min + self.params.lookahead:
+            return False, n
+        return obstacle.segment_clearance_m(x, self.goal_world) < self.d_min, n
+
+    def _choose_plane(self, n: np.ndarray, to_goal: np.ndarray) -> np.ndarray:
+        if self.params.tangent in ("goal", "up"):
+            p, norm = _unit(np.cross(n, to_goal))
+            if norm > COLLINEAR_SIN * math.sqrt(float(to_goal @ to_goal)):
+                return p
+        if self.params.tangent == "up":
+            p, norm = _unit(np.cross(n, WORLD_UP))
+            if norm > COLLINEAR_SIN:
+                return p
+        p, norm = _unit(np.cross(n, self.rotation @ n))
+        if norm > COLLINEAR_SIN:
+            return p
+        # R n parallel to n (R's axis along n): any axis not parallel to n will do.
+        helper = np.eye(3)[int(np.argmin(np.abs(n)))]
+        return _unit(np.cross(n, helper))[0]
+
+    def _enter(self, k: int, x: np.ndarray, n: np.ndarray, to_goal: np.ndarray, obstacle: Obstacle) -> None:
+        self.mode = Mode.FOLLOW_BOUNDARY
+        self.followed = k
+        self.x_tau_world = x.copy()
+        self.plane_normal_world = self._choose_plane(n, to_goal)
+        self.plane_offset_from_obstacle = x - obstacle.center_world
+
+    def _may_leave(self, x: np.ndarray, to_goal: np.ndarray, n: np.ndarray) -> bool:
+        eps = self.params.fat_guard
+        dist_goal = math.sqrt(float(to_goal @ to_goal))
+        progress = dist_goal < float(np.linalg.norm(self.x_tau_world - self.goal_world)) - eps
+        clear_shot = float(n @ to_goal) > eps
+        return progress and clear_shot
+
+    # -- the step ---------------------------------------------------------------------------
+    def plan(self, x_world: np.ndarray, obstacles: Sequence[Obstacle]) -> PlannerOutput:
+        x = x_world
+        to_goal = self.goal_world - x
+        if self.mode == Mode.FOLLOW_BOUNDARY and self.followed is not None:
+            obstacle = obstacles[self.followed]
+            d, n = obstacle.distance_and_normal(x)
+            if self._may_leave(x, to_goal, n):
+                self.mode = Mode.GO_TO_GOAL
+                self.followed = None
+            else:
+                return self._follow(x, d, n, obstacle)
+        for k, obstacle in enumerate(obstacles):
+            blocked, n = self._blocked(x, to_goal, obstacle)
+            if blocked:
+                self._enter(k, x, n, to_goal, obstacle)
+                return self._follow(x, obstacle.surface_distance_m(x), n, obstacle)
+        return PlannerOutput(attractive_velocity(x, self.goal_world, self.params), Mode.GO_TO_GOAL)
+
+    def _follow(self, x: np.ndarray, d: float, n: np.ndarray, obstacle: Obstacle) -> PlannerOutput:
+        p = self.params
+        plane_n = self.plane_normal_world
+        tangent, norm = _unit(np.cross(plane_n, n))      # in the plane, perpendicular to n
+        if norm <= PARALLEL_EPS:                         # n along the plane normal: re-plan
+            self.plane_normal_world = plane_n = self._choose_plane(n, self.goal_world - x)
+            tangent = _unit(np.cross(plane_n, n))[0]
+        excess = d - self.d_min
+        if excess > 0.0:
+            # Head along the tangent from x to the boundary (ball of radius R round the centre).
+            radius = obstacle.curvature_radius_m + self.d_min
+            sin_a = radius / (radius + excess)
+            direction = sin_a * tangent - math.sqrt(max(0.0, 1.0 - sin_a * sin_a)) * n
+            v = p.max_speed * direction
+        else:
+            v = p.max_speed * tangent - p.radial_gain * excess * n
+        plane_point = obstacle.center_world + self.plane_offset_from_obstacle
+        v = v - p.plane_gain * float(plane_n @ (x - plane_point)) * plane_n
+        return PlannerOutput(cap_speed(v, p.max_speed), Mode.FOLLOW_BOUNDARY, tangent, n)

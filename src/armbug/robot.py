@@ -1,0 +1,23 @@
+"""Facts about the simulated KUKA LBR iiwa 14 R820 (pybullet_data's kuka_iiwa/model.urdf)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+URDF_PATH = "kuka_iiwa/model.urdf"
+NUM_JOINTS = 7
+JOINT_INDICES = tuple(range(NUM_JOINTS))
+EE_LINK_INDEX = 6
+"""The end-effector point is the world position of this link's URDF frame."""
+
+JOINT_LOWER_RAD = np.array([-2.96705972839, -2.09439510239, -2.96705972839, -2.09439510239,
+                            -2.96705972839, -2.09439510239, -3.05432619099])
+JOINT_UPPER_RAD = -JOINT_LOWER_RAD
+JOINT_SPEED_LIMIT_DEG_S = np.array([85.0, 85.0, 100.0, 75.0, 130.0, 135.0, 135.0])
+"""iiwa 14 R820 datasheet joint speeds [deg/s]. The URDF's 10 rad/s is not a real limit."""
+JOINT_SPEED_LIMIT_RAD_S = np.deg2rad(JOINT_SPEED_LIMIT_DEG_S)
+JOINT_EFFORT_NM = np.full(NUM_JOINTS, 300.0)
+"""Motor force used by the dynamic simulation's velocity motors: the URDF effort [N m]."""
+
+HOME_Q_RAD = np.array([0.0, -0.6, 0.0, 1.4, 0.0, -0.9, 0.0])
+"""Rest configuration the IK starts from and is pulled towards (elbow up, leaning to -x)."""

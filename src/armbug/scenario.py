@@ -1,0 +1,230 @@
+"""Scenarios: frozen trial data (start, target, obstacles, d_min), seeded suites and JSON files.
+
+`seed_scenario` is the write-up's test case exactly: x = -0.4, start y in [-0.3, -0.2],
+z in [0.7, 0.8], target y in [0.2, 0.3], z in [0.2, 0.3] drawn from
+`numpy.random.default_rng(seed)` in the order start y, start z, target y, target z, and a
+point obstacle at the midpoint with d_min = 0.2 m.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Callable
+
+import numpy as np
+
+from .errors import InputError
+from .obstacles import OBSTACLE_TYPES, BoxObstacle, Obstacle, PointObstacle, SphereObstacle
+
+PLANE_X_M = -0.4
+"""The seed's fixed x of start and target [m]."""
+D_MIN_M = 0.2
+"""The seed's minimum end-effector clearance from the obstacle [m]."""
+SEED_START_Y_M = (-0.3, -0.2)
+SEED_START_Z_M = (0.7, 0.8)
+SEED_TARGET_Y_M = (0.2, 0.3)
+SEED_TARGET_Z_M = (0.2, 0.3)
+WIDE_Y_M = (-0.45, 0.45)
+"""The `wide` suite's region of the x = -0.4 plane: y range [m] ..."""
+WIDE_Z_M = (0.2, 0.85)
+"""... and z range [m]."""
+WIDE_MIN_SEPARATION_M = 2.0 * D_MIN_M + 0.1
+"""`wide` start and target are at least this far apart [m], so both lie 5 cm outside d_min."""
+WIDE_MAX_DRAWS = 1000
+MAX_COORDINATE_M = 10.0
+"""Any coordinate beyond this [m] is rejected as bad input (the arm reaches ~1.2 m)."""
+
+_SCENARIO_KEYS = {"name", "seed", "start", "target", "d_min", "obstacles"}
+_OBSTACLE_KEYS = {"point": {"type", "center", "velocity"},
+                  "sphere": {"type", "center", "radius", "velocity"},
+                  "box": {"type", "center", "half_extents", "orientation", "velocity"}}
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """One trial's task: reach `target` [m] from `start` [m] keeping `d_min` [m] from obstacles."""
+
+    name: str
+    seed: int | None
+    start: np.ndarray
+    target: np.ndarray
+    d_min: float
+    obstacles: tuple[Obstacle, ...]
+
+    def __post_init__(self) -> None:
+        for label, point in (("start", self.start), ("target", self.target)):
+            for k, obstacle in enumerate(self.obstacles):
+                clearance = obstacle.surface_distance_m(point)
+                if clearance < self.d_min:
+                    raise InputError(label, f"lies {clearance:.3f} m from obstacles[{k}], inside "
+                                            f"its d_min = {self.d_min} m sphere")
+
+    # -- JSON -----------------------------------------------------------------------------
+    def to_dict(self) -> dict[str, Any]:
+        return {"name": self.name, "seed": self.seed, "start": self.start.tolist(),
+                "target": self.target.tolist(), "d_min": self.d_min,
+                "obstacles": [o.to_dict() for o in self.obstacles]}
+
+    def to_json(self) -> str:
+        return json.dumps(self.to_dict(), indent=2)
+
+    @classmethod
+    def from_dict(cls, data: Any) -> "Scenario":
+        """Validate and build; raises InputError naming the field and the problem."""
+        if not isinstance(data, dict):
+            raise InputError("scenario", "must be a JSON object")
+        unknown = set(data) - _SCENARIO_KEYS
+        if unknown:
+            raise InputError(sorted(unknown)[0], f"unknown field; allowed: {sorted(_SCENARIO_KEYS)}")
+        for key in ("start", "target", "d_min", "obstacles"):
+            if key not in data:
+                raise InputError(key, "missing")
+        name = data.get("name", "scenario")
+        if not isinstance(name, str) or not name:
+            raise InputError("name", "must be a non-empty string")
+        seed = data.get("seed")
+        if seed is not None and (isinstance(seed, bool) or not isinstance(seed, int) or seed < 0):
+            raise InputError("seed", "must be a non-negative integer or null")
+        d_min = _positive_float(data["d_min"], "d_min")
+        obstacles_raw = data["obstacles"]
+        if not isinstance(obstacles_raw, list) or not obstacles_raw:
+            raise InputError("obstacles", "must be a non-empty list")
+        obstacles = tuple(_obstacle_from_dict(o, f"obstacles[{k}]")
+                          for k, o in enumerate(obstacles_raw))
+        return cls(name=name, seed=seed, start=_vector3(data["start"], "start"),
+                   target=_vector3(data["target"], "target"), d_min=d_min, obstacles=obstacles)
+
+    @classmethod
+    def from_json(cls, path: str | Path) -> "Scenario":
+        path = Path(path)
+        try:
+            text = path.read_text()
+        except OSError as exc:
+            raise InputError("scenario", f"cannot read {path}: {exc.strerror}") from None
+        try:
+            data = json.loads(text, parse_constant=_reject_constant)
+        except json.JSONDecodeError as exc:
+            raise InputError("scenario", f"{path} is not valid JSON: {exc.msg} at line {exc.lineno}") from None
+        return cls.from_dict(data)
+
+
+def _reject_constant(name: str) -> float:
+    raise InputError("scenario", f"{name} is not a number")
+
+
+def _finite_float(value: Any, field: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise InputError(field, f"must be a number, got {type(value).__name__}")
+    if not math.isfinite(value):
+        raise InputError(field, f"must be finite, got {value}")
+    return float(value)
+
+
+def _positive_float(value: Any, field: str) -> float:
+    out = _finite_float(value, field)
+    if out <= 0.0:
+        raise InputError(field, f"must be > 0, got {out}")
+    return out
+
+
+def _vector3(value: Any, field: str, bound: float = MAX_COORDINATE_M) -> np.ndarray:
+    if not isinstance(value, (list, tuple)) or len(value) != 3:
+        raise InputError(field, "must be a list of 3 numbers [x, y, z]")
+    out = np.array([_finite_float(v, f"{field}[{i}]") for i, v in enumerate(value)])
+    if np.any(np.abs(out) > bound):
+        raise InputError(field, f"coordinates must lie within +-{bound} m")
+    return out
+
+
+def _obstacle_from_dict(data: Any, field: str) -> Obstacle:
+    if not isinstance(data, dict):
+        raise InputError(field, "must be an object")
+    kind = data.get("type")
+    if kind not in OBSTACLE_TYPES:
+        raise InputError(f"{field}.type", f"unknown obstacle type {kind!r}; use one of {sorted(OBSTACLE_TYPES)}")
+    unknown = set(data) - _OBSTACLE_KEYS[kind]
+    if unknown:
+        raise InputError(f"{field}.{sorted(unknown)[0]}",
+                         f"unknown field for a {kind}; allowed: {sorted(_OBSTACLE_KEYS[kind])}")
+    if "center" not in data:
+        raise InputError(f"{field}.center", "missing")
+    center = _vector3(data["center"], f"{field}.center")
+    velocity = _vector3(data.get("velocity", [0.0, 0.0, 0.0]), f"{field}.velocity")
+    if kind == "point":
+        return PointObstacle(center, velocity)
+    if kind == "sphere":
+        if "radius" not in data:
+            raise InputError(f"{field}.radius", "missing")
+        return SphereObstacle(center, velocity, radius_m=_positive_float(data["radius"], f"{field}.radius"))
+    if "half_extents" not in data:
+        raise InputError(f"{field}.half_extents", "missing")
+    half = _vector3(data["half_extents"], f"{field}.half_extents")
+    if np.any(half <= 0.0):
+        raise InputError(f"{field}.half_extents", "must all be > 0")
+    quat = np.array([0.0, 0.0, 0.0, 1.0])
+    if "orientation" in data:
+        raw = data["orientation"]
+        if not isinstance(raw, (list, tuple)) or len(raw) != 4:
+            raise InputError(f"{field}.orientation", "must be a quaternion [x, y, z, w]")
+        quat = np.array([_finite_float(v, f"{field}.orientation[{i}]") for i, v in enumerate(raw)])
+        norm = float(np.linalg.norm(quat))
+        if abs(norm - 1.0) > 1e-3:
+            raise InputError(f"{field}.orientation", f"must be a unit quaternion, norm is {norm:.4f}")
+        quat = quat / norm
+    return BoxObstacle(center, velocity, half_extents_m=half, quat_xyzw=quat)
+
+
+def _midpoint_scenario(name: str, seed: int, start: np.ndarray, target: np.ndarray) -> Scenario:
+    return Scenario(name=name, seed=seed, start=start, target=target, d_min=D_MIN_M,
+                    obstacles=(PointObstacle(0.5 * (target - start) + start),))
+
+
+def _check_seed(seed: Any) -> int:
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise InputError("seed", f"must be a non-negative integer, got {seed!r}")
+    return int(seed)
+
+
+def seed_scenario(seed: int) -> Scenario:
+    """The write-up's test case for `seed` (see the module docstring)."""
+    seed = _check_seed(seed)
+    rng = np.random.default_rng(seed)
+    sy, sz = rng.uniform(*SEED_START_Y_M), rng.uniform(*SEED_START_Z_M)
+    ty, tz = rng.uniform(*SEED_TARGET_Y_M), rng.uniform(*SEED_TARGET_Z_M)
+    return _midpoint_scenario(f"seed-{seed}", seed, np.array([PLANE_X_M, sy, sz]),
+                              np.array([PLANE_X_M, ty, tz]))
+
+
+def _in_seed_bounds(p: np.ndarray, y_range: tuple[float, float], z_range: tuple[float, float]) -> bool:
+    return y_range[0] <= p[1] <= y_range[1] and z_range[0] <= p[2] <= z_range[1]
+
+
+def wide_scenario(seed: int) -> Scenario:
+    """A test case outside the seed's bounds: x = -0.4, start and target drawn uniformly from
+    y in WIDE_Y_M, z in WIDE_Z_M, at least WIDE_MIN_SEPARATION_M apart and not both inside
+    the seed's start and target boxes; a point obstacle at the midpoint, d_min = 0.2 m."""
+    seed = _check_seed(seed)
+    rng = np.random.default_rng(seed)
+    for _ in range(WIDE_MAX_DRAWS):
+        start = np.array([PLANE_X_M, rng.uniform(*WIDE_Y_M), rng.uniform(*WIDE_Z_M)])
+        target = np.array([PLANE_X_M, rng.uniform(*WIDE_Y_M), rng.uniform(*WIDE_Z_M)])
+        if np.linalg.norm(target - start) < WIDE_MIN_SEPARATION_M:
+            continue
+        if (_in_seed_bounds(start, SEED_START_Y_M, SEED_START_Z_M)
+                and _in_seed_bounds(target, SEED_TARGET_Y_M, SEED_TARGET_Z_M)):
+            continue
+        return _midpoint_scenario(f"wide-{seed}", seed, start, target)
+    raise RuntimeError(f"wide_scenario({seed}): no valid draw in {WIDE_MAX_DRAWS} tries")
+
+
+SUITES: dict[str, Callable[[int], Scenario]] = {"seed": seed_scenario, "wide": wide_scenario}
+
+
+def make_scenario(suite: str, seed: int) -> Scenario:
+    """The scenario of `suite` for `seed`."""
+    if suite not in SUITES:
+        raise InputError("suite", f"unknown suite {suite!r}; use one of {sorted(SUITES)}")
+    return SUITES[suite](seed)

@@ -1,0 +1,268 @@
+"""Simulation back ends: the iiwa in PyBullet (dynamic or kinematic) and an ideal point robot.
+
+Every `ArmSimulation` owns its own PyBullet client (never the global default client) and
+passes `physicsClientId` to every call. The simulation knows nothing of planners.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from dataclasses import dataclass
+from typing import Sequence
+
+import numpy as np
+import pybullet as pb
+import pybullet_data
+
+from . import robot
+from .errors import InputError
+from .obstacles import Obstacle
+
+SIM_MODES = ("dynamic", "kinematic", "point")
+TIMESTEP_S = 1.0 / 240.0
+"""Physics and control period [s] (PyBullet's default, the seed's setting)."""
+GRAVITY_M_S2 = 9.81
+POINT_BODY_RADIUS_M = 0.002
+"""Radius of the tiny sphere standing in for a point obstacle in PyBullet [m]."""
+CLOSEST_POINTS_QUERY_M = 5.0
+"""Search radius for getClosestPoints [m]: larger than the workspace, so every link answers."""
+OBSTACLE_RGBA = (0.9, 0.1, 0.1, 1.0)
+D_MIN_SPHERE_RGBA = (0.9, 0.3, 0.3, 0.25)
+
+
+@dataclass(frozen=True)
+class LinkProximity:
+    """Closest pair between one robot link and one obstacle, in the world frame [m]."""
+
+    link_index: int          # -1 is the base
+    obstacle_index: int
+    distance_m: float        # from the obstacle's surface (negative: penetration)
+    point_on_link_world: np.ndarray      # (3,)
+    point_on_obstacle_world: np.ndarray  # (3,)
+
+
+class Simulation(ABC):
+    """A robot whose end effector is driven by a command each `step`."""
+
+    mode: str
+    num_joints: int
+    timestep_s: float = TIMESTEP_S
+
+    def __init__(self, obstacles: Sequence[Obstacle]) -> None:
+        self.obstacles = [o.clone() for o in obstacles]
+        self.time_s = 0.0
+
+    @abstractmethod
+    def ee_position_world(self) -> np.ndarray:
+        """End-effector position in the world frame [m], shape (3,)."""
+
+    @abstractmethod
+    def ee_jacobian_world(self) -> np.ndarray:
+        """Linear velocity Jacobian of the end-effector point, world frame, (3, num_joints)."""
+
+    @abstractmethod
+    def joint_positions_rad(self) -> np.ndarray:
+        """Joint positions [rad], shape (num_joints,)."""
+
+    @abstractmethod
+    def joint_velocities_rad_s(self) -> np.ndarray:
+        """Joint velocities [rad/s], shape (num_joints,)."""
+
+    @abstractmethod
+    def step(self, command: np.ndarray) -> None:
+        """Advance one timestep: joint velocities [rad/s] for the arm, EE velocity [m/s] for the point."""
+
+    @abstractmethod
+    def arm_proximities(self) -> list[LinkProximity]:
+        """Closest pair between every robot link and every obstacle (the point robot: none)."""
+
+    def close(self) -> None:
+        """Release the simulation's resources."""
+
+    def __enter__(self) -> "Simulation":
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+class PointSimulation(Simulation):
+    """The end effector alone as an ideal point robot: x += v dt, no arm."""
+
+    mode = "point"
+    num_joints = 0
+
+    def __init__(self, obstacles: Sequence[Obstacle], start_world: np.ndarray) -> None:
+        super().__init__(obstacles)
+        self._x_world = np.array(start_world, dtype=float)
+
+    def ee_position_world(self) -> np.ndarray:
+        return self._x_world.copy()
+
+    def ee_jacobian_world(self) -> np.ndarray:
+        return np.eye(3)
+
+    def joint_positions_rad(self) -> np.ndarray:
+        return np.zeros(0)
+
+    def joint_velocities_rad_s(self) -> np.ndarray:
+        return np.zeros(0)
+
+    def step(self, command: np.ndarray) -> None:
+        self._x_world = self._x_world + np.asarray(command, dtype=float) * self.timestep_s
+        for obstacle in self.obstacles:
+            obstacle.advance(self.timestep_s)
+        self.time_s += self.timestep_s
+
+    def arm_proximities(self) -> list[LinkProximity]:
+        return []
+
+
+class ArmSimulation(Simulation):
+    """The iiwa in its own PyBullet client; `dynamic` (velocity motors) or `kinematic` (q += qdot dt)."""
+
+    num_joints = robot.NUM_JOINTS
+
+    def __init__(self, obstacles: Sequence[Obstacle], mode: str = "dynamic", gui: bool = False,
+                 q_init_rad: np.ndarray | None = None) -> None:
+        if mode not in ("dynamic", "kinematic"):
+            raise InputError("sim", f"unknown arm simulation mode {mode!r}; use dynamic or kinematic")
+        super().__init__(obstacles)
+        self.mode = mode
+        self.gui = gui
+        self._cid = pb.connect(pb.GUI if gui else pb.DIRECT)
+        if self._cid < 0:
+            raise RuntimeError("could not connect to PyBullet")
+        cid = self._cid
+        pb.setAdditionalSearchPath(pybullet_data.getDataPath(), physicsClientId=cid)
+        pb.setTimeStep(self.timestep_s, physicsClientId=cid)
+        pb.setGravity(0.0, 0.0, -GRAVITY_M_S2 if mode == "dynamic" else 0.0, physicsClientId=cid)
+        self.robot_id = pb.loadURDF(robot.URDF_PATH, [0.0, 0.0, 0.0], useFixedBase=True,
+                                    physicsClientId=cid)
+        self._joint_indices = list(robot.JOINT_INDICES)
+        self._zeros = [0.0] * robot.NUM_JOINTS
+        self._forces = robot.JOINT_EFFORT_NM.tolist()
+        # calculateJacobian's localPosition is in the link's URDF frame (checked against finite
+        # differences of getLinkState's worldLinkFramePosition in the tests): the EE point is 0.
+        self._ee_point_in_link = [0.0, 0.0, 0.0]
+        self.obstacle_ids = [self._add_obstacle_body(o) for o in self.obstacles]
+        self.reset(robot.HOME_Q_RAD if q_init_rad is None else q_init_rad)
+
+    # -- set-up ---------------------------------------------------------------------------
+    def _add_obstacle_body(self, obstacle: Obstacle) -> int:
+        cid = self._cid
+        collision = obstacle.create_collision_shape(pb, cid, POINT_BODY_RADIUS_M)
+        visual = -1
+        if self.gui:
+            visual = obstacle.create_visual_shape(pb, cid, POINT_BODY_RADIUS_M, OBSTACLE_RGBA)
+        body = pb.createMultiBody(baseMass=0.0, baseCollisionShapeIndex=collision,
+                                  baseVisualShapeIndex=visual,
+                                  basePosition=obstacle.center_world.tolist(),
+                                  baseOrientation=obstacle.orientation_xyzw.tolist(),
+                                  physicsClientId=cid)
+        # Obstacles are sensed, not felt: no contact forces (getClosestPoints still answers),
+        # so a touch is seen as a collision instead of being pushed apart by the solver.
+        for link in (-1, *robot.JOINT_INDICES):
+            pb.setCollisionFilterPair(self.robot_id, body, link, -1, 0, physicsClientId=cid)
+        return body
+
+    def add_marker_sphere(self, center_world: np.ndarray, radius_m: float,
+                          rgba: tuple[float, float, float, float] = D_MIN_SPHERE_RGBA) -> int:
+        """A visual-only sphere (no collision), e.g. the translucent d_min boundary."""
+        visual = pb.createVisualShape(pb.GEOM_SPHERE, radius=radius_m, rgbaColor=rgba,
+                                      physicsClientId=self._cid)
+        return pb.createMultiBody(baseMass=0.0, baseCollisionShapeIndex=-1,
+                                  baseVisualShapeIndex=visual,
+                                  basePosition=np.asarray(center_world).tolist(),
+                                  physicsClientId=self._cid)
+
+    @property
+    def client_id(self) -> int:
+        """The PyBullet client this simulation owns."""
+        return self._cid
+
+    def reset(self, q_rad: np.ndarray, qd_rad_s: np.ndarray | None = None) -> None:
+        """Teleport the arm to q [rad] with velocities qd [rad/s] (default zero)."""
+        q = np.asarray(q_rad, dtype=float)
+        qd = np.zeros(robot.NUM_JOINTS) if qd_rad_s is None else np.asarray(qd_rad_s, dtype=float)
+        pb.resetJointStatesMultiDof(self.robot_id, self._joint_indices,
+                                    targetValues=[[v] for v in q],
+                                    targetVelocities=[[v] for v in qd],
+                                    physicsClientId=self._cid)
+        self._q = q.copy()
+        self._qd = qd.copy()
+
+    # -- state ----------------------------------------------------------------------------
+    def _read_joint_state(self) -> None:
+        states = pb.getJointStates(self.robot_id, self._joint_indices, physicsClientId=self._cid)
+        self._q = np.array([s[0] for s in states])
+        self._qd = np.array([s[1] for s in states])
+
+    def joint_positions_rad(self) -> np.ndarray:
+        return self._q.copy()
+
+    def joint_velocities_rad_s(self) -> np.ndarray:
+        return self._qd.copy()
+
+    def ee_position_world(self) -> np.ndarray:
+        state = pb.getLinkState(self.robot_id, robot.EE_LINK_INDEX, computeForwardKinematics=True,
+                                physicsClientId=self._cid)
+        return np.array(state[4])
+
+    def ee_jacobian_world(self) -> np.ndarray:
+        return self.point_jacobian_world(robot.EE_LINK_INDEX, self._ee_point_in_link)
+
+    def point_jacobian_world(self, link_index: int, point_in_link: Sequence[float]) -> np.ndarray:
+        """Linear Jacobian (3, 7) at the current q of a point fixed to a link, given in the link's
+        URDF frame [m]."""
+        linear, _ = pb.calculateJacobian(self.robot_id, link_index, list(point_in_link),
+                                         self._q.tolist(), self._zeros, self._zeros,
+                                         physicsClientId=self._cid)
+        return np.array(linear)
+
+    def forward_position_world(self, q_rad: np.ndarray) -> np.ndarray:
+        """End-effector position [m] at configuration q, leaving the arm there."""
+        self.reset(q_rad)
+        return self.ee_position_world()
+
+    def arm_proximities(self) -> list[LinkProximity]:
+        out: list[LinkProximity] = []
+        for k, (body, obstacle) in enumerate(zip(self.obstacle_ids, self.obstacles)):
+            offset_m = obstacle.body_surface_offset_m(POINT_BODY_RADIUS_M)
+            for c in pb.getClosestPoints(self.robot_id, body, CLOSEST_POINTS_QUERY_M,
+                                         physicsClientId=self._cid):
+                out.append(LinkProximity(link_index=c[3], obstacle_index=k,
+                                         distance_m=c[8] + offset_m,
+                                         point_on_link_world=np.array(c[5]),
+                                         point_on_obstacle_world=np.array(c[6])))
+        return out
+
+    # -- stepping -------------------------------------------------------------------------
+    def step(self, command: np.ndarray) -> None:
+        qd_cmd = np.asarray(command, dtype=float)
+        cid = self._cid
+        for body, obstacle in zip(self.obstacle_ids, self.obstacles):
+            if obstacle.advance(self.timestep_s):
+                pb.resetBasePositionAndOrientation(body, obstacle.center_world.tolist(),
+                                                   obstacle.orientation_xyzw.tolist(),
+                                                   physicsClientId=cid)
+        if self.mode == "dynamic":
+            pb.setJointMotorControlArray(self.robot_id, self._joint_indices, pb.VELOCITY_CONTROL,
+                                         targetVelocities=qd_cmd.tolist(), forces=self._forces,
+                                         physicsClientId=cid)
+            pb.stepSimulation(physicsClientId=cid)
+            self._read_joint_state()
+        else:
+            self.reset(self._q + qd_cmd * self.timestep_s, qd_cmd)
+        self.time_s += self.timestep_s
+
+    def close(self) -> None:
+        if self._cid >= 0:
+            pb.disconnect(physicsClientId=self._cid)
+            self._cid = -1
+
+    def __del__(self) -> None:  # pragma: no cover - best effort on garbage collection
+        try:
+            self.close()
+        except Exception:
+            pass

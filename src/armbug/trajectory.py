@@ -1,0 +1,57 @@
+"""The recorded trajectory of one trial and its `trajectory.npz` file."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, fields
+from pathlib import Path
+
+import numpy as np
+
+
+@dataclass
+class Trajectory:
+    """One row per control step, T rows; world frame, SI units."""
+
+    t: np.ndarray          # (T,) time [s]
+    q: np.ndarray          # (T, n) joint positions [rad] in URDF joint order; n = 0 for the point sim
+    qd: np.ndarray         # (T, n) joint velocities [rad/s]
+    x: np.ndarray          # (T, 3) end-effector position [m]
+    mode: np.ndarray       # (T,) planner mode codes (names in result.json's `modes`)
+    v_des: np.ndarray      # (T, 3) commanded EE velocity [m/s]
+    tangent: np.ndarray    # (T, 3) followed tangent direction (zeros outside FOLLOW_BOUNDARY)
+    d_ee: np.ndarray       # (T,) EE clearance from the nearest obstacle surface [m]
+    d_arm: np.ndarray      # (T,) whole-arm clearance [m] (NaN for the point sim)
+
+    def __len__(self) -> int:
+        return int(self.t.shape[0])
+
+    def save_npz(self, path: str | Path) -> None:
+        np.savez_compressed(path, **{f.name: getattr(self, f.name) for f in fields(self)})
+
+    @classmethod
+    def load_npz(cls, path: str | Path) -> "Trajectory":
+        with np.load(path) as data:
+            return cls(**{f.name: data[f.name] for f in fields(cls)})
+
+
+class TrajectoryRecorder:
+    """Preallocated buffers filled one step at a time (no per-step list growth)."""
+
+    def __init__(self, capacity: int, num_joints: int) -> None:
+        self.n = 0
+        self.t = np.zeros(capacity)
+        self.q = np.zeros((capacity, num_joints))
+        self.qd = np.zeros((capacity, num_joints))
+        self.x = np.zeros((capacity, 3))
+        self.mode = np.zeros(capacity, dtype=np.int8)
+        self.v_des = np.zeros((capacity, 3))
+        self.tangent = np.zeros((capacity, 3))
+        self.d_ee = np.zeros(capacity)
+        self.d_arm = np.full(capacity, np.nan)
+
+    def finish(self) -> Trajectory:
+        n = self.n
+        return Trajectory(t=self.t[:n].copy(), q=self.q[:n].copy(), qd=self.qd[:n].copy(),
+                          x=self.x[:n].copy(), mode=self.mode[:n].copy(), v_des=self.v_des[:n].copy(),
+                          tangent=self.tangent[:n].copy(), d_ee=self.d_ee[:n].copy(),
+                          d_arm=self.d_arm[:n].copy())

@@ -1,0 +1,219 @@
+"""The trial runner: scenario -> planner -> controller -> simulation -> record, until a stop.
+
+Stops on `reached` (|x - x_target| <= 5 mm), `timeout` (30 s simulated), `deadlock` (EE
+slower than 1 mm/s for more than 2 s away from the goal) or `collision` (any robot link
+touches an obstacle; for the point robot, the point reaches an obstacle's surface).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from typing import Any, Callable
+
+import numpy as np
+
+from . import __version__
+from .control import ControlInput, make_controller
+from .errors import InputError
+from .ik import solve_position_ik
+from .metrics import trial_metrics
+from .obstacles import Obstacle
+from .planners import MODE_NAMES, PlannerOutput, make_planner
+from .scenario import Scenario
+from .sim import SIM_MODES, ArmSimulation, PointSimulation, Simulation
+from .trajectory import Trajectory, TrajectoryRecorder
+
+GOAL_TOLERANCE_M = 0.005
+MAX_TIME_S = 30.0
+DEADLOCK_SPEED_M_S = 0.001
+DEADLOCK_TIME_S = 2.0
+STATUSES = ("reached", "timeout", "deadlock", "collision")
+
+StepObserver = Callable[[float, np.ndarray, PlannerOutput], None]
+
+
+@dataclass(frozen=True)
+class TrialConfig:
+    """Everything besides the scenario that determines a trial."""
+
+    planner: str = "boundary-following"
+    controller: str = "dls"
+    sim: str = "dynamic"
+    planner_params: dict[str, Any] = field(default_factory=dict)
+    noise: float = 0.0            # sensing noise sigma [m] on EE and obstacle positions
+    max_time: float = MAX_TIME_S  # [s]
+
+    def __post_init__(self) -> None:
+        if self.sim not in SIM_MODES:
+            raise InputError("sim", f"unknown sim {self.sim!r}; use one of {list(SIM_MODES)}")
+        if not (isinstance(self.noise, (int, float)) and math.isfinite(self.noise) and self.noise >= 0):
+            raise InputError("noise", f"must be a finite number >= 0 [m], got {self.noise!r}")
+        if not (math.isfinite(self.max_time) and self.max_time > 0):
+            raise InputError("max_time", f"must be a finite number > 0 [s], got {self.max_time!r}")
+
+
+@dataclass
+class TrialResult:
+    status: str
+    metrics: dict[str, Any]
+    trajectory: Trajectory
+    scenario: Scenario
+    config: TrialConfig
+    seed: int
+    q_start: np.ndarray | None = None
+    q_target: np.ndarray | None = None
+
+    def to_dict(self) -> dict[str, Any]:
+        """The contents of result.json."""
+        out: dict[str, Any] = {
+            "status": self.status, "planner": self.config.planner,
+            "controller": self.config.controller if self.config.sim != "point" else None,
+            "sim": self.config.sim, "scenario": self.scenario.name, "seed": self.seed,
+            "noise": self.config.noise, "planner_params": dict(self.config.planner_params),
+        }
+        out.update(self.metrics)
+        out["modes"] = {str(k): v for k, v in MODE_NAMES.items()}
+        out["q_start"] = None if self.q_start is None else self.q_start.tolist()
+        out["q_target"] = None if self.q_target is None else self.q_target.tolist()
+        out["version"] = __version__
+        return out
+
+    def summary_line(self) -> str:
+        m = self.metrics
+        ratio = "n/a" if m["path_ratio"] is None else f"{m['path_ratio']:.3f}"
+        arm = "n/a" if m["min_clearance_arm"] is None else f"{m['min_clearance_arm']:.3f} m"
+        return (f"{self.scenario.name} {self.config.planner} [{self.config.sim}]: {self.status} in "
+                f"{m['time']:.2f} s, path ratio {ratio}, min clearance EE {m['min_clearance_ee']:.3f} m, "
+                f"arm {arm}, {m['mode_switches']} mode switches")
+
+
+def _make_sim(scenario: Scenario, config: TrialConfig, gui: bool) -> tuple[Simulation, np.ndarray | None, np.ndarray | None]:
+    if config.sim == "point":
+        return PointSimulation(scenario.obstacles, scenario.start), None, None
+    sim = ArmSimulation(scenario.obstacles, config.sim, gui=gui)
+    try:
+        q_target = solve_position_ik(sim, scenario.target, "target")
+        q_start = solve_position_ik(sim, scenario.start, "start")
+    except Exception:
+        sim.close()
+        raise
+    sim.reset(q_start)
+    return sim, q_start, q_target
+
+
+def _sensed(obstacles: list[Obstacle], rng: np.random.Generator, sigma: float) -> list[Obstacle]:
+    out = []
+    for o in obstacles:
+        c = o.clone()
+        c.center_world = c.center_world + rng.normal(0.0, sigma, 3)
+        out.append(c)
+    return out
+
+
+def run_trial(scenario: Scenario, planner: str = "boundary-following", sim: str = "dynamic",
+              controller: str = "dls", planner_params: dict[str, Any] | None = None,
+              noise: float = 0.0, max_time: float = MAX_TIME_S, seed: int | None = None,
+              gui: bool = False, on_step: StepObserver | None = None) -> TrialResult:
+    """Run one trial. `seed` (default: the scenario's, else 0) seeds every random choice."""
+    config = TrialConfig(planner=planner, controller=controller, sim=sim,
+                         planner_params=dict(planner_params or {}), noise=float(noise),
+                         max_time=float(max_time))
+    return run_trial_config(scenario, config, seed=seed, gui=gui, on_step=on_step)
+
+
+def run_trial_config(scenario: Scenario, config: TrialConfig, seed: int | None = None,
+                     gui: bool = False, on_step: StepObserver | None = None) -> TrialResult:
+    """`run_trial` with a prepared TrialConfig."""
+    trial_seed = seed if seed is not None else (scenario.seed if scenario.seed is not None else 0)
+    planner_rng, noise_rng = (np.random.default_rng(s) for s in np.random.SeedSequence(trial_seed).spawn(2))
+    plan = make_planner(config.planner, scenario.target, scenario.d_min, config.planner_params)
+    plan.reset(planner_rng)
+    ctrl = make_controller(config.controller)
+    simulation, q_start, q_target = _make_sim(scenario, config, gui)
+    drawer = None
+    if gui:
+        from .viz.debug import DebugDrawer
+        drawer = DebugDrawer(simulation, scenario)
+    try:
+        status, traj = _loop(simulation, plan, ctrl, scenario, config, noise_rng, drawer, on_step)
+    finally:
+        simulation.close()
+    metrics = trial_metrics(traj, scenario, GOAL_TOLERANCE_M)
+    return TrialResult(status=status, metrics=metrics, trajectory=traj, scenario=scenario,
+                       config=config, seed=trial_seed, q_start=q_start, q_target=q_target)
+
+
+def _loop(sim: Simulation, planner: Any, controller: Any, scenario: Scenario, config: TrialConfig,
+          noise_rng: np.random.Generator, drawer: Any, on_step: StepObserver | None) -> tuple[str, Trajectory]:
+    dt = sim.timestep_s
+    max_steps = int(math.ceil(config.max_time / dt)) + 1
+    rec = TrajectoryRecorder(max_steps, sim.num_joints)
+    goal = scenario.target
+    is_arm = sim.num_joints > 0
+    sigma = config.noise
+    slow_time = 0.0
+    x_prev = None
+    status = "timeout"
+    wall_start = time.perf_counter()
+    for i in range(max_steps):
+        x = sim.ee_position_world()
+        obstacles = sim.obstacles
+        d_ee = min(o.surface_distance_m(x) for o in obstacles)
+        i_rec = rec.n
+        rec.n += 1
+        rec.t[i_rec] = sim.time_s
+        rec.x[i_rec] = x
+        rec.d_ee[i_rec] = d_ee
+        if is_arm:
+            rec.q[i_rec] = sim.joint_positions_rad()
+            rec.qd[i_rec] = sim.joint_velocities_rad_s()
+            d_arm = min(p.distance_m for p in sim.arm_proximities())
+            rec.d_arm[i_rec] = d_arm
+            touching = d_arm <= 0.0
+        else:
+            touching = d_ee <= 0.0
+        if i > 0:
+            rec.mode[i_rec] = rec.mode[i_rec - 1]
+            rec.tangent[i_rec] = rec.tangent[i_rec - 1]
+        # -- stops ----------------------------------------------------------------------------
+        if float(np.linalg.norm(x - goal)) <= GOAL_TOLERANCE_M:
+            status = "reached"
+            break
+        if touching:
+            status = "collision"
+            break
+        if x_prev is not None:
+            slow_time = slow_time + dt if np.linalg.norm(x - x_prev) < DEADLOCK_SPEED_M_S * dt else 0.0
+            if slow_time > DEADLOCK_TIME_S:
+                status = "deadlock"
+                break
+        if i == max_steps - 1:
+            break
+        x_prev = x
+        # -- sense, plan, act -----------------------------------------------------------------
+        if sigma > 0.0:
+            x_sensed = x + noise_rng.normal(0.0, sigma, 3)
+            sensed = _sensed(obstacles, noise_rng, sigma)
+        else:
+            x_sensed, sensed = x, obstacles
+        out = planner.plan(x_sensed, sensed)
+        rec.mode[i_rec] = int(out.mode)
+        rec.v_des[i_rec] = out.v_des_world
+        if out.tangent_world is not None:
+            rec.tangent[i_rec] = out.tangent_world
+        else:
+            rec.tangent[i_rec] = 0.0
+        if is_arm:
+            cmd = controller.compute(ControlInput(sim.joint_positions_rad(), sim.ee_jacobian_world(),
+                                                  out.v_des_world, dt)).qd_rad_s
+        else:
+            cmd = out.v_des_world
+        if on_step is not None:
+            on_step(sim.time_s, x, out)
+        if drawer is not None:
+            drawer.update(sim.time_s, x, out)
+            drawer.pace(sim.time_s, wall_start)
+        sim.step(cmd)
+    return status, rec.finish()

@@ -1,0 +1,1 @@
+"""Drawing and pictures. Heavy libraries (matplotlib, imageio) are imported only where used."""

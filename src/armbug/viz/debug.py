@@ -1,0 +1,65 @@
+"""The write-up's live debug drawing in the PyBullet GUI: the red trail of the end effector,
+blue tangent lines while following the boundary, a marker at each switch point, and the
+obstacle's translucent d_min sphere."""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import pybullet as pb
+
+from ..planners import Mode, PlannerOutput
+from ..scenario import Scenario
+from ..sim import ArmSimulation, Simulation
+
+TRAIL_RGB = (1.0, 0.0, 0.0)
+TANGENT_RGB = (0.0, 0.0, 1.0)
+SWITCH_RGB = (0.0, 0.7, 0.0)
+TRAIL_EVERY_STEPS = 4
+"""One trail segment per this many control steps (PyBullet's debug lines are not free)."""
+TANGENT_EVERY_STEPS = 12
+TANGENT_LENGTH_M = 0.06
+SWITCH_MARKER_M = 0.02
+"""Half-length of the cross drawn at a switch point [m]."""
+LINE_WIDTH = 2.0
+
+
+class DebugDrawer:
+    """Draws into the GUI of an ArmSimulation; a no-op for the point robot (no client)."""
+
+    def __init__(self, sim: Simulation, scenario: Scenario) -> None:
+        self._cid = sim.client_id if isinstance(sim, ArmSimulation) else -1
+        self._step = 0
+        self._last_trail = None
+        self._last_mode: Mode | None = None
+        if self._cid >= 0:
+            for obstacle in scenario.obstacles:
+                sim.add_marker_sphere(obstacle.center_world,
+                                      obstacle.curvature_radius_m + scenario.d_min)
+            pb.resetDebugVisualizerCamera(1.6, 90.0, -10.0, [-0.4, 0.0, 0.5], physicsClientId=self._cid)
+
+    def _line(self, a: np.ndarray, b: np.ndarray, rgb: tuple[float, float, float]) -> None:
+        pb.addUserDebugLine(a.tolist(), b.tolist(), rgb, LINE_WIDTH, 0, physicsClientId=self._cid)
+
+    def update(self, t_s: float, x_world: np.ndarray, out: PlannerOutput) -> None:
+        """Draw what the planner did this step at x [m]."""
+        if self._cid < 0:
+            return
+        if self._step % TRAIL_EVERY_STEPS == 0:
+            if self._last_trail is not None:
+                self._line(self._last_trail, x_world, TRAIL_RGB)
+            self._last_trail = x_world.copy()
+        if out.tangent_world is not None and self._step % TANGENT_EVERY_STEPS == 0:
+            self._line(x_world, x_world + TANGENT_LENGTH_M * out.tangent_world, TANGENT_RGB)
+        if self._last_mode is not None and out.mode != self._last_mode:
+            for axis in np.eye(3):
+                self._line(x_world - SWITCH_MARKER_M * axis, x_world + SWITCH_MARKER_M * axis, SWITCH_RGB)
+        self._last_mode = out.mode
+        self._step += 1
+
+    def pace(self, t_sim_s: float, wall_start_s: float) -> None:
+        """Sleep so that the GUI shows the trial in real time (the GUI path only)."""
+        ahead = wall_start_s + t_sim_s - time.perf_counter()
+        if ahead > 0.0:
+            time.sleep(ahead)
