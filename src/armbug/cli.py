@@ -7,8 +7,9 @@ import json
 import os
 import sys
 import tempfile
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Any, NoReturn, Sequence
+from typing import Any, NoReturn
 
 from .errors import InputError
 
@@ -133,7 +134,7 @@ def cmd_scenario(args: argparse.Namespace) -> int:
 
 def cmd_bench(args: argparse.Namespace) -> int:
     from .experiments.bench import bench_jobs, run_jobs, summarize, write_outputs
-    from .experiments.progress import progress_rows, print_table
+    from .experiments.progress import print_table, progress_rows
     from .planners import planner_class
     from .trial import TrialConfig
 

@@ -81,7 +81,7 @@ class Obstacle(ABC):
         self.center_world = self.center_world + self.velocity_world * dt_s
         return True
 
-    def clone(self) -> "Obstacle":
+    def clone(self) -> Obstacle:
         return replace(self, center_world=self.center_world.copy(),
                        velocity_world=self.velocity_world.copy())
 
@@ -208,7 +208,7 @@ class BoxObstacle(Obstacle):
         return pb.createVisualShape(pb.GEOM_BOX, halfExtents=self.half_extents_m.tolist(),
                                     rgbaColor=rgba, physicsClientId=client_id)
 
-    def clone(self) -> "BoxObstacle":
+    def clone(self) -> BoxObstacle:
         return replace(self, center_world=self.center_world.copy(),
                        velocity_world=self.velocity_world.copy(),
                        half_extents_m=self.half_extents_m.copy(), quat_xyzw=self.quat_xyzw.copy())

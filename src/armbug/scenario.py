@@ -10,9 +10,10 @@ from __future__ import annotations
 
 import json
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 import numpy as np
 
@@ -72,7 +73,7 @@ class Scenario:
         return json.dumps(self.to_dict(), indent=2)
 
     @classmethod
-    def from_dict(cls, data: Any) -> "Scenario":
+    def from_dict(cls, data: Any) -> Scenario:
         """Validate and build; raises InputError naming the field and the problem."""
         if not isinstance(data, dict):
             raise InputError("scenario", "must be a JSON object")
@@ -98,7 +99,7 @@ class Scenario:
                    target=_vector3(data["target"], "target"), d_min=d_min, obstacles=obstacles)
 
     @classmethod
-    def from_json(cls, path: str | Path) -> "Scenario":
+    def from_json(cls, path: str | Path) -> Scenario:
         path = Path(path)
         try:
             text = path.read_text()

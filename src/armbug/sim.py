@@ -7,8 +7,8 @@ passes `physicsClientId` to every call. The simulation knows nothing of planners
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Sequence
 
 import numpy as np
 import pybullet as pb
@@ -79,7 +79,7 @@ class Simulation(ABC):
     def close(self) -> None:
         """Release the simulation's resources."""
 
-    def __enter__(self) -> "Simulation":
+    def __enter__(self) -> Simulation:
         return self
 
     def __exit__(self, *exc: object) -> None:

@@ -29,7 +29,7 @@ class Trajectory:
         np.savez_compressed(path, **{f.name: getattr(self, f.name) for f in fields(self)})
 
     @classmethod
-    def load_npz(cls, path: str | Path) -> "Trajectory":
+    def load_npz(cls, path: str | Path) -> Trajectory:
         with np.load(path) as data:
             return cls(**{f.name: data[f.name] for f in fields(cls)})
 

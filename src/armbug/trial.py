@@ -9,8 +9,9 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any, Callable
+from typing import Any
 
 import numpy as np
 
@@ -44,6 +45,7 @@ class TrialConfig:
     planner_params: dict[str, Any] = field(default_factory=dict)
     noise: float = 0.0            # sensing noise sigma [m] on EE and obstacle positions
     max_time: float = MAX_TIME_S  # [s]
+    deadlock_time: float = DEADLOCK_TIME_S  # [s] of standstill that ends a trial; inf: never
 
     def __post_init__(self) -> None:
         if self.sim not in SIM_MODES:
@@ -52,6 +54,8 @@ class TrialConfig:
             raise InputError("noise", f"must be a finite number >= 0 [m], got {self.noise!r}")
         if not (math.isfinite(self.max_time) and self.max_time > 0):
             raise InputError("max_time", f"must be a finite number > 0 [s], got {self.max_time!r}")
+        if not self.deadlock_time > 0:
+            raise InputError("deadlock_time", f"must be > 0 [s] (inf: never), got {self.deadlock_time!r}")
 
 
 @dataclass
@@ -89,7 +93,8 @@ class TrialResult:
                 f"arm {arm}, {m['mode_switches']} mode switches")
 
 
-def _make_sim(scenario: Scenario, config: TrialConfig, gui: bool) -> tuple[Simulation, np.ndarray | None, np.ndarray | None]:
+def _make_sim(scenario: Scenario, config: TrialConfig,
+              gui: bool) -> tuple[Simulation, np.ndarray | None, np.ndarray | None]:
     if config.sim == "point":
         return PointSimulation(scenario.obstacles, scenario.start), None, None
     sim = ArmSimulation(scenario.obstacles, config.sim, gui=gui)
@@ -114,12 +119,12 @@ def _sensed(obstacles: list[Obstacle], rng: np.random.Generator, sigma: float) -
 
 def run_trial(scenario: Scenario, planner: str = "boundary-following", sim: str = "dynamic",
               controller: str = "dls", planner_params: dict[str, Any] | None = None,
-              noise: float = 0.0, max_time: float = MAX_TIME_S, seed: int | None = None,
-              gui: bool = False, on_step: StepObserver | None = None) -> TrialResult:
+              noise: float = 0.0, max_time: float = MAX_TIME_S, deadlock_time: float = DEADLOCK_TIME_S,
+              seed: int | None = None, gui: bool = False, on_step: StepObserver | None = None) -> TrialResult:
     """Run one trial. `seed` (default: the scenario's, else 0) seeds every random choice."""
     config = TrialConfig(planner=planner, controller=controller, sim=sim,
                          planner_params=dict(planner_params or {}), noise=float(noise),
-                         max_time=float(max_time))
+                         max_time=float(max_time), deadlock_time=float(deadlock_time))
     return run_trial_config(scenario, config, seed=seed, gui=gui, on_step=on_step)
 
 
@@ -186,7 +191,7 @@ def _loop(sim: Simulation, planner: Any, controller: Any, scenario: Scenario, co
             break
         if x_prev is not None:
             slow_time = slow_time + dt if np.linalg.norm(x - x_prev) < DEADLOCK_SPEED_M_S * dt else 0.0
-            if slow_time > DEADLOCK_TIME_S:
+            if slow_time > config.deadlock_time:
                 status = "deadlock"
                 break
         if i == max_steps - 1:

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from ..errors import InputError
-from .base import ControlInput, ControlOutput, Controller
+from .base import ControlInput, Controller, ControlOutput
 from .dls import DlsController
 
 CONTROLLERS: dict[str, type[Controller]] = {"dls": DlsController}

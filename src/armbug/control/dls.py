@@ -16,7 +16,7 @@ import numpy as np
 
 from .. import robot
 from ..errors import InputError
-from .base import ControlInput, ControlOutput, Controller
+from .base import ControlInput, Controller, ControlOutput
 from .limits import position_damper_bounds, scale_to_speed_limits
 
 DAMPING_MAX_M = 0.05
@@ -38,16 +38,37 @@ class DlsParams:
                 raise InputError(f"dls.{name}", f"must be a finite number >= 0, got {value}")
 
 
-def damped_pseudo_inverse(jac: np.ndarray, params: DlsParams) -> np.ndarray:
-    """J^T (J J^T + lambda^2 I)^-1, shape (n, 3), with the manipulability-dependent lambda."""
-    jjt = jac @ jac.T
-    det = float(np.linalg.det(jjt))
-    w = math.sqrt(max(det, 0.0))
-    lam2 = 0.0
+def _solve_sym3(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, float]:
+    """Solve the symmetric 3x3 system a y = b by cofactors; also return det(a).
+
+    A closed form: at 3x3, numpy's LAPACK call costs more than the arithmetic."""
+    a00, a01, a02 = float(a[0, 0]), float(a[0, 1]), float(a[0, 2])
+    a11, a12, a22 = float(a[1, 1]), float(a[1, 2]), float(a[2, 2])
+    c00 = a11 * a22 - a12 * a12
+    c01 = a02 * a12 - a01 * a22
+    c02 = a01 * a12 - a02 * a11
+    c11 = a00 * a22 - a02 * a02
+    c12 = a01 * a02 - a00 * a12
+    c22 = a00 * a11 - a01 * a01
+    det = a00 * c00 + a01 * c01 + a02 * c02
+    if det == 0.0:
+        return np.zeros(3), 0.0
+    b0, b1, b2 = float(b[0]), float(b[1]), float(b[2])
+    y = np.array([c00 * b0 + c01 * b1 + c02 * b2,
+                  c01 * b0 + c11 * b1 + c12 * b2,
+                  c02 * b0 + c12 * b1 + c22 * b2]) / det
+    return y, det
+
+
+def dls_solve(jac: np.ndarray, v: np.ndarray, params: DlsParams) -> np.ndarray:
+    """qd = J^T (J J^T + lambda^2 I)^-1 v, shape (n,), with the manipulability-dependent lambda."""
+    jjt = jac @ jac.T                                             # (3, 3)
+    y, det = _solve_sym3(jjt, v)
+    w = math.sqrt(max(det, 0.0))                                  # manipulability [m^3]
     w0 = params.manipulability_threshold
     if w < w0:
-        lam2 = params.damping_max**2 * (1.0 - (w / w0) ** 2)
-    return jac.T @ np.linalg.inv(jjt + lam2 * IDENTITY_3)
+        y, _ = _solve_sym3(jjt + params.damping_max**2 * (1.0 - (w / w0) ** 2) * IDENTITY_3, v)
+    return jac.T @ y
 
 
 class DlsController(Controller):
@@ -61,7 +82,7 @@ class DlsController(Controller):
     def compute(self, inp: ControlInput) -> ControlOutput:
         jac = inp.ee_jacobian                                      # (3, 7)
         lower, upper = position_damper_bounds(inp.q_rad, inp.timestep_s)
-        qd = damped_pseudo_inverse(jac, self.params) @ inp.v_des_world
+        qd = dls_solve(jac, inp.v_des_world, self.params)
         locked = np.zeros(robot.NUM_JOINTS, dtype=bool)
         for _ in range(robot.NUM_JOINTS):
             # Position limits: clamp the joints whose damper binds and re-solve the others.
@@ -72,7 +93,7 @@ class DlsController(Controller):
             qd_locked = np.where(locked, np.clip(qd, lower, upper), 0.0)
             residual = inp.v_des_world - jac @ qd_locked
             free_jac = jac * ~locked                               # locked columns zeroed
-            qd = qd_locked + damped_pseudo_inverse(free_jac, self.params) @ residual
+            qd = qd_locked + dls_solve(free_jac, residual, self.params)
         if locked.any():
             qd = np.clip(qd, lower, upper)
         qd, scale = scale_to_speed_limits(qd)

@@ -11,10 +11,11 @@ import json
 import math
 import os
 import statistics
+from collections.abc import Iterable, Iterator
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, replace
 from pathlib import Path
-from typing import Any, Iterable, Iterator
+from typing import Any
 
 from ..scenario import make_scenario
 from ..trial import STATUSES, TrialConfig, run_trial_config

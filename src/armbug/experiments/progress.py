@@ -3,7 +3,8 @@
 from __future__ import annotations
 
 import sys
-from typing import Any, Iterable, Iterator
+from collections.abc import Iterable, Iterator
+from typing import Any
 
 from .bench import TABLE_HEADER, table_rows
 
@@ -11,8 +12,14 @@ from .bench import TABLE_HEADER, table_rows
 def progress_rows(rows: Iterable[dict[str, Any]], total: int) -> Iterator[dict[str, Any]]:
     """Pass rows through while a progress bar (done/total, failures, rate, ETA) runs on stderr."""
     from rich.console import Console
-    from rich.progress import (BarColumn, MofNCompleteColumn, Progress, TextColumn,
-                               TimeElapsedColumn, TimeRemainingColumn)
+    from rich.progress import (
+        BarColumn,
+        MofNCompleteColumn,
+        Progress,
+        TextColumn,
+        TimeElapsedColumn,
+        TimeRemainingColumn,
+    )
 
     console = Console(file=sys.stderr)
     columns = (TextColumn("trials"), BarColumn(), MofNCompleteColumn(),

@@ -30,8 +30,8 @@ boundary's tangent once on it, so the path is the shortest one round a ball.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Sequence
 
 import numpy as np
 
@@ -64,6 +64,13 @@ class BoundaryFollowingParams(PlannerParams):
                              f"unknown tangent {self.tangent!r}; use one of {list(TANGENT_CHOICES)}")
 
 
+def cross3(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a x b for 3-vectors (np.cross costs ~10x more at this size)."""
+    a0, a1, a2 = float(a[0]), float(a[1]), float(a[2])
+    b0, b1, b2 = float(b[0]), float(b[1]), float(b[2])
+    return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
+
+
 def _unit(v: np.ndarray) -> tuple[np.ndarray, float]:
     norm = math.sqrt(float(v @ v))
     return (v / norm if norm > PARALLEL_EPS else v), norm
@@ -86,6 +93,7 @@ class BoundaryFollowingPlanner(Planner):
         self.mode = Mode.GO_TO_GOAL
         self.followed: int | None = None
         self.x_tau_world = np.zeros(3)
+        self.goal_distance_at_entry = math.inf   # |x_tau - x_goal| [m]
         self.plane_normal_world = np.zeros(3)
         self.plane_offset_from_obstacle = np.zeros(3)   # a point of the plane, relative to the centre
 
@@ -100,31 +108,32 @@ class BoundaryFollowingPlanner(Planner):
 
     def _choose_plane(self, n: np.ndarray, to_goal: np.ndarray) -> np.ndarray:
         if self.params.tangent in ("goal", "up"):
-            p, norm = _unit(np.cross(n, to_goal))
+            p, norm = _unit(cross3(n, to_goal))
             if norm > COLLINEAR_SIN * math.sqrt(float(to_goal @ to_goal)):
                 return p
         if self.params.tangent == "up":
-            p, norm = _unit(np.cross(n, WORLD_UP))
+            p, norm = _unit(cross3(n, WORLD_UP))
             if norm > COLLINEAR_SIN:
                 return p
-        p, norm = _unit(np.cross(n, self.rotation @ n))
+        p, norm = _unit(cross3(n, self.rotation @ n))
         if norm > COLLINEAR_SIN:
             return p
         # R n parallel to n (R's axis along n): any axis not parallel to n will do.
         helper = np.eye(3)[int(np.argmin(np.abs(n)))]
-        return _unit(np.cross(n, helper))[0]
+        return _unit(cross3(n, helper))[0]
 
     def _enter(self, k: int, x: np.ndarray, n: np.ndarray, to_goal: np.ndarray, obstacle: Obstacle) -> None:
         self.mode = Mode.FOLLOW_BOUNDARY
         self.followed = k
         self.x_tau_world = x.copy()
+        self.goal_distance_at_entry = math.sqrt(float((x - self.goal_world) @ (x - self.goal_world)))
         self.plane_normal_world = self._choose_plane(n, to_goal)
         self.plane_offset_from_obstacle = x - obstacle.center_world
 
     def _may_leave(self, x: np.ndarray, to_goal: np.ndarray, n: np.ndarray) -> bool:
         eps = self.params.fat_guard
         dist_goal = math.sqrt(float(to_goal @ to_goal))
-        progress = dist_goal < float(np.linalg.norm(self.x_tau_world - self.goal_world)) - eps
+        progress = dist_goal < self.goal_distance_at_entry - eps
         clear_shot = float(n @ to_goal) > eps
         return progress and clear_shot
 
@@ -150,10 +159,10 @@ class BoundaryFollowingPlanner(Planner):
     def _follow(self, x: np.ndarray, d: float, n: np.ndarray, obstacle: Obstacle) -> PlannerOutput:
         p = self.params
         plane_n = self.plane_normal_world
-        tangent, norm = _unit(np.cross(plane_n, n))      # in the plane, perpendicular to n
+        tangent, norm = _unit(cross3(plane_n, n))      # in the plane, perpendicular to n
         if norm <= PARALLEL_EPS:                         # n along the plane normal: re-plan
             self.plane_normal_world = plane_n = self._choose_plane(n, self.goal_world - x)
-            tangent = _unit(np.cross(plane_n, n))[0]
+            tangent = _unit(cross3(plane_n, n))[0]
         excess = d - self.d_min
         if excess > 0.0:
             # Head along the tangent from x to the boundary (ball of radius R round the centre).

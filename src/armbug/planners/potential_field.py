@@ -8,8 +8,8 @@ seed's collinear case the field's equilibrium sits on the d_min sphere: that is 
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Sequence
 
 import numpy as np
 
