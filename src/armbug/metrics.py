@@ -48,8 +48,10 @@ def _finite_or_none(value: float) -> float | None:
     return float(value) if value is not None and math.isfinite(value) else None
 
 
-def trial_metrics(traj: Trajectory, scenario: Scenario, goal_tolerance_m: float) -> dict[str, Any]:
-    """The metrics named in DESIGN.md (and a few more), JSON-ready."""
+def trial_metrics(traj: Trajectory, scenario: Scenario, goal_tolerance_m: float,
+                  max_speed_m_s: float) -> dict[str, Any]:
+    """The metrics named in DESIGN.md (and a few more), JSON-ready. `time_ratio` is the time
+    over the minimum time, shortest path / speed cap."""
     path_length = float(np.sum(np.linalg.norm(np.diff(traj.x, axis=0), axis=1)))
     shortest = shortest_path_m(scenario)
     has_arm = traj.q.shape[1] > 0
@@ -66,6 +68,7 @@ def trial_metrics(traj: Trajectory, scenario: Scenario, goal_tolerance_m: float)
         "path_length": path_length,
         "shortest_path": shortest,
         "path_ratio": path_length / shortest if shortest else None,
+        "time_ratio": float(traj.t[-1]) * max_speed_m_s / shortest if shortest else None,
         "min_clearance_ee": float(np.min(traj.d_ee)),
         "min_clearance_arm": _finite_or_none(arm_clearance),
         "mode_switches": int(np.count_nonzero(np.diff(traj.mode))),

@@ -2,7 +2,8 @@
 
 Stops on `reached` (|x - x_target| <= 5 mm), `timeout` (30 s simulated), `deadlock` (EE
 slower than 1 mm/s for more than 2 s away from the goal) or `collision` (any robot link
-touches an obstacle; for the point robot, the point reaches an obstacle's surface).
+touches an obstacle's PyBullet body -- a point obstacle stands in as a 2 mm ball -- and the
+same test for the point robot).
 """
 
 from __future__ import annotations
@@ -23,7 +24,7 @@ from .metrics import trial_metrics
 from .obstacles import Obstacle
 from .planners import MODE_NAMES, PlannerOutput, make_planner
 from .scenario import Scenario
-from .sim import SIM_MODES, ArmSimulation, PointSimulation, Simulation
+from .sim import POINT_BODY_RADIUS_M, SIM_MODES, ArmSimulation, PointSimulation, Simulation
 from .trajectory import Trajectory, TrajectoryRecorder
 
 GOAL_TOLERANCE_M = 0.005
@@ -145,7 +146,7 @@ def run_trial_config(scenario: Scenario, config: TrialConfig, seed: int | None =
         status, traj = _loop(simulation, plan, ctrl, scenario, config, noise_rng, drawer, on_step)
     finally:
         simulation.close()
-    metrics = trial_metrics(traj, scenario, GOAL_TOLERANCE_M)
+    metrics = trial_metrics(traj, scenario, GOAL_TOLERANCE_M, plan.params.max_speed)
     return TrialResult(status=status, metrics=metrics, trajectory=traj, scenario=scenario,
                        config=config, seed=trial_seed, q_start=q_start, q_target=q_target)
 
@@ -158,6 +159,8 @@ def _loop(sim: Simulation, planner: Any, controller: Any, scenario: Scenario, co
     goal = scenario.target
     is_arm = sim.num_joints > 0
     sigma = config.noise
+    # A touch is contact with the obstacle's PyBullet body: a point stands in as a 2 mm ball.
+    contact_m = [o.body_surface_offset_m(POINT_BODY_RADIUS_M) for o in sim.obstacles]
     slow_time = 0.0
     x_prev = None
     status = "timeout"
@@ -165,7 +168,8 @@ def _loop(sim: Simulation, planner: Any, controller: Any, scenario: Scenario, co
     for i in range(max_steps):
         x = sim.ee_position_world()
         obstacles = sim.obstacles
-        d_ee = min(o.surface_distance_m(x) for o in obstacles)
+        d_ee_each = [o.surface_distance_m(x) for o in obstacles]
+        d_ee = min(d_ee_each)
         i_rec = rec.n
         rec.n += 1
         rec.t[i_rec] = sim.time_s
@@ -174,11 +178,11 @@ def _loop(sim: Simulation, planner: Any, controller: Any, scenario: Scenario, co
         if is_arm:
             rec.q[i_rec] = sim.joint_positions_rad()
             rec.qd[i_rec] = sim.joint_velocities_rad_s()
-            d_arm = min(p.distance_m for p in sim.arm_proximities())
-            rec.d_arm[i_rec] = d_arm
-            touching = d_arm <= 0.0
+            proximities = sim.arm_proximities()
+            rec.d_arm[i_rec] = min(p.distance_m for p in proximities)
+            touching = any(p.distance_m <= contact_m[p.obstacle_index] for p in proximities)
         else:
-            touching = d_ee <= 0.0
+            touching = any(d <= c for d, c in zip(d_ee_each, contact_m))
         if i > 0:
             rec.mode[i_rec] = rec.mode[i_rec - 1]
             rec.tangent[i_rec] = rec.tangent[i_rec - 1]

@@ -21,7 +21,7 @@ from ..scenario import make_scenario
 from ..trial import STATUSES, TrialConfig, run_trial_config
 
 CSV_COLUMNS = ("planner", "controller", "sim", "suite", "seed", "status", "time", "path_length",
-               "shortest_path", "path_ratio", "min_clearance_ee", "min_clearance_arm",
+               "shortest_path", "path_ratio", "time_ratio", "min_clearance_ee", "min_clearance_arm",
                "mode_switches", "max_joint_speed_ratio", "min_joint_limit_margin", "longest_stall",
                "final_error", "wall_time")
 
@@ -85,7 +85,8 @@ def summarize(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
         times = [r["time"] for r in rs if r["status"] == "reached"]
         arm = [r["min_clearance_arm"] for r in rs if r["min_clearance_arm"] is not None]
         speed = [r["max_joint_speed_ratio"] for r in rs if r["max_joint_speed_ratio"] is not None]
-        min_time = [r["shortest_path"] for r in rs if r["status"] == "reached" and r["shortest_path"]]
+        time_ratios = [r["time_ratio"] for r in rs if r["status"] == "reached" and r["time_ratio"] is not None]
+        margins = [r["min_joint_limit_margin"] for r in rs if r["min_joint_limit_margin"] is not None]
         entry = {"planner": planner, "suite": suite, "sim": rs[0]["sim"], "trials": len(rs)}
         entry.update({status: sum(r["status"] == status for r in rs) for status in STATUSES})
         entry.update({
@@ -94,8 +95,9 @@ def summarize(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
             "median_path_ratio": _median(ratios) if ratios else None,
             "worst_path_ratio": max(ratios) if ratios else None,
             "median_time": _median(times) if times else None,
-            "median_shortest_path": _median(min_time) if min_time else None,
+            "median_time_ratio": _median(time_ratios) if time_ratios else None,
             "max_joint_speed_ratio": max(speed) if speed else None,
+            "min_joint_limit_margin": min(margins) if margins else None,
             "median_longest_stall": _median([r["longest_stall"] for r in rs]),
             "max_longest_stall": max(r["longest_stall"] for r in rs),
         })
@@ -125,7 +127,8 @@ def _fmt(value: Any, spec: str) -> str:
 
 
 TABLE_HEADER = ("planner", "suite", "reached", "deadlock", "timeout", "collision", "min EE clr [m]",
-                "min arm clr [m]", "median ratio", "worst ratio", "median time [s]")
+                "min arm clr [m]", "median path ratio", "worst path ratio", "median time [s]",
+                "median time / min time", "peak qd / limit")
 
 
 def table_rows(summary: list[dict[str, Any]]) -> list[tuple[str, ...]]:
@@ -133,7 +136,8 @@ def table_rows(summary: list[dict[str, Any]]) -> list[tuple[str, ...]]:
     return [(g["planner"], g["suite"], f"{g['reached']}/{g['trials']}", str(g["deadlock"]),
              str(g["timeout"]), str(g["collision"]), _fmt(g["min_clearance_ee"], ".3f"),
              _fmt(g["min_clearance_arm"], ".3f"), _fmt(g["median_path_ratio"], ".3f"),
-             _fmt(g["worst_path_ratio"], ".3f"), _fmt(g["median_time"], ".2f")) for g in summary]
+             _fmt(g["worst_path_ratio"], ".3f"), _fmt(g["median_time"], ".2f"),
+             _fmt(g["median_time_ratio"], ".2f"), _fmt(g["max_joint_speed_ratio"], ".3f")) for g in summary]
 
 
 def markdown_table(summary: list[dict[str, Any]]) -> str:

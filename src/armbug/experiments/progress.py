@@ -8,6 +8,9 @@ from typing import Any
 
 from .bench import TABLE_HEADER, table_rows
 
+TABLE_WIDTH = 200
+"""Characters: the table is printed whole even when stdout is not a terminal."""
+
 
 def progress_rows(rows: Iterable[dict[str, Any]], total: int) -> Iterator[dict[str, Any]]:
     """Pass rows through while a progress bar (done/total, failures, rate, ETA) runs on stderr."""
@@ -39,11 +42,12 @@ def progress_rows(rows: Iterable[dict[str, Any]], total: int) -> Iterator[dict[s
 def print_table(summary: list[dict[str, Any]]) -> None:
     """The benchmark table on stdout."""
     from rich.console import Console
+    from rich.markup import escape
     from rich.table import Table
 
     table = Table(title="armbug bench")
     for name in TABLE_HEADER:
-        table.add_column(name, justify="left" if name in ("planner", "suite") else "right")
+        table.add_column(escape(name), justify="left" if name in ("planner", "suite") else "right", no_wrap=name == "planner")
     for row in table_rows(summary):
         table.add_row(*row)
-    Console(width=max(150, Console().width)).print(table)
+    Console(width=max(TABLE_WIDTH, Console().width)).print(table)

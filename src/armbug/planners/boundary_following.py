@@ -15,10 +15,11 @@ Tangent plane (`tangent`):
           generator) turns the entry normal n0 into R n0; the plane has normal n0 x R n0.
   goal -- the write-up's improvement 1: the plane through the obstacle, the robot and the
           goal (so the robot turns towards the goal), falling back to R when collinear.
-  up   -- as goal, but when collinear (every seed scenario: the obstacle is the midpoint) the
-          plane holds the vertical and the detour goes over the top of the obstacle. This
-          is the default: with the iiwa's elbow-up posture the links then stay clear of the
-          obstacle, where a random R sweeps them through it (see the README's measurements).
+  up   -- the vertical plane through the obstacle: the detour always goes over the top.
+          The default. With the iiwa's elbow-up posture the links then stay clear of the
+          obstacle; a random R sweeps them through it in ~40% of the seed trials, and the
+          goal plane (when the obstacle is off the line) in every trial where the shorter
+          way is underneath (benchmarks/tangent_choice.py; numbers in the README).
 
 Look-ahead (`lookahead` [m]): with 0 the automaton is the write-up's exactly -- following
 starts on the boundary, head-on. With L > 0, following starts as soon as the straight line
@@ -46,7 +47,7 @@ COLLINEAR_SIN = 1e-3
 points count as collinear and R decides the plane."""
 PARALLEL_EPS = 1e-9
 WORLD_UP = np.array([0.0, 0.0, 1.0])
-"""`up` tangent: when obstacle, robot and goal are collinear, the detour goes over the top."""
+"""`up` tangent: the detour goes towards +z, over the top of the obstacle."""
 
 
 @dataclass(frozen=True)
@@ -107,7 +108,7 @@ class BoundaryFollowingPlanner(Planner):
         return obstacle.segment_clearance_m(x, self.goal_world) < self.d_min, n
 
     def _choose_plane(self, n: np.ndarray, to_goal: np.ndarray) -> np.ndarray:
-        if self.params.tangent in ("goal", "up"):
+        if self.params.tangent == "goal":
             p, norm = _unit(cross3(n, to_goal))
             if norm > COLLINEAR_SIN * math.sqrt(float(to_goal @ to_goal)):
                 return p
