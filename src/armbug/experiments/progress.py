@@ -47,7 +47,8 @@ def print_table(summary: list[dict[str, Any]]) -> None:
 
     table = Table(title="armbug bench")
     for name in TABLE_HEADER:
-        table.add_column(escape(name), justify="left" if name in ("planner", "suite") else "right", no_wrap=name == "planner")
+        text_column = name in ("planner", "suite")
+        table.add_column(escape(name), justify="left" if text_column else "right", no_wrap=text_column)
     for row in table_rows(summary):
         table.add_row(*row)
     Console(width=max(TABLE_WIDTH, Console().width)).print(table)
