@@ -9,9 +9,9 @@ somewhere else.
 from __future__ import annotations
 
 import numpy as np
-import pybullet as pb
 
 from . import robot
+from ._pybullet import pb
 from .errors import UnreachableError
 from .sim import ArmSimulation
 

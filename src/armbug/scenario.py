@@ -106,14 +106,10 @@ class Scenario:
         except OSError as exc:
             raise InputError("scenario", f"cannot read {path}: {exc.strerror}") from None
         try:
-            data = json.loads(text, parse_constant=_reject_constant)
+            data = json.loads(text)
         except json.JSONDecodeError as exc:
             raise InputError("scenario", f"{path} is not valid JSON: {exc.msg} at line {exc.lineno}") from None
         return cls.from_dict(data)
-
-
-def _reject_constant(name: str) -> float:
-    raise InputError("scenario", f"{name} is not a number")
 
 
 def _finite_float(value: Any, field: str) -> float:

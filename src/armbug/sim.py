@@ -11,10 +11,10 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
-import pybullet as pb
 import pybullet_data
 
 from . import robot
+from ._pybullet import pb
 from .errors import InputError
 from .obstacles import Obstacle
 

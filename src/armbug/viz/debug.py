@@ -7,11 +7,11 @@ from __future__ import annotations
 import time
 
 import numpy as np
-import pybullet as pb
 
 from ..planners import Mode, PlannerOutput
 from ..scenario import Scenario
 from ..sim import ArmSimulation, Simulation
+from ._pybullet import pb
 
 TRAIL_RGB = (1.0, 0.0, 0.0)
 TANGENT_RGB = (0.0, 0.0, 1.0)
@@ -23,6 +23,9 @@ TANGENT_LENGTH_M = 0.06
 SWITCH_MARKER_M = 0.02
 """Half-length of the cross drawn at a switch point [m]."""
 LINE_WIDTH = 2.0
+CAMERA_DISTANCE_YAW_PITCH = (1.1, -90.0, -5.0)
+"""GUI camera [m, deg, deg]: from -x, looking at the x = -0.4 plane where the trial happens."""
+CAMERA_TARGET_WORLD = [-0.4, 0.0, 0.5]
 
 
 class DebugDrawer:
@@ -37,7 +40,8 @@ class DebugDrawer:
             for obstacle in scenario.obstacles:
                 sim.add_marker_sphere(obstacle.center_world,
                                       obstacle.curvature_radius_m + scenario.d_min)
-            pb.resetDebugVisualizerCamera(1.6, 90.0, -10.0, [-0.4, 0.0, 0.5], physicsClientId=self._cid)
+            pb.configureDebugVisualizer(pb.COV_ENABLE_GUI, 0, physicsClientId=self._cid)
+            pb.resetDebugVisualizerCamera(*CAMERA_DISTANCE_YAW_PITCH, CAMERA_TARGET_WORLD, physicsClientId=self._cid)
 
     def _line(self, a: np.ndarray, b: np.ndarray, rgb: tuple[float, float, float]) -> None:
         pb.addUserDebugLine(a.tolist(), b.tolist(), rgb, LINE_WIDTH, 0, physicsClientId=self._cid)
