@@ -22,7 +22,7 @@ import numpy as np
 from armbug import run_trial, seed_scenario
 from armbug.obstacles import PointObstacle
 
-TANGENTS = tuple(os.environ.get("TANGENTS", "seed,goal,up").split(","))
+TANGENTS = ("seed", "goal", "up")
 
 
 def offset_directions(start: np.ndarray, target: np.ndarray) -> dict[str, np.ndarray]:

@@ -1,11 +1,22 @@
-"""Shared fixtures: one kinematic PyBullet arm per test session (closed at the end)."""
+"""Shared fixtures: one kinematic PyBullet arm per test session (closed at the end).
+
+Hypothesis runs derandomized by default (the same examples every run: CI is reproducible);
+`HYPOTHESIS_PROFILE=explore` draws fresh examples each run.
+"""
 
 from __future__ import annotations
 
+import os
+
 import pytest
+from hypothesis import settings
 
 from armbug import robot
 from armbug.sim import ArmSimulation
+
+settings.register_profile("ci", derandomize=True, deadline=None)
+settings.register_profile("explore", derandomize=False, deadline=None)
+settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "ci"))
 
 
 @pytest.fixture(scope="session")
@@ -23,4 +34,3 @@ def home_sim(kin_sim):
     """The session arm reset to the home configuration."""
     kin_sim.reset(robot.HOME_Q_RAD)
     return kin_sim
-

@@ -51,8 +51,10 @@ def test_normal_is_unit_and_the_distance_gradient_outside(name, off):
     d, n = obstacle.distance_and_normal(x)
     assume(d > 0.01)   # outside, clear of the surface by more than the FD step
     assert np.linalg.norm(n) == pytest.approx(1.0, abs=1e-12)
-    # The distance to a convex set is C^1 outside it, with gradient = the outward normal.
-    np.testing.assert_allclose(_fd_gradient(obstacle, x), n, atol=1e-6)
+    # The distance to a convex set is C^1 outside it, with gradient = the outward normal. Where it
+    # is not C^2 (x level with a box face, edge or corner) the central difference errs by up to
+    # step / (4 d) <= 2.5e-5.
+    np.testing.assert_allclose(_fd_gradient(obstacle, x), n, atol=5e-5)
     assert obstacle.surface_distance_m(x) == d
 
 

@@ -24,6 +24,9 @@ IK_MAX_STEP_RAD = 0.2
 """Largest joint change per iteration [rad]."""
 IK_NULLSPACE_GAIN = 0.1
 """Pull towards the home configuration in the Jacobian's null space, per iteration."""
+IK_NULLSPACE_UNTIL_M = 1e-3
+"""The pull stops once the residual is below this [m]: the damped null space is not exact,
+and the last iterations must converge on the position alone."""
 IK_LIMIT_MARGIN_RAD = 0.05
 """Solutions keep this far inside the joint position limits [rad]."""
 
@@ -43,7 +46,9 @@ def _refine(sim: ArmSimulation, x_target_world: np.ndarray, q_rad: np.ndarray) -
         jjt = jac @ jac.T + IK_DAMPING**2 * np.eye(3)
         jac_pinv = jac.T @ np.linalg.inv(jjt)                           # (7, 3)
         nullspace = np.eye(robot.NUM_JOINTS) - jac_pinv @ jac
-        dq = jac_pinv @ e + IK_NULLSPACE_GAIN * nullspace @ (robot.HOME_Q_RAD - q)
+        dq = jac_pinv @ e
+        if err > IK_NULLSPACE_UNTIL_M:
+            dq += IK_NULLSPACE_GAIN * nullspace @ (robot.HOME_Q_RAD - q)
         peak = float(np.max(np.abs(dq)))
         if peak > IK_MAX_STEP_RAD:
             dq *= IK_MAX_STEP_RAD / peak

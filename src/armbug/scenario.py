@@ -44,7 +44,7 @@ _OBSTACLE_KEYS = {"point": {"type", "center", "velocity"},
                   "box": {"type", "center", "half_extents", "orientation", "velocity"}}
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Scenario:
     """One trial's task: reach `target` [m] from `start` [m] keeping `d_min` [m] from obstacles."""
 
@@ -62,6 +62,13 @@ class Scenario:
                 if clearance < self.d_min:
                     raise InputError(label, f"lies {clearance:.3f} m from obstacles[{k}], inside "
                                             f"its d_min = {self.d_min} m sphere")
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, Scenario):
+            return NotImplemented
+        return self.to_dict() == other.to_dict()
+
+    __hash__ = None  # type: ignore[assignment]  # holds arrays: equal by value, not hashable
 
     # -- JSON -----------------------------------------------------------------------------
     def to_dict(self) -> dict[str, Any]:

@@ -8,10 +8,10 @@ import time
 
 import numpy as np
 
+from .._pybullet import pb
 from ..planners import Mode, PlannerOutput
 from ..scenario import Scenario
 from ..sim import ArmSimulation, Simulation
-from ._pybullet import pb
 
 TRAIL_RGB = (1.0, 0.0, 0.0)
 TANGENT_RGB = (0.0, 0.0, 1.0)
