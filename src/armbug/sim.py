@@ -220,6 +220,15 @@ class ArmSimulation(Simulation):
                                          physicsClientId=self._cid)
         return np.array(linear)
 
+    def point_jacobian_at_world(self, link_index: int, point_world: np.ndarray) -> np.ndarray:
+        """Linear Jacobian (3, 7) at the current q of the point of link `link_index` that is now
+        at `point_world` [m] (e.g. a closest point from `arm_proximities`)."""
+        state = pb.getLinkState(self.robot_id, link_index, computeForwardKinematics=True,
+                                physicsClientId=self._cid)
+        rotation_link_to_world = np.reshape(pb.getMatrixFromQuaternion(state[5]), (3, 3))
+        point_in_link = rotation_link_to_world.T @ (np.asarray(point_world) - np.asarray(state[4]))
+        return self.point_jacobian_world(link_index, point_in_link)
+
     def forward_position_world(self, q_rad: np.ndarray) -> np.ndarray:
         """End-effector position [m] at configuration q, leaving the arm there."""
         self.reset(q_rad)

@@ -21,6 +21,9 @@ class Trajectory:
     tangent: np.ndarray    # (T, 3) followed tangent direction (zeros outside FOLLOW_BOUNDARY)
     d_ee: np.ndarray       # (T,) EE clearance from the nearest obstacle surface [m]
     d_arm: np.ndarray      # (T,) whole-arm clearance [m] (NaN for the point sim)
+    d_arm_obstacles: np.ndarray  # (T, K) whole-arm clearance from each of the K obstacles [m]
+    closest_link: np.ndarray     # (T,) link index closest to any obstacle (-2: no arm)
+    safe_stop: np.ndarray        # (T,) True where the controller commanded a safe stop
 
     def __len__(self) -> int:
         return int(self.t.shape[0])
@@ -34,10 +37,14 @@ class Trajectory:
             return cls(**{f.name: data[f.name] for f in fields(cls)})
 
 
+NO_LINK = -2
+"""`closest_link` value for the point robot (PyBullet's base link is -1)."""
+
+
 class TrajectoryRecorder:
     """Preallocated buffers filled one step at a time (no per-step list growth)."""
 
-    def __init__(self, capacity: int, num_joints: int) -> None:
+    def __init__(self, capacity: int, num_joints: int, num_obstacles: int) -> None:
         self.n = 0
         self.t = np.zeros(capacity)
         self.q = np.zeros((capacity, num_joints))
@@ -48,10 +55,9 @@ class TrajectoryRecorder:
         self.tangent = np.zeros((capacity, 3))
         self.d_ee = np.zeros(capacity)
         self.d_arm = np.full(capacity, np.nan)
+        self.d_arm_obstacles = np.full((capacity, num_obstacles), np.nan)
+        self.closest_link = np.full(capacity, NO_LINK, dtype=np.int16)
+        self.safe_stop = np.zeros(capacity, dtype=bool)
 
     def finish(self) -> Trajectory:
-        n = self.n
-        return Trajectory(t=self.t[:n].copy(), q=self.q[:n].copy(), qd=self.qd[:n].copy(),
-                          x=self.x[:n].copy(), mode=self.mode[:n].copy(), v_des=self.v_des[:n].copy(),
-                          tangent=self.tangent[:n].copy(), d_ee=self.d_ee[:n].copy(),
-                          d_arm=self.d_arm[:n].copy())
+        return Trajectory(**{f.name: getattr(self, f.name)[:self.n].copy() for f in fields(Trajectory)})

@@ -44,6 +44,7 @@ class TrialConfig:
     controller: str = "dls"
     sim: str = "dynamic"
     planner_params: dict[str, Any] = field(default_factory=dict)
+    controller_params: dict[str, Any] = field(default_factory=dict)
     noise: float = 0.0            # sensing noise sigma [m] on EE and obstacle positions
     max_time: float = MAX_TIME_S  # [s]
     deadlock_time: float = DEADLOCK_TIME_S  # [s] of standstill that ends a trial; inf: never
@@ -77,6 +78,7 @@ class TrialResult:
             "controller": self.config.controller if self.config.sim != "point" else None,
             "sim": self.config.sim, "scenario": self.scenario.name, "seed": self.seed,
             "noise": self.config.noise, "planner_params": dict(self.config.planner_params),
+            "controller_params": dict(self.config.controller_params),
         }
         out.update(self.metrics)
         out["modes"] = {str(k): v for k, v in MODE_NAMES.items()}
@@ -120,11 +122,13 @@ def _sensed(obstacles: list[Obstacle], rng: np.random.Generator, sigma: float) -
 
 def run_trial(scenario: Scenario, planner: str = "boundary-following", sim: str = "dynamic",
               controller: str = "dls", planner_params: dict[str, Any] | None = None,
-              noise: float = 0.0, max_time: float = MAX_TIME_S, deadlock_time: float = DEADLOCK_TIME_S,
+              controller_params: dict[str, Any] | None = None, noise: float = 0.0,
+              max_time: float = MAX_TIME_S, deadlock_time: float = DEADLOCK_TIME_S,
               seed: int | None = None, gui: bool = False, on_step: StepObserver | None = None) -> TrialResult:
     """Run one trial. `seed` (default: the scenario's, else 0) seeds every random choice."""
     config = TrialConfig(planner=planner, controller=controller, sim=sim,
-                         planner_params=dict(planner_params or {}), noise=float(noise),
+                         planner_params=dict(planner_params or {}),
+                         controller_params=dict(controller_params or {}), noise=float(noise),
                          max_time=float(max_time), deadlock_time=float(deadlock_time))
     return run_trial_config(scenario, config, seed=seed, gui=gui, on_step=on_step)
 
@@ -136,26 +140,37 @@ def run_trial_config(scenario: Scenario, config: TrialConfig, seed: int | None =
     planner_rng, noise_rng = (np.random.default_rng(s) for s in np.random.SeedSequence(trial_seed).spawn(2))
     plan = make_planner(config.planner, scenario.target, scenario.d_min, config.planner_params)
     plan.reset(planner_rng)
-    ctrl = make_controller(config.controller)
+    ctrl = make_controller(config.controller, config.controller_params)
     simulation, q_start, q_target = _make_sim(scenario, config, gui)
     drawer = None
     if gui:
         from .viz.debug import DebugDrawer
         drawer = DebugDrawer(simulation, scenario)
     try:
-        status, traj = _loop(simulation, plan, ctrl, scenario, config, noise_rng, drawer, on_step)
+        status, traj, safe_stop_reason = _loop(simulation, plan, ctrl, scenario, config, noise_rng, drawer, on_step)
     finally:
         simulation.close()
     metrics = trial_metrics(traj, scenario, GOAL_TOLERANCE_M, plan.params.max_speed)
+    metrics.update(_controller_metrics(ctrl, traj, safe_stop_reason))
     return TrialResult(status=status, metrics=metrics, trajectory=traj, scenario=scenario,
                        config=config, seed=trial_seed, q_start=q_start, q_target=q_target)
 
 
+def _controller_metrics(ctrl: Any, traj: Trajectory, safe_stop_reason: str) -> dict[str, Any]:
+    """What the controller had to do: safe stops (and the first one's reason), QP solve time."""
+    times = getattr(ctrl, "solve_times_s", None)
+    return {"safe_stops": int(np.count_nonzero(traj.safe_stop)),
+            "safe_stop_reason": safe_stop_reason or None,
+            "qp_solve_us_median": float(np.median(times) * 1e6) if times else None}
+
+
 def _loop(sim: Simulation, planner: Any, controller: Any, scenario: Scenario, config: TrialConfig,
-          noise_rng: np.random.Generator, drawer: Any, on_step: StepObserver | None) -> tuple[str, Trajectory]:
+          noise_rng: np.random.Generator, drawer: Any,
+          on_step: StepObserver | None) -> tuple[str, Trajectory, str]:
     dt = sim.timestep_s
     max_steps = int(math.ceil(config.max_time / dt)) + 1
-    rec = TrajectoryRecorder(max_steps, sim.num_joints)
+    rec = TrajectoryRecorder(max_steps, sim.num_joints, len(sim.obstacles))
+    wants_proximity = controller.needs_proximity
     goal = scenario.target
     is_arm = sim.num_joints > 0
     sigma = config.noise
@@ -164,6 +179,7 @@ def _loop(sim: Simulation, planner: Any, controller: Any, scenario: Scenario, co
     slow_time = 0.0
     x_prev = None
     status = "timeout"
+    safe_stop_reason = ""
     wall_start = time.perf_counter()
     for i in range(max_steps):
         x = sim.ee_position_world()
@@ -179,7 +195,12 @@ def _loop(sim: Simulation, planner: Any, controller: Any, scenario: Scenario, co
             rec.q[i_rec] = sim.joint_positions_rad()
             rec.qd[i_rec] = sim.joint_velocities_rad_s()
             proximities = sim.arm_proximities()
-            rec.d_arm[i_rec] = min(p.distance_m for p in proximities)
+            closest = min(proximities, key=lambda p: p.distance_m)
+            rec.d_arm[i_rec] = closest.distance_m
+            rec.closest_link[i_rec] = closest.link_index
+            row = rec.d_arm_obstacles[i_rec]
+            for p in proximities:
+                row[p.obstacle_index] = np.fmin(row[p.obstacle_index], p.distance_m)   # NaN-aware
             touching = any(p.distance_m <= contact_m[p.obstacle_index] for p in proximities)
         else:
             touching = any(d <= c for d, c in zip(d_ee_each, contact_m))
@@ -215,8 +236,16 @@ def _loop(sim: Simulation, planner: Any, controller: Any, scenario: Scenario, co
         else:
             rec.tangent[i_rec] = 0.0
         if is_arm:
-            cmd = controller.compute(ControlInput(sim.joint_positions_rad(), sim.ee_jacobian_world(),
-                                                  out.v_des_world, dt)).qd_rad_s
+            inp = ControlInput(sim.joint_positions_rad(), sim.ee_jacobian_world(), out.v_des_world, dt)
+            if wants_proximity:
+                inp.proximities = proximities
+                inp.point_jacobian = sim.point_jacobian_at_world
+                inp.obstacle_velocities = [o.velocity_world for o in obstacles]
+            control = controller.compute(inp)
+            cmd = control.qd_rad_s
+            if control.safe_stop:
+                rec.safe_stop[i_rec] = True
+                safe_stop_reason = safe_stop_reason or control.reason
         else:
             cmd = out.v_des_world
         if on_step is not None:
@@ -225,4 +254,4 @@ def _loop(sim: Simulation, planner: Any, controller: Any, scenario: Scenario, co
             drawer.update(sim.time_s, x, out)
             drawer.pace(sim.time_s, wall_start)
         sim.step(cmd)
-    return status, rec.finish()
+    return status, rec.finish(), safe_stop_reason

@@ -2,18 +2,28 @@
 
 from __future__ import annotations
 
+from dataclasses import fields
+from typing import Any
+
 from ..errors import InputError
 from .base import ControlInput, Controller, ControlOutput
-from .dls import DlsController
+from .dls import DlsController, DlsParams
+from .qp import QpController, QpParams
 
-CONTROLLERS: dict[str, type[Controller]] = {"dls": DlsController}
+CONTROLLERS: dict[str, tuple[type[Controller], type]] = {
+    "dls": (DlsController, DlsParams), "qp": (QpController, QpParams)}
 
 
-def make_controller(name: str) -> Controller:
-    """A controller by name; InputError naming the choices otherwise."""
+def make_controller(name: str, params: dict[str, Any] | None = None) -> Controller:
+    """A controller by name with parameters by name; InputError naming the choices otherwise."""
     if name not in CONTROLLERS:
         raise InputError("controller", f"unknown controller {name!r}; use one of {list(CONTROLLERS)}")
-    return CONTROLLERS[name]()
+    cls, params_cls = CONTROLLERS[name]
+    allowed = {f.name for f in fields(params_cls)}
+    for key in params or {}:
+        if key not in allowed:
+            raise InputError(f"{name}.{key}", f"unknown controller parameter; allowed: {sorted(allowed)}")
+    return cls(params_cls(**(params or {})))
 
 
 __all__ = ["CONTROLLERS", "ControlInput", "ControlOutput", "Controller", "make_controller"]

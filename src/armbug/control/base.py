@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import ClassVar
 
@@ -20,6 +21,9 @@ class ControlInput:
     v_des_world: np.ndarray        # (3,) desired EE velocity [m/s]
     timestep_s: float
     proximities: list[LinkProximity] = field(default_factory=list)  # filled if needs_proximity
+    point_jacobian: Callable[[int, np.ndarray], np.ndarray] | None = None
+    """(link index, point [m] in world) -> (3, 7) linear Jacobian of that point, fixed to the link."""
+    obstacle_velocities: list[np.ndarray] = field(default_factory=list)  # (3,) each [m/s]
 
 
 @dataclass
@@ -30,6 +34,7 @@ class ControlOutput:
     speed_scale: float = 1.0       # < 1 when joint speed limits scaled the command down
     safe_stop: bool = False        # True when the controller found no admissible motion
     reason: str = ""
+    slack: float = 0.0             # QP: clearance slack used [m/s]
 
 
 class Controller(ABC):

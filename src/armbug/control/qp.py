@@ -1,0 +1,138 @@
+"""Whole-arm QP velocity controller (NEO / Faverjon-Tournassoud style), solved with qpsolvers.
+
+Each step, over z = [qd (n), sigma (1)]:
+
+    min  1/2 |J qd - v_des|^2 + 1/2 lambda |qd|^2 + 1/2 w sigma^2
+    s.t. n_k^T J_k qd + sigma >= -xi (d_k - d_s) / (d_i - d_s) + n_k^T v_obs,k   for every
+                                        link-obstacle pair k closer than d_i
+         lower <= qd <= upper           joint speed limits and position-limit dampers
+         0 <= sigma <= sigma_max
+
+d_k is the link's distance to the obstacle's surface, n_k the unit normal from the obstacle
+to the link's closest point and J_k the linear Jacobian at that point, so n_k^T J_k qd is the
+rate of change of d_k (velocity damper: the arm may approach at most at xi (d - d_s)/(d_i - d_s)
+and never closer than d_s). The slack sigma keeps small violations (sensing noise, a link
+already inside d_s) solvable; beyond sigma_max the QP is infeasible and the controller
+commands a safe stop (qd = 0) and says why, it never raises.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from .. import robot
+from ..errors import InputError
+from .base import ControlInput, Controller, ControlOutput
+from .limits import SPEED_LIMIT_SAFETY, position_damper_bounds
+
+ARM_CLEARANCE_M = 0.1
+"""d_s: the distance every link keeps from every obstacle surface [m] (`--arm-clearance`)."""
+INFLUENCE_MARGIN_M = 0.2
+"""d_i = d_s + this [m]: pairs farther than d_i are not constrained."""
+APPROACH_GAIN_M_S = 0.5
+"""xi: the largest approach speed allowed at d_i [m/s]."""
+REGULARISATION = 1e-3
+"""lambda: joint-velocity regularisation, [m^2] per (rad)^2 ... small: the task leads."""
+SLACK_WEIGHT = 1e4
+"""w: the cost of using the clearance slack."""
+SLACK_MAX_M_S = 0.05
+"""sigma_max [m/s]: a larger violation than this makes the step infeasible (safe stop)."""
+SOLVER = "daqp"
+"""Any qpsolvers dense solver; daqp is the fastest here (~25 us for this size)."""
+
+
+@dataclass(frozen=True)
+class QpParams:
+    arm_clearance: float = ARM_CLEARANCE_M
+    influence_margin: float = INFLUENCE_MARGIN_M
+    approach_gain: float = APPROACH_GAIN_M_S
+    regularisation: float = REGULARISATION
+    slack_weight: float = SLACK_WEIGHT
+    slack_max: float = SLACK_MAX_M_S
+    solver: str = SOLVER
+
+    def __post_init__(self) -> None:
+        for name in ("arm_clearance", "influence_margin", "approach_gain", "regularisation",
+                     "slack_weight", "slack_max"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) \
+                    or value < 0.0:
+                raise InputError(f"qp.{name}", f"must be a finite number >= 0, got {value!r}")
+        if self.influence_margin <= 0.0:
+            raise InputError("qp.influence_margin", "must be > 0")
+
+
+class QpController(Controller):
+    """See the module docstring."""
+
+    name = "qp"
+    needs_proximity = True
+
+    def __init__(self, params: QpParams | None = None) -> None:
+        import qpsolvers  # imported here: only the QP controller needs it (and scipy)
+
+        self.params = QpParams() if params is None else params
+        if self.params.solver not in qpsolvers.available_solvers:
+            raise InputError("qp.solver", f"{self.params.solver!r} is not installed; available: "
+                                          f"{qpsolvers.available_solvers}")
+        self._solve_qp = qpsolvers.solve_qp
+        self.solve_times_s: list[float] = []
+        self.safe_stops = 0
+        n = robot.NUM_JOINTS
+        self._speed = robot.JOINT_SPEED_LIMIT_RAD_S * SPEED_LIMIT_SAFETY
+        self._p_base = np.zeros((n + 1, n + 1))
+        self._p_base[:n, :n] = self.params.regularisation * np.eye(n)
+        self._p_base[n, n] = self.params.slack_weight
+
+    def constraint_rows(self, inp: ControlInput) -> tuple[np.ndarray, np.ndarray]:
+        """G (m, n), h (m,) of the clearance constraints written G qd <= h (slack not included)."""
+        p = self.params
+        d_s, d_i = p.arm_clearance, p.arm_clearance + p.influence_margin
+        rows, rhs = [], []
+        for prox in inp.proximities:
+            if prox.link_index < 0 or prox.distance_m >= d_i:
+                continue                                  # the base cannot move; far pairs are free
+            normal = prox.point_on_link_world - prox.point_on_obstacle_world
+            norm = math.sqrt(float(normal @ normal))
+            if norm < 1e-9:
+                continue                                  # touching: no direction (sigma takes it)
+            normal /= norm
+            jac = inp.point_jacobian(prox.link_index, prox.point_on_link_world)    # (3, n)
+            v_obs = inp.obstacle_velocities[prox.obstacle_index]
+            rows.append(-(normal @ jac))
+            rhs.append(p.approach_gain * (prox.distance_m - d_s) / (d_i - d_s) - float(normal @ v_obs))
+        n = inp.q_rad.shape[0]
+        if not rows:
+            return np.zeros((0, n)), np.zeros(0)
+        return np.array(rows), np.array(rhs)
+
+    def compute(self, inp: ControlInput) -> ControlOutput:
+        n = inp.q_rad.shape[0]
+        jac = inp.ee_jacobian
+        g_qd, h = self.constraint_rows(inp)
+        lower, upper = position_damper_bounds(inp.q_rad, inp.timestep_s)
+        lb = np.concatenate([np.maximum(lower, -self._speed), [0.0]])
+        ub = np.concatenate([np.minimum(upper, self._speed), [self.params.slack_max]])
+        p_mat = self._p_base.copy()
+        p_mat[:n, :n] += jac.T @ jac
+        q_vec = np.concatenate([-(jac.T @ inp.v_des_world), [0.0]])
+        g_mat = h_vec = None
+        if h.size:
+            g_mat = np.hstack([g_qd, -np.ones((h.size, 1))])    # G qd - sigma <= h
+            h_vec = h
+        start = time.perf_counter()
+        try:
+            z = self._solve_qp(p_mat, q_vec, g_mat, h_vec, lb=lb, ub=ub, solver=self.params.solver)
+        except Exception as exc:  # noqa: BLE001 - a solver failure is a safe stop, not a crash
+            z, reason = None, f"QP solver error: {type(exc).__name__}: {exc}"
+        else:
+            reason = "QP infeasible: no joint velocity keeps every link clear"
+        self.solve_times_s.append(time.perf_counter() - start)
+        if z is None or not np.all(np.isfinite(z)):
+            self.safe_stops += 1
+            return ControlOutput(np.zeros(n), safe_stop=True, reason=reason)
+        return ControlOutput(z[:n], slack=float(z[n]))
