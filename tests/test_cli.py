@@ -200,3 +200,35 @@ def test_viz_debug_module_imports():
     import importlib
 
     importlib.import_module("armbug.viz.debug")
+
+
+def test_run_with_the_qp_controller(tmp_path, capsys):
+    out_dir = tmp_path / "qp"
+    assert run_cli(["run", "--sim", "kinematic", "--controller", "qp", "--arm-clearance", 0.1, "--seed", 2,
+                    "--out", out_dir, "--json"]) == 0
+    result = json.loads((out_dir / "result.json").read_text())
+    assert result["controller"] == "qp" and result["controller_params"] == {"arm_clearance": 0.1}
+    assert result["status"] == "reached" and result["min_clearance_arm"] >= 0.09
+    assert result["qp_solve_us_median"] > 0 and result["safe_stops"] == 0
+    assert len(result["min_clearance_arm_per_obstacle"]) == 1
+    traj = np.load(out_dir / "trajectory.npz")
+    assert traj["d_arm_obstacles"].shape == (traj["t"].shape[0], 1)
+
+
+@pytest.mark.parametrize("argv", [["--arm-clearance", "0.1"], ["--controller", "qp", "--arm-clearance", "-1"],
+                                  ["--controller", "mpc"], ["--suite", "maze"]])
+def test_bad_controller_options_exit_2(tmp_path, capsys, argv):
+    out_dir = tmp_path / "never"
+    assert run_cli(["run", "--sim", "kinematic", "--out", out_dir, *argv]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "error" in err[0]
+    assert not out_dir.exists()
+
+
+def test_bench_on_another_suite(tmp_path, capsys):
+    out_dir = tmp_path / "bench"
+    assert run_cli(["bench", "--planners", "boundary-following", "--suite", "clutter", "--trials", 2,
+                    "--workers", 1, "--sim", "point", "--out", out_dir]) == 0
+    with (out_dir / "results.csv").open(newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    assert [(r["suite"], r["seed"]) for r in rows] == [("clutter", "0"), ("clutter", "1")]

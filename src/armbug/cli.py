@@ -59,20 +59,38 @@ def _param_value(text: str) -> Any:
 
 def _add_trial_options(p: argparse.ArgumentParser) -> None:
     from .planners import PLANNERS
+    from .scenario import SUITES
     from .sim import SIM_MODES
 
     p.add_argument("--planner", choices=list(PLANNERS), default="boundary-following")
     p.add_argument("--seed", type=_non_negative_int, default=0, help="scenario and trial seed (default 0)")
-    p.add_argument("--suite", choices=["seed", "wide"], default="seed")
+    p.add_argument("--suite", choices=list(SUITES), default="seed")
     p.add_argument("--scenario", metavar="FILE.json", help="read the scenario from a JSON file")
     p.add_argument("--sim", choices=list(SIM_MODES), default="dynamic")
-    p.add_argument("--controller", choices=["dls"], default="dls")
+    _add_controller_options(p)
     p.add_argument("--noise", type=_finite_float, default=0.0, metavar="SIGMA",
                    help="sensing noise std dev on EE and obstacle positions [m]")
     p.add_argument("--tangent", choices=["seed", "goal", "up"],
                    help="boundary-following: how the following plane is chosen (default up)")
     p.add_argument("--param", action="append", default=[], metavar="NAME=VALUE",
                    help="planner parameter, e.g. fat_guard=0.02 (repeatable)")
+
+
+def _add_controller_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--controller", choices=["dls", "qp"], default="dls",
+                   help="dls: damped least squares (EE only); qp: whole-arm clearance QP")
+    p.add_argument("--arm-clearance", type=_finite_float, default=None, metavar="D",
+                   help="qp: distance every link keeps from every obstacle [m] (default 0.1)")
+
+
+def _controller_params(args: argparse.Namespace) -> dict[str, Any]:
+    if args.arm_clearance is None:
+        return {}
+    if args.controller != "qp":
+        raise InputError("--arm-clearance", "applies to --controller qp only")
+    if args.arm_clearance < 0:
+        raise InputError("--arm-clearance", f"must be >= 0 [m], got {args.arm_clearance}")
+    return {"arm_clearance": args.arm_clearance}
 
 
 def _planner_params(args: argparse.Namespace) -> dict[str, Any]:
@@ -112,7 +130,8 @@ def cmd_run(args: argparse.Namespace) -> int:
     scenario = _scenario(args)
     params = _planner_params(args)
     result = run_trial(scenario, planner=args.planner, sim=args.sim, controller=args.controller,
-                       planner_params=params, noise=args.noise, seed=args.seed, gui=args.gui)
+                       planner_params=params, controller_params=_controller_params(args),
+                       noise=args.noise, seed=args.seed, gui=args.gui)
     result_dict = result.to_dict()
     result_dict["suite"] = None if args.scenario else args.suite
     if args.out:
@@ -147,8 +166,10 @@ def cmd_bench(args: argparse.Namespace) -> int:
     params_by_planner = {"boundary-following": params} if params else {}
     for name, values in params_by_planner.items():
         planner_class(name).make_params(values)
-    config = TrialConfig(controller=args.controller, sim=args.sim, noise=args.noise)
-    jobs = bench_jobs(planners, args.trials, args.wide, config, params_by_planner)
+    config = TrialConfig(controller=args.controller, controller_params=_controller_params(args),
+                         sim=args.sim, noise=args.noise)
+    counts = {args.suite: args.trials} if args.suite else {"seed": args.trials, "wide": args.wide}
+    jobs = bench_jobs(planners, counts, config, params_by_planner)
     if not jobs:
         raise InputError("--trials", "with --wide 0 there is nothing to run")
     workers = args.workers or os.cpu_count() or 1
@@ -156,8 +177,10 @@ def cmd_bench(args: argparse.Namespace) -> int:
     summary = summarize(rows)
     print_table(summary)
     if args.out:
-        meta = {"trials": args.trials, "wide": args.wide, "workers": workers, "sim": args.sim,
-                "controller": args.controller, "noise": args.noise, "planners": planners,
+        meta = {"trials": args.trials, "wide": 0 if args.suite else args.wide, "suite": args.suite,
+                "trials_per_suite": counts, "workers": workers, "sim": args.sim,
+                "controller": args.controller, "controller_params": config.controller_params,
+                "noise": args.noise, "planners": planners,
                 "planner_params": params_by_planner, "cpu_count": os.cpu_count()}
         write_outputs(Path(args.out), rows, summary, meta)
     return EXIT_OK
@@ -166,6 +189,7 @@ def cmd_bench(args: argparse.Namespace) -> int:
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="armbug", description="Reactive obstacle avoidance on a simulated KUKA iiwa.")
     from . import __version__
+    from .scenario import SUITES
 
     parser.add_argument("--version", action="version", version=f"armbug {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
@@ -178,7 +202,7 @@ def build_parser() -> argparse.ArgumentParser:
     run.set_defaults(func=cmd_run)
 
     scen = sub.add_parser("scenario", help="print a scenario's JSON")
-    scen.add_argument("--suite", choices=["seed", "wide"], default="seed")
+    scen.add_argument("--suite", choices=list(SUITES), default="seed")
     scen.add_argument("--seed", type=_non_negative_int, default=0)
     scen.set_defaults(func=cmd_scenario)
 
@@ -187,12 +211,14 @@ def build_parser() -> argparse.ArgumentParser:
                        help="comma-separated planner names")
     bench.add_argument("--trials", type=_non_negative_int, default=50, help="seed-suite trials per planner")
     bench.add_argument("--wide", type=_non_negative_int, default=10, help="wide-suite trials per planner")
+    bench.add_argument("--suite", choices=list(SUITES), default=None,
+                       help="instead of seed + wide: --trials trials of this suite")
     bench.add_argument("--workers", type=_positive_int, default=None, help="processes (default: all cores)")
     bench.add_argument("--out", metavar="DIR", help="write results.csv and summary.json here")
     from .sim import SIM_MODES
 
     bench.add_argument("--sim", choices=list(SIM_MODES), default="dynamic")
-    bench.add_argument("--controller", choices=["dls"], default="dls")
+    _add_controller_options(bench)
     bench.add_argument("--noise", type=_finite_float, default=0.0, metavar="SIGMA")
     bench.add_argument("--tangent", choices=["seed", "goal", "up"])
     bench.add_argument("--param", action="append", default=[], metavar="NAME=VALUE",

@@ -47,10 +47,24 @@ def quat_xyzw_to_matrix(quat_xyzw: np.ndarray) -> np.ndarray:
     ])
 
 
-def random_rotation(rng: np.random.Generator) -> np.ndarray:
-    """A rotation matrix (3, 3) drawn uniformly from SO(3) (Shoemake's unit quaternion)."""
+def random_quaternion_xyzw(rng: np.random.Generator) -> np.ndarray:
+    """A unit quaternion [x, y, z, w] drawn uniformly (Shoemake's method)."""
     u1, u2, u3 = rng.random(3)
     s1, s2 = math.sqrt(1.0 - u1), math.sqrt(u1)
-    quat_xyzw = np.array([s1 * math.sin(2 * math.pi * u2), s1 * math.cos(2 * math.pi * u2),
-                          s2 * math.sin(2 * math.pi * u3), s2 * math.cos(2 * math.pi * u3)])
-    return quat_xyzw_to_matrix(quat_xyzw)
+    return np.array([s1 * math.sin(2 * math.pi * u2), s1 * math.cos(2 * math.pi * u2),
+                     s2 * math.sin(2 * math.pi * u3), s2 * math.cos(2 * math.pi * u3)])
+
+
+def random_rotation(rng: np.random.Generator) -> np.ndarray:
+    """A rotation matrix (3, 3) drawn uniformly from SO(3)."""
+    return quat_xyzw_to_matrix(random_quaternion_xyzw(rng))
+
+
+def random_unit_perpendicular(axis: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    """A unit vector perpendicular to the unit vector `axis`, uniform in angle."""
+    helper = np.eye(3)[int(np.argmin(np.abs(axis)))]
+    e1 = np.cross(axis, helper)
+    e1 /= np.linalg.norm(e1)
+    e2 = np.cross(axis, e1)
+    angle = rng.uniform(0.0, 2.0 * math.pi)
+    return math.cos(angle) * e1 + math.sin(angle) * e2

@@ -31,7 +31,8 @@ IK_LIMIT_MARGIN_RAD = 0.05
 """Solutions keep this far inside the joint position limits [rad]."""
 
 
-def _refine(sim: ArmSimulation, x_target_world: np.ndarray, q_rad: np.ndarray) -> tuple[np.ndarray, float]:
+def _refine(sim: ArmSimulation, x_target_world: np.ndarray, q_rad: np.ndarray,
+            nullspace_gain: float = IK_NULLSPACE_GAIN) -> tuple[np.ndarray, float]:
     lower = robot.JOINT_LOWER_RAD + IK_LIMIT_MARGIN_RAD
     upper = robot.JOINT_UPPER_RAD - IK_LIMIT_MARGIN_RAD
     q = np.clip(q_rad, lower, upper)
@@ -48,13 +49,57 @@ def _refine(sim: ArmSimulation, x_target_world: np.ndarray, q_rad: np.ndarray) -
         nullspace = np.eye(robot.NUM_JOINTS) - jac_pinv @ jac
         dq = jac_pinv @ e
         if err > IK_NULLSPACE_UNTIL_M:
-            dq += IK_NULLSPACE_GAIN * nullspace @ (robot.HOME_Q_RAD - q)
+            dq += nullspace_gain * nullspace @ (robot.HOME_Q_RAD - q)
         peak = float(np.max(np.abs(dq)))
         if peak > IK_MAX_STEP_RAD:
             dq *= IK_MAX_STEP_RAD / peak
         q = np.clip(q + dq, lower, upper)
     sim.reset(q)
     return q, float(np.linalg.norm(x_target_world - sim.ee_position_world()))
+
+
+CLEARANCE_STEP_RAD = 0.02
+"""Largest joint change per clearance-raising iteration [rad]."""
+CLEARANCE_ITERATIONS = 400
+
+
+def raise_arm_clearance(sim: ArmSimulation, q_rad: np.ndarray, x_target_world: np.ndarray,
+                        clearance_m: float, skip_links: tuple[int, ...] = (robot.EE_LINK_INDEX,)) -> np.ndarray:
+    """Move q in the end-effector position's null space until every link (but `skip_links`)
+    is at least clearance [m] from every obstacle, or for CLEARANCE_ITERATIONS; the EE stays put.
+
+    Gradient steps on the summed squared shortfall of the pairs closer than `clearance`
+    (d' = n^T J_p per pair), projected into the null space of the EE Jacobian, with a Newton
+    correction that holds the EE position.
+    """
+    q = q_rad.copy()
+    lower = robot.JOINT_LOWER_RAD + IK_LIMIT_MARGIN_RAD
+    upper = robot.JOINT_UPPER_RAD - IK_LIMIT_MARGIN_RAD
+    for _ in range(CLEARANCE_ITERATIONS):
+        sim.reset(q)
+        pairs = [p for p in sim.arm_proximities() if p.link_index >= 0 and p.link_index not in skip_links]
+        if not pairs:
+            break
+        short = [p for p in pairs if p.distance_m < clearance_m]
+        if not short:
+            break
+        grad = np.zeros(robot.NUM_JOINTS)     # of sum over short pairs of -(clearance - d)^2 / 2
+        for p in short:
+            normal = p.point_on_link_world - p.point_on_obstacle_world
+            normal /= max(float(np.linalg.norm(normal)), 1e-9)
+            grad += (clearance_m - p.distance_m) * (normal @ sim.point_jacobian_at_world(p.link_index,
+                                                                                    p.point_on_link_world))
+        jac = sim.ee_jacobian_world()
+        jac_pinv = np.linalg.pinv(jac)                                   # (7, 3)
+        nullspace = np.eye(robot.NUM_JOINTS) - jac_pinv @ jac
+        step = nullspace @ grad
+        norm = float(np.linalg.norm(step))
+        if norm < 1e-9:
+            break                                                        # no null-space direction helps
+        dq = CLEARANCE_STEP_RAD * step / norm + jac_pinv @ (x_target_world - sim.ee_position_world())
+        q = np.clip(q + dq, lower, upper)
+    q, _ = _refine(sim, x_target_world, q, nullspace_gain=0.0)
+    return q
 
 
 def solve_position_ik(sim: ArmSimulation, x_target_world: np.ndarray, field: str = "target") -> np.ndarray:

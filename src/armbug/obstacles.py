@@ -52,6 +52,11 @@ class Obstacle(ABC):
         closest point [m]: exact for points (0) and spheres (r); 0 for a box (its corners)."""
         return 0.0
 
+    @property
+    def bounding_radius_m(self) -> float:
+        """Radius of a ball round the centre that holds the whole obstacle [m]."""
+        return self.curvature_radius_m
+
     def segment_clearance_m(self, a_world: np.ndarray, b_world: np.ndarray) -> float:
         """Smallest surface distance along the segment a-b [m] (sampled; shapes override)."""
         s = np.linspace(0.0, 1.0, SEGMENT_SAMPLES)
@@ -180,6 +185,10 @@ class BoxObstacle(Obstacle):
     @property
     def orientation_xyzw(self) -> np.ndarray:
         return self.quat_xyzw
+
+    @property
+    def bounding_radius_m(self) -> float:
+        return float(np.linalg.norm(self.half_extents_m))
 
     def distance_and_normal(self, x_world: np.ndarray) -> tuple[float, np.ndarray]:
         rot = self._rotation_box_to_world

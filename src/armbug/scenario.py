@@ -18,6 +18,7 @@ from typing import Any
 import numpy as np
 
 from .errors import InputError
+from .geometry import random_quaternion_xyzw, random_unit_perpendicular
 from .obstacles import OBSTACLE_TYPES, BoxObstacle, Obstacle, PointObstacle, SphereObstacle
 
 PLANE_X_M = -0.4
@@ -35,6 +36,24 @@ WIDE_Z_M = (0.2, 0.85)
 WIDE_MIN_SEPARATION_M = 2.0 * D_MIN_M + 0.1
 """`wide` start and target are at least this far apart [m], so both lie 5 cm outside d_min."""
 WIDE_MAX_DRAWS = 1000
+CLUTTER_D_MIN_M = 0.05
+"""`clutter` suite: end-effector clearance [m] (smaller than the seed's, so 2-4 obstacles fit)."""
+CLUTTER_COUNT = (2, 4)
+CLUTTER_ALONG = (0.15, 0.85)
+"""Obstacle centres lie at this fraction of the way from start to target ..."""
+CLUTTER_LATERAL_M = 0.1
+"""... and up to this far [m] off the line, in a random direction."""
+CLUTTER_RADIUS_M = (0.02, 0.05)
+CLUTTER_HALF_EXTENT_M = (0.015, 0.04)
+CLUTTER_GAP_M = 0.02
+"""Inflated (bounding radius + d_min) balls are at least this far apart [m]."""
+CLUTTER_END_MARGIN_M = 0.03
+"""Start and target lie at least this far [m] outside every inflated ball."""
+MOVING_D_MIN_M = 0.1
+MOVING_RADIUS_M = 0.05
+MOVING_SPEED_M_S = (0.05, 0.15)
+MOVING_CROSSING_SPEED_M_S = 0.3
+"""The sphere reaches the midpoint when an end effector at this speed [m/s] would."""
 MAX_COORDINATE_M = 10.0
 """Any coordinate beyond this [m] is rejected as bad input (the arm reaches ~1.2 m)."""
 
@@ -224,7 +243,75 @@ def wide_scenario(seed: int) -> Scenario:
     raise RuntimeError(f"wide_scenario({seed}): no valid draw in {WIDE_MAX_DRAWS} tries")
 
 
-SUITES: dict[str, Callable[[int], Scenario]] = {"seed": seed_scenario, "wide": wide_scenario}
+def _seed_start_target(rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+    """Start and target drawn as in the seed suite (same boxes, same order)."""
+    sy, sz = rng.uniform(*SEED_START_Y_M), rng.uniform(*SEED_START_Z_M)
+    ty, tz = rng.uniform(*SEED_TARGET_Y_M), rng.uniform(*SEED_TARGET_Z_M)
+    return np.array([PLANE_X_M, sy, sz]), np.array([PLANE_X_M, ty, tz])
+
+
+def _random_clutter_obstacle(rng: np.random.Generator, start: np.ndarray, target: np.ndarray) -> Obstacle:
+    axis = (target - start) / np.linalg.norm(target - start)
+    along = rng.uniform(*CLUTTER_ALONG)
+    center = (start + along * (target - start)
+              + rng.uniform(0.0, CLUTTER_LATERAL_M) * random_unit_perpendicular(axis, rng))
+    if rng.random() < 0.5:
+        return SphereObstacle(center, radius_m=float(rng.uniform(*CLUTTER_RADIUS_M)))
+    return BoxObstacle(center, half_extents_m=rng.uniform(*CLUTTER_HALF_EXTENT_M, size=3),
+                       quat_xyzw=random_quaternion_xyzw(rng))
+
+
+def clutter_scenario(seed: int) -> Scenario:
+    """2-4 random spheres and boxes round the straight line from a seed-suite start to its
+    target, d_min = CLUTTER_D_MIN_M. Solvable by construction: the obstacles' d_min-inflated
+    bounding balls are pairwise disjoint (CLUTTER_GAP_M apart) and hold neither start nor
+    target, and the complement of disjoint convex bodies in 3-D is connected. At least one
+    obstacle blocks the straight line."""
+    seed = _check_seed(seed)
+    rng = np.random.default_rng(seed)
+    start, target = _seed_start_target(rng)
+    count = int(rng.integers(CLUTTER_COUNT[0], CLUTTER_COUNT[1] + 1))
+    for _ in range(WIDE_MAX_DRAWS):
+        obstacles: list[Obstacle] = []
+        for _ in range(WIDE_MAX_DRAWS):          # place them one by one, each clear of the rest
+            candidate = _random_clutter_obstacle(rng, start, target)
+            reach = candidate.bounding_radius_m + CLUTTER_D_MIN_M
+            if any(np.linalg.norm(p - candidate.center_world) <= reach + CLUTTER_END_MARGIN_M
+                   for p in (start, target)):
+                continue
+            if any(np.linalg.norm(o.center_world - candidate.center_world)
+                   <= reach + o.bounding_radius_m + CLUTTER_D_MIN_M + CLUTTER_GAP_M for o in obstacles):
+                continue
+            obstacles.append(candidate)
+            if len(obstacles) == count:
+                break
+        blocking = any(o.segment_clearance_m(start, target) < CLUTTER_D_MIN_M for o in obstacles)
+        if len(obstacles) == count and blocking:
+            return Scenario(name=f"clutter-{seed}", seed=seed, start=start, target=target,
+                            d_min=CLUTTER_D_MIN_M, obstacles=tuple(obstacles))
+    raise RuntimeError(f"clutter_scenario({seed}): no valid draw in {WIDE_MAX_DRAWS} tries")
+
+
+def moving_scenario(seed: int) -> Scenario:
+    """A sphere (MOVING_RADIUS_M) crossing the straight line from a seed-suite start to its
+    target: it passes through the midpoint when an end effector moving at the speed cap
+    would, at a speed drawn from MOVING_SPEED_M_S, perpendicular to the line; d_min =
+    MOVING_D_MIN_M."""
+    seed = _check_seed(seed)
+    rng = np.random.default_rng(seed)
+    start, target = _seed_start_target(rng)
+    axis = (target - start) / np.linalg.norm(target - start)
+    velocity = rng.uniform(*MOVING_SPEED_M_S) * random_unit_perpendicular(axis, rng)
+    midpoint = 0.5 * (start + target)
+    crossing_time_s = float(np.linalg.norm(midpoint - start)) / MOVING_CROSSING_SPEED_M_S
+    center = midpoint - velocity * crossing_time_s
+    obstacle = SphereObstacle(center, velocity, radius_m=MOVING_RADIUS_M)
+    return Scenario(name=f"moving-{seed}", seed=seed, start=start, target=target,
+                    d_min=MOVING_D_MIN_M, obstacles=(obstacle,))
+
+
+SUITES: dict[str, Callable[[int], Scenario]] = {
+    "seed": seed_scenario, "wide": wide_scenario, "clutter": clutter_scenario, "moving": moving_scenario}
 
 
 def make_scenario(suite: str, seed: int) -> Scenario:

@@ -19,7 +19,7 @@ import numpy as np
 from . import __version__
 from .control import ControlInput, make_controller
 from .errors import InputError
-from .ik import solve_position_ik
+from .ik import raise_arm_clearance, solve_position_ik
 from .metrics import trial_metrics
 from .obstacles import Obstacle
 from .planners import MODE_NAMES, PlannerOutput, make_planner
@@ -96,14 +96,16 @@ class TrialResult:
                 f"arm {arm}, {m['mode_switches']} mode switches")
 
 
-def _make_sim(scenario: Scenario, config: TrialConfig,
-              gui: bool) -> tuple[Simulation, np.ndarray | None, np.ndarray | None]:
+def _make_sim(scenario: Scenario, config: TrialConfig, gui: bool,
+              start_clearance_m: float | None) -> tuple[Simulation, np.ndarray | None, np.ndarray | None]:
     if config.sim == "point":
         return PointSimulation(scenario.obstacles, scenario.start), None, None
     sim = ArmSimulation(scenario.obstacles, config.sim, gui=gui)
     try:
         q_target = solve_position_ik(sim, scenario.target, "target")
         q_start = solve_position_ik(sim, scenario.start, "start")
+        if start_clearance_m is not None:
+            q_start = raise_arm_clearance(sim, q_start, scenario.start, start_clearance_m)
     except Exception:
         sim.close()
         raise
@@ -141,7 +143,7 @@ def run_trial_config(scenario: Scenario, config: TrialConfig, seed: int | None =
     plan = make_planner(config.planner, scenario.target, scenario.d_min, config.planner_params)
     plan.reset(planner_rng)
     ctrl = make_controller(config.controller, config.controller_params)
-    simulation, q_start, q_target = _make_sim(scenario, config, gui)
+    simulation, q_start, q_target = _make_sim(scenario, config, gui, ctrl.start_clearance_m())
     drawer = None
     if gui:
         from .viz.debug import DebugDrawer

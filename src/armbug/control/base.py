@@ -43,6 +43,10 @@ class Controller(ABC):
     name: ClassVar[str]
     needs_proximity: ClassVar[bool] = False
 
+    def start_clearance_m(self) -> float | None:
+        """Arm clearance [m] the start configuration should have (None: any IK answer)."""
+        return None
+
     @abstractmethod
     def compute(self, inp: ControlInput) -> ControlOutput:
         """The joint velocity command for this step."""

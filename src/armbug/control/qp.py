@@ -4,7 +4,9 @@ Each step, over z = [qd (n), sigma (1)]:
 
     min  1/2 |J qd - v_des|^2 + 1/2 lambda |qd|^2 + 1/2 w sigma^2
     s.t. n_k^T J_k qd + sigma >= -xi (d_k - d_s) / (d_i - d_s) + n_k^T v_obs,k   for every
-                                        link-obstacle pair k closer than d_i
+                                        link-obstacle pair k closer than d_i = d_s + margin
+                                        (d_s = arm_clearance; ee_link_clearance for the EE link,
+                                        whose EE point the planner keeps d_min away)
          lower <= qd <= upper           joint speed limits and position-limit dampers
          0 <= sigma <= sigma_max
 
@@ -31,6 +33,9 @@ from .limits import SPEED_LIMIT_SAFETY, position_damper_bounds
 
 ARM_CLEARANCE_M = 0.1
 """d_s: the distance every link keeps from every obstacle surface [m] (`--arm-clearance`)."""
+EE_LINK_CLEARANCE_M = 0.02
+"""d_s for the end-effector link itself [m]: the planner keeps the EE point d_min away, and
+a larger d_s here would fight it whenever d_min < d_s + the flange's ~5 cm radius."""
 INFLUENCE_MARGIN_M = 0.2
 """d_i = d_s + this [m]: pairs farther than d_i are not constrained."""
 APPROACH_GAIN_M_S = 0.5
@@ -41,6 +46,8 @@ SLACK_WEIGHT = 1e4
 """w: the cost of using the clearance slack."""
 SLACK_MAX_M_S = 0.05
 """sigma_max [m/s]: a larger violation than this makes the step infeasible (safe stop)."""
+START_CLEARANCE_MARGIN_M = 0.01
+"""The start configuration keeps arm_clearance + this [m] where the IK's null space allows."""
 SOLVER = "daqp"
 """Any qpsolvers dense solver; daqp is the fastest here (~25 us for this size)."""
 
@@ -48,6 +55,7 @@ SOLVER = "daqp"
 @dataclass(frozen=True)
 class QpParams:
     arm_clearance: float = ARM_CLEARANCE_M
+    ee_link_clearance: float = EE_LINK_CLEARANCE_M
     influence_margin: float = INFLUENCE_MARGIN_M
     approach_gain: float = APPROACH_GAIN_M_S
     regularisation: float = REGULARISATION
@@ -56,7 +64,7 @@ class QpParams:
     solver: str = SOLVER
 
     def __post_init__(self) -> None:
-        for name in ("arm_clearance", "influence_margin", "approach_gain", "regularisation",
+        for name in ("arm_clearance", "ee_link_clearance", "influence_margin", "approach_gain", "regularisation",
                      "slack_weight", "slack_max"):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) \
@@ -88,12 +96,16 @@ class QpController(Controller):
         self._p_base[:n, :n] = self.params.regularisation * np.eye(n)
         self._p_base[n, n] = self.params.slack_weight
 
+    def start_clearance_m(self) -> float | None:
+        return self.params.arm_clearance + START_CLEARANCE_MARGIN_M
+
     def constraint_rows(self, inp: ControlInput) -> tuple[np.ndarray, np.ndarray]:
         """G (m, n), h (m,) of the clearance constraints written G qd <= h (slack not included)."""
         p = self.params
-        d_s, d_i = p.arm_clearance, p.arm_clearance + p.influence_margin
         rows, rhs = [], []
         for prox in inp.proximities:
+            d_s = p.ee_link_clearance if prox.link_index == robot.EE_LINK_INDEX else p.arm_clearance
+            d_i = d_s + p.influence_margin
             if prox.link_index < 0 or prox.distance_m >= d_i:
                 continue                                  # the base cannot move; far pairs are free
             normal = prox.point_on_link_world - prox.point_on_obstacle_world

@@ -33,9 +33,9 @@ class BenchJob:
     config: TrialConfig
 
 
-def bench_jobs(planners: Iterable[str], trials: int, wide: int, config: TrialConfig,
+def bench_jobs(planners: Iterable[str], trials_per_suite: dict[str, int], config: TrialConfig,
                params_by_planner: dict[str, dict[str, Any]] | None = None) -> list[BenchJob]:
-    """Every (planner, suite, seed) of the benchmark: seeds 0..trials-1 and 0..wide-1.
+    """Every (planner, suite, seed) of the benchmark: seeds 0..N-1 of each suite.
 
     `config` gives controller, sim, noise and time limit; `params_by_planner` each planner's
     parameters."""
@@ -43,8 +43,8 @@ def bench_jobs(planners: Iterable[str], trials: int, wide: int, config: TrialCon
     jobs = []
     for planner in planners:
         cfg = replace(config, planner=planner, planner_params=params_by_planner.get(planner, {}))
-        jobs += [BenchJob("seed", s, cfg) for s in range(trials)]
-        jobs += [BenchJob("wide", s, cfg) for s in range(wide)]
+        for suite, count in trials_per_suite.items():
+            jobs += [BenchJob(suite, s, cfg) for s in range(count)]
     return jobs
 
 

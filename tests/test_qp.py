@@ -1,0 +1,162 @@
+"""Whole-arm QP controller: constraint rows against finite differences, limits, safe stops."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from armbug import robot, run_trial, seed_scenario, wide_scenario
+from armbug.control import ControlInput, make_controller
+from armbug.control.qp import QpController, QpParams
+from armbug.ik import raise_arm_clearance, solve_position_ik
+from armbug.obstacles import PointObstacle, SphereObstacle
+from armbug.sim import ArmSimulation
+
+FD_STEP_RAD = 1e-3
+
+
+def _distance(sim: ArmSimulation, q: np.ndarray, link: int, obstacle_index: int) -> float:
+    sim.reset(q)
+    return min(p.distance_m for p in sim.arm_proximities()
+               if p.link_index == link and p.obstacle_index == obstacle_index)
+
+
+@pytest.mark.parametrize("obstacle", [PointObstacle(np.array([-0.25, 0.05, 0.75])),
+                                      SphereObstacle(np.array([-0.2, -0.1, 0.6]), radius_m=0.05)])
+def test_constraint_rows_are_the_distance_gradient(obstacle):
+    """Each row of G (G qd <= h) is -d'(q) for its link-obstacle pair: checked against central
+    finite differences of PyBullet's distance, one joint at a time."""
+    controller = QpController(QpParams(arm_clearance=0.1, influence_margin=1.0))   # constrain every link
+    rng = np.random.default_rng(7)
+    with ArmSimulation([obstacle], mode="kinematic") as sim:
+        for _ in range(3):
+            q = robot.HOME_Q_RAD + rng.uniform(-0.4, 0.4, robot.NUM_JOINTS)
+            sim.reset(q)
+            proximities = [p for p in sim.arm_proximities() if p.link_index >= 0]
+            inp = ControlInput(q, sim.ee_jacobian_world(), np.zeros(3), sim.timestep_s, proximities,
+                               sim.point_jacobian_at_world, [np.zeros(3)])
+            g_rows, h = controller.constraint_rows(inp)
+            assert g_rows.shape == (len(proximities), robot.NUM_JOINTS) and h.shape == (len(proximities),)
+            checked = 0
+            for row, prox in zip(g_rows, proximities):
+                if prox.distance_m < 0.03:
+                    continue                  # the closest feature may switch within the FD step
+                grad = np.zeros(robot.NUM_JOINTS)
+                for j in range(robot.NUM_JOINTS):
+                    dq = np.zeros(robot.NUM_JOINTS)
+                    dq[j] = FD_STEP_RAD
+                    grad[j] = (_distance(sim, q + dq, prox.link_index, 0)
+                               - _distance(sim, q - dq, prox.link_index, 0)) / (2 * FD_STEP_RAD)
+                np.testing.assert_allclose(-row, grad, atol=2e-3)
+                checked += 1
+            assert checked >= 4
+
+
+def test_qp_step_respects_speed_limits_and_clearance_rate():
+    """A huge v_des: the answer stays within the joint speed limits and every clearance
+    constraint holds to the solver's tolerance (up to the bounded slack)."""
+    controller = QpController()
+    obstacle = PointObstacle(np.array([-0.3, 0.0, 0.55]))
+    with ArmSimulation([obstacle], mode="kinematic") as sim:
+        sim.reset(robot.HOME_Q_RAD)
+        proximities = sim.arm_proximities()
+        inp = ControlInput(robot.HOME_Q_RAD, sim.ee_jacobian_world(), np.array([5.0, -5.0, 5.0]),
+                           sim.timestep_s, proximities, sim.point_jacobian_at_world, [np.zeros(3)])
+        out = controller.compute(inp)
+        g_rows, h = controller.constraint_rows(inp)
+    assert not out.safe_stop
+    assert np.all(np.abs(out.qd_rad_s) <= robot.JOINT_SPEED_LIMIT_RAD_S + 1e-9)
+    if h.size:
+        assert np.all(g_rows @ out.qd_rad_s - out.slack <= h + 1e-6)
+    assert 0.0 <= out.slack <= controller.params.slack_max + 1e-9
+
+
+def test_unconstrained_qp_matches_regularised_least_squares():
+    """No obstacle nearby and a small v_des: the QP's answer is (J^T J + lambda I)^-1 J^T v."""
+    controller = QpController()
+    with ArmSimulation([PointObstacle(np.array([3.0, 3.0, 3.0]))], mode="kinematic") as sim:
+        sim.reset(robot.HOME_Q_RAD)
+        jac = sim.ee_jacobian_world()
+        v = np.array([0.01, -0.02, 0.015])
+        out = controller.compute(ControlInput(robot.HOME_Q_RAD, jac, v, sim.timestep_s, sim.arm_proximities(),
+                                              sim.point_jacobian_at_world, [np.zeros(3)]))
+    lam = controller.params.regularisation
+    expected = np.linalg.solve(jac.T @ jac + lam * np.eye(robot.NUM_JOINTS), jac.T @ v)
+    np.testing.assert_allclose(out.qd_rad_s, expected, atol=1e-6)
+
+
+def test_impossible_clearance_is_a_safe_stop_not_an_exception():
+    """A link already deep inside d_s with the allowed slack too small: infeasible -> qd = 0."""
+    controller = QpController(QpParams(arm_clearance=0.5, slack_max=0.0))
+    with ArmSimulation([PointObstacle(np.array([-0.3, 0.0, 0.55]))], mode="kinematic") as sim:
+        sim.reset(robot.HOME_Q_RAD)
+        inp = ControlInput(robot.HOME_Q_RAD, sim.ee_jacobian_world(), np.array([0.1, 0.0, 0.0]),
+                           sim.timestep_s, sim.arm_proximities(), sim.point_jacobian_at_world, [np.zeros(3)])
+        out = controller.compute(inp)
+    assert out.safe_stop and "infeasible" in out.reason
+    np.testing.assert_array_equal(out.qd_rad_s, np.zeros(robot.NUM_JOINTS))
+    assert controller.safe_stops == 1
+
+
+def test_trial_with_no_way_round_ends_in_safe_stops_and_a_deadlock():
+    """An arm clearance no configuration can give: the trial records safe stops and why,
+    ends (deadlock), and raises nothing."""
+    result = run_trial(seed_scenario(0), sim="kinematic", controller="qp",
+                       controller_params={"arm_clearance": 0.45, "slack_max": 0.0})
+    assert result.status == "deadlock"
+    assert result.metrics["safe_stops"] > 0
+    assert "infeasible" in result.metrics["safe_stop_reason"]
+    traj = result.trajectory
+    stopped = np.flatnonzero(traj.safe_stop[:-1])
+    assert stopped.size > 0
+    # kinematic sim: the velocity recorded after a safe-stop step is the command, zero
+    np.testing.assert_array_equal(traj.qd[stopped + 1], 0.0)
+
+
+def test_qp_keeps_the_whole_arm_clear_where_dls_does_not():
+    """Seed 3 with the write-up's random tangent plane: DLS sweeps a link through the obstacle
+    point; the QP keeps every link >= d_s - 1 cm and still reaches."""
+    scenario = seed_scenario(3)
+    dls = run_trial(scenario, sim="kinematic", controller="dls", planner_params={"tangent": "seed"})
+    qp = run_trial(scenario, sim="kinematic", controller="qp", planner_params={"tangent": "seed"})
+    assert dls.status == "collision"
+    assert qp.status == "reached"
+    assert qp.metrics["min_clearance_arm"] >= 0.09
+    assert qp.metrics["min_clearance_ee"] >= scenario.d_min - 0.03
+    assert qp.metrics["max_joint_speed_ratio"] <= 1.0
+
+
+def test_raise_arm_clearance_keeps_the_ee_and_clears_the_links():
+    """wide-1's plain IK start has link 4 about 2 cm from the obstacle point; the null-space
+    search brings every link past 0.1 m while the end effector stays within 0.1 mm."""
+    scenario = wide_scenario(1)
+    with ArmSimulation(scenario.obstacles, mode="kinematic") as sim:
+        q0 = solve_position_ik(sim, scenario.start, "start")
+        sim.reset(q0)
+        before = min(p.distance_m for p in sim.arm_proximities() if 0 <= p.link_index < robot.EE_LINK_INDEX)
+        q1 = raise_arm_clearance(sim, q0, scenario.start, 0.11)
+        sim.reset(q1)
+        after = min(p.distance_m for p in sim.arm_proximities() if 0 <= p.link_index < robot.EE_LINK_INDEX)
+        assert np.linalg.norm(sim.ee_position_world() - scenario.start) <= 1e-4
+    assert before < 0.05
+    assert after >= 0.1
+    assert np.all(q1 > robot.JOINT_LOWER_RAD) and np.all(q1 < robot.JOINT_UPPER_RAD)
+
+
+def test_qp_trials_are_deterministic():
+    a = run_trial(seed_scenario(1), sim="kinematic", controller="qp")
+    b = run_trial(seed_scenario(1), sim="kinematic", controller="qp")
+    np.testing.assert_array_equal(a.trajectory.q, b.trajectory.q)
+
+
+def test_unknown_controller_parameter_is_bad_input():
+    from armbug import InputError
+
+    with pytest.raises(InputError, match="qp.nope"):
+        make_controller("qp", {"nope": 1.0})
+    with pytest.raises(InputError, match="controller"):
+        make_controller("mpc")
+    with pytest.raises(InputError, match="arm_clearance"):
+        QpParams(arm_clearance=float("nan"))
+
+
