@@ -52,6 +52,7 @@ def test_moving_sphere_crosses_the_midpoint_on_time(seed):
     assert isinstance(sphere, SphereObstacle) and sphere.moving
     axis = (sc.target - sc.start) / np.linalg.norm(sc.target - sc.start)
     assert abs(float(sphere.velocity_world @ axis)) < 1e-12          # crosses the line squarely
+    assert sphere.velocity_world[0] == 0.0                           # within x = -0.4: never at the base
     midpoint = 0.5 * (sc.start + sc.target)
     t_cross = np.linalg.norm(midpoint - sc.start) / MOVING_CROSSING_SPEED_M_S
     np.testing.assert_allclose(sphere.center_world + t_cross * sphere.velocity_world, midpoint, atol=1e-12)

@@ -36,18 +36,19 @@ WIDE_Z_M = (0.2, 0.85)
 WIDE_MIN_SEPARATION_M = 2.0 * D_MIN_M + 0.1
 """`wide` start and target are at least this far apart [m], so both lie 5 cm outside d_min."""
 WIDE_MAX_DRAWS = 1000
-CLUTTER_D_MIN_M = 0.05
-"""`clutter` suite: end-effector clearance [m] (smaller than the seed's, so 2-4 obstacles fit)."""
+CLUTTER_D_MIN_M = 0.1
+"""`clutter` suite: end-effector clearance [m]: smaller than the seed's, so that 2-4 obstacles
+fit, and no smaller, since the end-effector link's own radius is about 5 cm."""
 CLUTTER_COUNT = (2, 4)
 CLUTTER_ALONG = (0.15, 0.85)
 """Obstacle centres lie at this fraction of the way from start to target ..."""
-CLUTTER_LATERAL_M = 0.1
+CLUTTER_LATERAL_M = 0.2
 """... and up to this far [m] off the line, in a random direction."""
-CLUTTER_RADIUS_M = (0.02, 0.05)
-CLUTTER_HALF_EXTENT_M = (0.015, 0.04)
-CLUTTER_GAP_M = 0.02
+CLUTTER_RADIUS_M = (0.02, 0.04)
+CLUTTER_HALF_EXTENT_M = (0.015, 0.03)
+CLUTTER_GAP_M = 0.01
 """Inflated (bounding radius + d_min) balls are at least this far apart [m]."""
-CLUTTER_END_MARGIN_M = 0.03
+CLUTTER_END_MARGIN_M = 0.02
 """Start and target lie at least this far [m] outside every inflated ball."""
 MOVING_D_MIN_M = 0.1
 MOVING_RADIUS_M = 0.05
@@ -295,13 +296,16 @@ def clutter_scenario(seed: int) -> Scenario:
 def moving_scenario(seed: int) -> Scenario:
     """A sphere (MOVING_RADIUS_M) crossing the straight line from a seed-suite start to its
     target: it passes through the midpoint when an end effector moving at the speed cap
-    would, at a speed drawn from MOVING_SPEED_M_S, perpendicular to the line; d_min =
-    MOVING_D_MIN_M."""
+    would, at a speed drawn from MOVING_SPEED_M_S, perpendicular to the line within the
+    x = -0.4 plane (either way), so it never heads for the robot's base; d_min = MOVING_D_MIN_M."""
     seed = _check_seed(seed)
     rng = np.random.default_rng(seed)
     start, target = _seed_start_target(rng)
     axis = (target - start) / np.linalg.norm(target - start)
-    velocity = rng.uniform(*MOVING_SPEED_M_S) * random_unit_perpendicular(axis, rng)
+    across = np.cross(np.array([1.0, 0.0, 0.0]), axis)      # perpendicular to the line, in x = -0.4
+    across /= np.linalg.norm(across)
+    sign = 1.0 if rng.random() < 0.5 else -1.0
+    velocity = sign * rng.uniform(*MOVING_SPEED_M_S) * across
     midpoint = 0.5 * (start + target)
     crossing_time_s = float(np.linalg.norm(midpoint - start)) / MOVING_CROSSING_SPEED_M_S
     center = midpoint - velocity * crossing_time_s

@@ -9,10 +9,11 @@ from .. import robot
 POSITION_MARGIN_RAD = 0.02
 """Joints stop this far inside their position limits [rad]."""
 POSITION_DAMPER_GAIN_1_S = 5.0
-SPEED_LIMIT_SAFETY = 0.999
-"""Commands are scaled to this fraction of the speed limit, so the dynamic simulation's
-velocity motors (which overshoot by ~1e-7) stay within the datasheet limit."""
 """Velocity damper: the speed towards a position limit is at most gain x remaining room [1/s]."""
+SPEED_LIMIT_SAFETY = 0.99
+"""Commands are scaled to this fraction of the speed limit, so that the dynamic simulation's
+velocity motors stay within the datasheet limit: they overshoot by up to ~0.5 % when the QP's
+command jumps between active constraints (measured on clutter seed 42)."""
 
 
 def position_damper_bounds(q_rad: np.ndarray, timestep_s: float) -> tuple[np.ndarray, np.ndarray]:

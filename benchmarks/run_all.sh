@@ -1,0 +1,26 @@
+#!/usr/bin/env bash
+# Re-run every measurement the README quotes, into OUT (default bench-out/). ~20 min on 2 cores.
+#   bash benchmarks/run_all.sh [OUT]
+set -euo pipefail
+out="${1:-bench-out}"
+mkdir -p "$out"
+here="$(cd "$(dirname "$0")" && pwd)"
+bench() { local name="$1"; shift; armbug bench "$@" --out "$out/$name" > "$out/$name.txt"; }
+bench dls                                             # the write-up's experiment, all planners
+bench dls-kinematic --sim kinematic
+bench dls-point --sim point
+bench dls-tangent-seed --planners boundary-following --tangent seed
+bench dls-tangent-goal --planners boundary-following --tangent goal
+bench dls-lookahead-0 --planners boundary-following --param lookahead=0
+bench dls-wide100 --planners boundary-following --trials 0 --wide 100
+bench qp --controller qp --arm-clearance 0.1
+bench qp-tangent-seed --controller qp --planners boundary-following --tangent seed
+for suite in clutter moving; do
+  bench "$suite-dls" --suite "$suite" --trials 50
+  bench "$suite-qp" --suite "$suite" --trials 50 --controller qp
+done
+python "$here/tangent_choice.py" > "$out/tangent_choice.txt"
+python "$here/potential_field_stall.py" > "$out/potential_field_stall.txt"
+python "$here/control_step.py" --controller dls > "$out/control_step_dls.txt"
+python "$here/control_step.py" --controller qp > "$out/control_step_qp.txt"
+echo "all results in $out"
