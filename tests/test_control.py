@@ -10,7 +10,7 @@ from hypothesis import strategies as st
 from armbug import robot
 from armbug.control import ControlInput, make_controller
 from armbug.control.dls import DlsController, DlsParams, dls_solve
-from armbug.control.limits import POSITION_MARGIN_RAD, position_damper_bounds
+from armbug.control.limits import POSITION_MARGIN_RAD, SPEED_LIMIT_SAFETY, position_damper_bounds
 from armbug.errors import InputError
 
 SETTINGS = settings(max_examples=60, deadline=None)
@@ -152,7 +152,7 @@ def test_speed_scaling_keeps_the_direction(kin_sim, q, direction, fill):
         np.testing.assert_allclose(out.qd_rad_s, unscaled, rtol=1e-12)
     event("scaled" if ratio > 1.0 else "not scaled")
     if ratio > 1.0:
-        assert np.max(np.abs(out.qd_rad_s) / LIMIT) == pytest.approx(1.0, abs=2e-3)
+        assert np.max(np.abs(out.qd_rad_s) / LIMIT) == pytest.approx(SPEED_LIMIT_SAFETY, abs=2e-3)
         assert out.speed_scale == pytest.approx(np.linalg.norm(out.qd_rad_s) / np.linalg.norm(unscaled))
 
 

@@ -119,3 +119,30 @@ def test_clutter_point_robot_reaches_and_keeps_d_min(seed):
     result = run_trial(sc, sim="point")
     assert result.status == "reached"
     assert result.metrics["min_clearance_ee"] >= sc.d_min - 0.005
+
+
+def test_following_hands_over_to_an_obstacle_met_head_on():
+    """Follow obstacle 0 until its boundary path runs into obstacle 1's d_min sphere: the
+    planner switches to following obstacle 1, and never enters either d_min sphere."""
+    from armbug.obstacles import PointObstacle
+    from armbug.planners import Mode, make_planner
+
+    d_min = 0.1
+    goal = np.array([0.0, 0.0, -0.5])
+    a = PointObstacle(np.array([0.0, 0.0, 0.0]))
+    b = PointObstacle(np.array([0.0, 0.17, 0.0]))            # beside a, in the way round it
+    planner = make_planner("boundary-following", goal, d_min, {"tangent": "seed", "lookahead": 0.0})
+    planner.reset(np.random.default_rng(0))
+    planner.rotation = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, -1.0, 0.0]])   # R z = +y: turn to b
+    x = np.array([0.0, 0.0, 0.5])
+    followed = set()
+    for _ in range(4000):
+        out = planner.plan(x, [a, b])
+        if out.mode == Mode.FOLLOW_BOUNDARY:
+            followed.add(planner.followed)
+        x = x + out.v_des_world / 240.0
+        assert min(a.surface_distance_m(x), b.surface_distance_m(x)) >= d_min - 0.005
+        if np.linalg.norm(x - goal) < 0.005:
+            break
+    assert followed == {0, 1}
+    assert np.linalg.norm(x - goal) < 0.005

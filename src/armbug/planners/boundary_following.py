@@ -10,16 +10,20 @@ Egerstedt's rules hold, each shifted by the fat guard eps [m]:
   progress:    |x - x_goal| < |x_tau - x_goal| - eps   (x_tau: where following began)
   clear shot:  n . (x_goal - x) > eps                  (n: outward normal, obstacle -> x)
 
+With several obstacles the rules apply to the one being followed; meeting another one's
+boundary head-on while following hands over to that one (new x_tau and plane).
+
 Tangent plane (`tangent`):
   seed -- the write-up: a fixed random rotation R (drawn once per trial from the trial's
           generator) turns the entry normal n0 into R n0; the plane has normal n0 x R n0.
   goal -- the write-up's improvement 1: the plane through the obstacle, the robot and the
           goal (so the robot turns towards the goal), falling back to R when collinear.
-  up   -- the vertical plane through the obstacle: the detour always goes over the top.
-          The default. With the iiwa's elbow-up posture the links then stay clear of the
-          obstacle; a random R sweeps them through it in ~40% of the seed trials, and the
-          goal plane (when the obstacle is off the line) in every trial where the shorter
-          way is underneath (benchmarks/tangent_choice.py; numbers in the README).
+  up   -- the plane through obstacle, robot and goal (the vertical one when they are
+          collinear), turning the way that goes over the top of the obstacle. The default.
+          With the iiwa's elbow-up posture the links then stay clear of the obstacle; a random
+          R sweeps them through it in ~40% of the seed trials, and the goal plane's shorter
+          way does so whenever it passes underneath (benchmarks/tangent_choice.py; numbers in
+          the README). The plane always holds the goal, so the clear shot is always reachable.
 
 Look-ahead (`lookahead` [m]): with 0 the automaton is the write-up's exactly -- following
 starts on the boundary, head-on. With L > 0, following starts as soon as the straight line
@@ -47,7 +51,7 @@ COLLINEAR_SIN = 1e-3
 points count as collinear and R decides the plane."""
 PARALLEL_EPS = 1e-9
 WORLD_UP = np.array([0.0, 0.0, 1.0])
-"""`up` tangent: the detour goes towards +z, over the top of the obstacle."""
+"""`up` tangent: the detour turns towards +z, over the top of the obstacle."""
 
 
 @dataclass(frozen=True)
@@ -108,9 +112,12 @@ class BoundaryFollowingPlanner(Planner):
         return obstacle.segment_clearance_m(x, self.goal_world) < self.d_min, n
 
     def _choose_plane(self, n: np.ndarray, to_goal: np.ndarray) -> np.ndarray:
-        if self.params.tangent == "goal":
-            p, norm = _unit(cross3(n, to_goal))
+        """Unit normal p of the following plane; the robot then moves along t = p x n."""
+        if self.params.tangent in ("goal", "up"):
+            p, norm = _unit(cross3(n, to_goal))            # t = p x n turns towards the goal
             if norm > COLLINEAR_SIN * math.sqrt(float(to_goal @ to_goal)):
+                if self.params.tangent == "up" and float(cross3(p, n) @ WORLD_UP) < 0.0:
+                    return -p                               # same plane, over the top
                 return p
         if self.params.tangent == "up":
             p, norm = _unit(cross3(n, WORLD_UP))
@@ -149,13 +156,27 @@ class BoundaryFollowingPlanner(Planner):
                 self.mode = Mode.GO_TO_GOAL
                 self.followed = None
             else:
-                return self._follow(x, d, n, obstacle)
+                out = self._follow(x, d, n, obstacle)
+                return self._hand_over(x, to_goal, obstacles, out)
         for k, obstacle in enumerate(obstacles):
             blocked, n = self._blocked(x, to_goal, obstacle)
             if blocked:
                 self._enter(k, x, n, to_goal, obstacle)
                 return self._follow(x, obstacle.surface_distance_m(x), n, obstacle)
         return PlannerOutput(attractive_velocity(x, self.goal_world, self.params), Mode.GO_TO_GOAL)
+
+    def _hand_over(self, x: np.ndarray, to_goal: np.ndarray, obstacles: Sequence[Obstacle],
+                   out: PlannerOutput) -> PlannerOutput:
+        """While following one obstacle, meeting another one's boundary head-on (the command
+        heads into it) starts following that one instead, with its own x_tau and plane."""
+        for j, other in enumerate(obstacles):
+            if j == self.followed:
+                continue
+            d_j, n_j = other.distance_and_normal(x)
+            if d_j <= self.d_min and float(out.v_des_world @ n_j) < 0.0:
+                self._enter(j, x, n_j, to_goal, other)
+                return self._follow(x, d_j, n_j, other)
+        return out
 
     def _follow(self, x: np.ndarray, d: float, n: np.ndarray, obstacle: Obstacle) -> PlannerOutput:
         p = self.params
