@@ -70,8 +70,8 @@ def _add_trial_options(p: argparse.ArgumentParser) -> None:
     _add_controller_options(p)
     p.add_argument("--noise", type=_finite_float, default=0.0, metavar="SIGMA",
                    help="sensing noise std dev on EE and obstacle positions [m]")
-    p.add_argument("--tangent", choices=["seed", "goal", "up"],
-                   help="boundary-following: how the following plane is chosen (default up)")
+    p.add_argument("--tangent", choices=["seed", "goal", "away"],
+                   help="boundary-following: how the following plane is chosen (default away)")
     p.add_argument("--param", action="append", default=[], metavar="NAME=VALUE",
                    help="planner parameter, e.g. fat_guard=0.02 (repeatable)")
 
@@ -186,6 +186,57 @@ def cmd_bench(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def cmd_sweep(args: argparse.Namespace) -> int:
+    from .experiments.store import ResultsStore
+    from .experiments.sweep import run_sweep
+    from .experiments.sweep_config import load_sweep_config
+
+    config = load_sweep_config(args.config, max_trials=args.max_trials)   # validated before anything runs
+    store_path = Path(args.store) if args.store else Path(args.config).with_suffix(".sqlite")
+    with ResultsStore(store_path) as store:
+        summary = run_sweep(list(config.specs), store, workers=args.workers, scheduler=args.scheduler,
+                            timeout_s=config.trial_timeout, save_trajectories=config.save_trajectories,
+                            progress=not args.quiet)
+    print(summary.line(store_path))
+    return EXIT_OK
+
+
+def cmd_export(args: argparse.Namespace) -> int:
+    from .experiments.store import ResultsStore, export_csv, export_parquet
+
+    if not args.csv and not args.parquet:
+        raise InputError("export", "name an output: --csv FILE and/or --parquet FILE")
+    with ResultsStore.open_existing(args.store) as store:
+        if args.csv:
+            print(f"{export_csv(store, args.csv)} rows -> {args.csv}")
+        if args.parquet:
+            print(f"{export_parquet(store, args.parquet)} rows -> {args.parquet}")
+    return EXIT_OK
+
+
+def cmd_report(args: argparse.Namespace) -> int:
+    from .experiments.report import REPORT_HEADER, group_rows, markdown_report, report_cells
+    from .experiments.store import ResultsStore
+
+    with ResultsStore.open_existing(args.store) as store:
+        groups = group_rows(store.rows())
+    from rich.console import Console
+    from rich.markup import escape
+    from rich.table import Table
+
+    table = Table(title=f"armbug report {args.store}")
+    for name in REPORT_HEADER:
+        table.add_column(escape(name), no_wrap=name in ("planner", "params"))
+    for cells in report_cells(groups):
+        table.add_row(*(escape(c) for c in cells))
+    Console(width=max(240, Console().width)).print(table)
+    if args.md:
+        tmp = Path(args.md).with_name(f".{Path(args.md).name}.tmp")
+        tmp.write_text(markdown_report(groups))
+        os.replace(tmp, args.md)
+    return EXIT_OK
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="armbug", description="Reactive obstacle avoidance on a simulated KUKA iiwa.")
     from . import __version__
@@ -220,10 +271,30 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--sim", choices=list(SIM_MODES), default="dynamic")
     _add_controller_options(bench)
     bench.add_argument("--noise", type=_finite_float, default=0.0, metavar="SIGMA")
-    bench.add_argument("--tangent", choices=["seed", "goal", "up"])
+    bench.add_argument("--tangent", choices=["seed", "goal", "away"])
     bench.add_argument("--param", action="append", default=[], metavar="NAME=VALUE",
                        help="boundary-following parameter (repeatable)")
     bench.set_defaults(func=cmd_bench)
+
+    sweep = sub.add_parser("sweep", help="a grid of trials into a results store (resumable)")
+    sweep.add_argument("config", metavar="CONFIG.toml")
+    sweep.add_argument("--store", metavar="PATH", help="SQLite results store (default: CONFIG.sqlite)")
+    sweep.add_argument("--workers", type=_positive_int, default=None, help="local processes (default: all cores)")
+    sweep.add_argument("--scheduler", metavar="tcp://HOST:PORT", help="run on this Dask cluster instead")
+    sweep.add_argument("--max-trials", type=_positive_int, default=None, help="refuse larger grids")
+    sweep.add_argument("--quiet", action="store_true", help="no progress bar")
+    sweep.set_defaults(func=cmd_sweep)
+
+    export = sub.add_parser("export", help="a results store as CSV or Parquet, one row per trial")
+    export.add_argument("store", metavar="STORE")
+    export.add_argument("--csv", metavar="FILE")
+    export.add_argument("--parquet", metavar="FILE")
+    export.set_defaults(func=cmd_export)
+
+    report = sub.add_parser("report", help="per-group tables of a results store")
+    report.add_argument("store", metavar="STORE")
+    report.add_argument("--md", metavar="FILE", help="also write the table as Markdown")
+    report.set_defaults(func=cmd_report)
     return parser
 
 

@@ -21,3 +21,6 @@ JOINT_EFFORT_NM = np.full(NUM_JOINTS, 300.0)
 
 HOME_Q_RAD = np.array([0.0, -0.6, 0.0, 1.4, 0.0, -0.9, 0.0])
 """Rest configuration the IK starts from and is pulled towards (elbow up, leaning to -x)."""
+
+SHOULDER_WORLD_M = np.array([0.0, 0.0, 0.36])
+"""Joint 2's axis (the shoulder) in the world frame [m]: 0.1575 + 0.2025 above the base."""

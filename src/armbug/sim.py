@@ -191,9 +191,11 @@ class ArmSimulation(Simulation):
                                     physicsClientId=self._cid)
         self._q = q.copy()
         self._qd = qd.copy()
+        self._frames: tuple[np.ndarray, np.ndarray] | None = None
 
     # -- state ----------------------------------------------------------------------------
     def _read_joint_state(self) -> None:
+        self._frames = None
         states = pb.getJointStates(self.robot_id, self._joint_indices, physicsClientId=self._cid)
         self._q = np.array([s[0] for s in states])
         self._qd = np.array([s[1] for s in states])
@@ -220,14 +222,28 @@ class ArmSimulation(Simulation):
                                          physicsClientId=self._cid)
         return np.array(linear)
 
+    def _link_frames_world(self) -> tuple[np.ndarray, np.ndarray]:
+        """Origins (7, 3) [m] and joint axes (7, 3) of the link frames at the current q, cached
+        until the next reset or step. Each joint turns its child link about the link frame's z."""
+        if self._frames is None:
+            states = pb.getLinkStates(self.robot_id, self._joint_indices, computeForwardKinematics=True,
+                                      physicsClientId=self._cid)
+            origins = np.array([st[4] for st in states])
+            quats = np.array([st[5] for st in states])                     # [x, y, z, w]
+            x, y, z, w = quats.T
+            axes = np.stack([2 * (x * z + y * w), 2 * (y * z - x * w), 1 - 2 * (x * x + y * y)], axis=1)
+            self._frames = (origins, axes)
+        return self._frames
+
     def point_jacobian_at_world(self, link_index: int, point_world: np.ndarray) -> np.ndarray:
         """Linear Jacobian (3, 7) at the current q of the point of link `link_index` that is now
-        at `point_world` [m] (e.g. a closest point from `arm_proximities`)."""
-        state = pb.getLinkState(self.robot_id, link_index, computeForwardKinematics=True,
-                                physicsClientId=self._cid)
-        rotation_link_to_world = np.reshape(pb.getMatrixFromQuaternion(state[5]), (3, 3))
-        point_in_link = rotation_link_to_world.T @ (np.asarray(point_world) - np.asarray(state[4]))
-        return self.point_jacobian_world(link_index, point_in_link)
+        at `point_world` [m] (e.g. a closest point from `arm_proximities`): column j is
+        axis_j x (p - origin_j) for the joints j <= link_index that move the link, else 0."""
+        origins, axes = self._link_frames_world()
+        jac = np.zeros((3, robot.NUM_JOINTS))
+        k = link_index + 1
+        jac[:, :k] = np.cross(axes[:k], np.asarray(point_world) - origins[:k]).T
+        return jac
 
     def forward_position_world(self, q_rad: np.ndarray) -> np.ndarray:
         """End-effector position [m] at configuration q, leaving the arm there."""

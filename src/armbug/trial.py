@@ -186,7 +186,8 @@ def _loop(sim: Simulation, planner: Any, controller: Any, scenario: Scenario, co
     for i in range(max_steps):
         x = sim.ee_position_world()
         obstacles = sim.obstacles
-        d_ee_each = [o.surface_distance_m(x) for o in obstacles]
+        ee_clearances = [o.distance_and_normal(x) for o in obstacles]
+        d_ee_each = [d for d, _ in ee_clearances]
         d_ee = min(d_ee_each)
         i_rec = rec.n
         rec.n += 1
@@ -243,6 +244,8 @@ def _loop(sim: Simulation, planner: Any, controller: Any, scenario: Scenario, co
                 inp.proximities = proximities
                 inp.point_jacobian = sim.point_jacobian_at_world
                 inp.obstacle_velocities = [o.velocity_world for o in obstacles]
+                inp.ee_clearances = ee_clearances
+                inp.d_min = scenario.d_min
             control = controller.compute(inp)
             cmd = control.qd_rad_s
             if control.safe_stop:

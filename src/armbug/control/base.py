@@ -24,6 +24,9 @@ class ControlInput:
     point_jacobian: Callable[[int, np.ndarray], np.ndarray] | None = None
     """(link index, point [m] in world) -> (3, 7) linear Jacobian of that point, fixed to the link."""
     obstacle_velocities: list[np.ndarray] = field(default_factory=list)  # (3,) each [m/s]
+    ee_clearances: list[tuple[float, np.ndarray]] = field(default_factory=list)
+    """Per obstacle: the EE point's surface distance [m] and unit outward normal (3,)."""
+    d_min: float | None = None     # the EE clearance the task asks for [m]
 
 
 @dataclass

@@ -6,7 +6,8 @@ Each step, over z = [qd (n), sigma (1)]:
     s.t. n_k^T J_k qd + sigma >= -xi (d_k - d_s) / (d_i - d_s) + n_k^T v_obs,k   for every
                                         link-obstacle pair k closer than d_i = d_s + margin
                                         (d_s = arm_clearance; ee_link_clearance for the EE link,
-                                        whose EE point the planner keeps d_min away)
+                                        whose EE point the planner keeps d_min away), and the
+                                        same for the EE point itself with d_s = d_min - 3 mm
          lower <= qd <= upper           joint speed limits and position-limit dampers
          0 <= sigma <= sigma_max
 
@@ -46,6 +47,11 @@ SLACK_WEIGHT = 1e4
 """w: the cost of using the clearance slack."""
 SLACK_MAX_M_S = 0.05
 """sigma_max [m/s]: a larger violation than this makes the step infeasible (safe stop)."""
+EE_INFLUENCE_M = 0.05
+"""The EE point's own damper acts within d_min + this [m] ..."""
+EE_HARD_MARGIN_M = 0.003
+"""... and never lets it closer than d_min - this [m]: the planner holds d_min, the QP makes
+sure that trading tracking for arm clearance cannot push the end effector inside."""
 START_CLEARANCE_MARGIN_M = 0.01
 """The start configuration keeps arm_clearance + this [m] where the IK's null space allows."""
 SOLVER = "daqp"
@@ -57,6 +63,8 @@ class QpParams:
     arm_clearance: float = ARM_CLEARANCE_M
     ee_link_clearance: float = EE_LINK_CLEARANCE_M
     influence_margin: float = INFLUENCE_MARGIN_M
+    ee_influence: float = EE_INFLUENCE_M
+    ee_hard_margin: float = EE_HARD_MARGIN_M
     approach_gain: float = APPROACH_GAIN_M_S
     regularisation: float = REGULARISATION
     slack_weight: float = SLACK_WEIGHT
@@ -64,7 +72,8 @@ class QpParams:
     solver: str = SOLVER
 
     def __post_init__(self) -> None:
-        for name in ("arm_clearance", "ee_link_clearance", "influence_margin", "approach_gain", "regularisation",
+        for name in ("arm_clearance", "ee_link_clearance", "influence_margin", "ee_influence",
+                     "ee_hard_margin", "approach_gain", "regularisation",
                      "slack_weight", "slack_max"):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) \
@@ -117,6 +126,14 @@ class QpController(Controller):
             v_obs = inp.obstacle_velocities[prox.obstacle_index]
             rows.append(-(normal @ jac))
             rhs.append(p.approach_gain * (prox.distance_m - d_s) / (d_i - d_s) - float(normal @ v_obs))
+        if inp.d_min is not None:                         # the EE point itself, d_min from each surface
+            d_hard = inp.d_min - p.ee_hard_margin
+            d_i = inp.d_min + p.ee_influence
+            for k, (distance, normal) in enumerate(inp.ee_clearances):
+                if distance < d_i:
+                    rows.append(-(normal @ inp.ee_jacobian))
+                    v_obs = inp.obstacle_velocities[k] if inp.obstacle_velocities else np.zeros(3)
+                    rhs.append(p.approach_gain * (distance - d_hard) / (d_i - d_hard) - float(normal @ v_obs))
         n = inp.q_rad.shape[0]
         if not rows:
             return np.zeros((0, n)), np.zeros(0)

@@ -18,12 +18,14 @@ Tangent plane (`tangent`):
           generator) turns the entry normal n0 into R n0; the plane has normal n0 x R n0.
   goal -- the write-up's improvement 1: the plane through the obstacle, the robot and the
           goal (so the robot turns towards the goal), falling back to R when collinear.
-  up   -- the plane through obstacle, robot and goal (the vertical one when they are
-          collinear), turning the way that goes over the top of the obstacle. The default.
-          With the iiwa's elbow-up posture the links then stay clear of the obstacle; a random
-          R sweeps them through it in ~40% of the seed trials, and the goal plane's shorter
-          way does so whenever it passes underneath (benchmarks/tangent_choice.py; numbers in
-          the README). The plane always holds the goal, so the clear shot is always reachable.
+  away -- the plane through obstacle, robot and goal (when collinear: the plane that also
+          holds the direction from the arm's shoulder to the obstacle), turning the way that
+          takes the end effector round the far side of the obstacle from the arm's shoulder.
+          The default. The links lie between shoulder and end effector, so they then stay
+          clear of the obstacle; a random R sweeps them through it in ~40% of the seed trials,
+          and the goal plane's shorter way does so whenever it passes on the arm's side
+          (benchmarks/tangent_choice.py; numbers in the README). On the seed suite this is over
+          the top. The plane always holds the goal, so the clear shot is always reachable.
 
 Look-ahead (`lookahead` [m]): with 0 the automaton is the write-up's exactly -- following
 starts on the boundary, head-on. With L > 0, following starts as soon as the straight line
@@ -40,24 +42,25 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .. import robot
 from ..errors import InputError
 from ..geometry import random_rotation
 from ..obstacles import Obstacle
 from .base import Mode, Planner, PlannerOutput, PlannerParams, attractive_velocity, cap_speed
 
-TANGENT_CHOICES = ("seed", "goal", "up")
+TANGENT_CHOICES = ("seed", "goal", "away")
 COLLINEAR_SIN = 1e-3
 """`goal` tangent: below this sine of the angle between normal and goal direction, the three
 points count as collinear and R decides the plane."""
 PARALLEL_EPS = 1e-9
-WORLD_UP = np.array([0.0, 0.0, 1.0])
-"""`up` tangent: the detour turns towards +z, over the top of the obstacle."""
+SHOULDER_WORLD_M = robot.SHOULDER_WORLD_M
+"""`away` tangent: the detour goes round the side of the obstacle away from this point [m]."""
 
 
 @dataclass(frozen=True)
 class BoundaryFollowingParams(PlannerParams):
     fat_guard: float = 0.01        # eps [m]
-    tangent: str = "up"            # seed | goal | up
+    tangent: str = "away"          # seed | goal | away
     lookahead: float = 0.1         # L [m]; 0 is the write-up's automaton exactly
     radial_gain: float = 10.0      # holds |x - c| at d_min while following [1/s]
     plane_gain: float = 10.0       # pulls x back into the following plane [1/s]
@@ -111,17 +114,19 @@ class BoundaryFollowingPlanner(Planner):
             return False, n
         return obstacle.segment_clearance_m(x, self.goal_world) < self.d_min, n
 
-    def _choose_plane(self, n: np.ndarray, to_goal: np.ndarray) -> np.ndarray:
+    def _choose_plane(self, n: np.ndarray, to_goal: np.ndarray, obstacle: Obstacle) -> np.ndarray:
         """Unit normal p of the following plane; the robot then moves along t = p x n."""
-        if self.params.tangent in ("goal", "up"):
+        tangent = self.params.tangent
+        away = obstacle.center_world - SHOULDER_WORLD_M            # shoulder -> obstacle
+        if tangent in ("goal", "away"):
             p, norm = _unit(cross3(n, to_goal))            # t = p x n turns towards the goal
             if norm > COLLINEAR_SIN * math.sqrt(float(to_goal @ to_goal)):
-                if self.params.tangent == "up" and float(cross3(p, n) @ WORLD_UP) < 0.0:
-                    return -p                               # same plane, over the top
+                if tangent == "away" and float(cross3(p, n) @ away) < 0.0:
+                    return -p                               # same plane, round the far side
                 return p
-        if self.params.tangent == "up":
-            p, norm = _unit(cross3(n, WORLD_UP))
-            if norm > COLLINEAR_SIN:
+        if tangent == "away":
+            p, norm = _unit(cross3(n, away))
+            if norm > COLLINEAR_SIN * math.sqrt(float(away @ away)):
                 return p
         p, norm = _unit(cross3(n, self.rotation @ n))
         if norm > COLLINEAR_SIN:
@@ -135,7 +140,7 @@ class BoundaryFollowingPlanner(Planner):
         self.followed = k
         self.x_tau_world = x.copy()
         self.goal_distance_at_entry = math.sqrt(float((x - self.goal_world) @ (x - self.goal_world)))
-        self.plane_normal_world = self._choose_plane(n, to_goal)
+        self.plane_normal_world = self._choose_plane(n, to_goal, obstacle)
         self.plane_offset_from_obstacle = x - obstacle.center_world
 
     def _may_leave(self, x: np.ndarray, to_goal: np.ndarray, n: np.ndarray) -> bool:
@@ -183,7 +188,7 @@ class BoundaryFollowingPlanner(Planner):
         plane_n = self.plane_normal_world
         tangent, norm = _unit(cross3(plane_n, n))      # in the plane, perpendicular to n
         if norm <= PARALLEL_EPS:                         # n along the plane normal: re-plan
-            self.plane_normal_world = plane_n = self._choose_plane(n, self.goal_world - x)
+            self.plane_normal_world = plane_n = self._choose_plane(n, self.goal_world - x, obstacle)
             tangent = _unit(cross3(plane_n, n))[0]
         excess = d - self.d_min
         if excess > 0.0:
