@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Re-run every measurement the README quotes, into OUT (default bench-out/). ~20 min on 2 cores.
+# Re-run every measurement the README quotes, into OUT (default bench-out/). ~40 min on 2 cores.
 #   bash benchmarks/run_all.sh [OUT]
 set -euo pipefail
 out="${1:-bench-out}"
@@ -18,6 +18,21 @@ bench qp-tangent-seed --controller qp --planners boundary-following --tangent se
 for suite in clutter moving; do
   bench "$suite-dls" --suite "$suite" --trials 50
   bench "$suite-qp" --suite "$suite" --trials 50 --controller qp
+done
+bench clutter-qp-0.05 --suite clutter --trials 50 --controller qp --arm-clearance 0.05
+armbug sweep "$here/../examples/noise_sweep.toml" --store "$out/noise.sqlite" --quiet > "$out/noise_sweep.txt"
+armbug report "$out/noise.sqlite" --md "$out/noise_report.md" > /dev/null
+cat > "$out/throughput.toml" <<'TOML'
+[grid]
+planners = ["boundary-following"]
+sims = ["dynamic"]
+suites = ["seed"]
+seeds = { start = 0, count = 100 }
+TOML
+for w in 1 2; do
+  rm -f "$out/throughput-$w.sqlite"
+  armbug sweep "$out/throughput.toml" --store "$out/throughput-$w.sqlite" --workers "$w" --quiet \
+    > "$out/throughput-$w.txt"
 done
 python "$here/tangent_choice.py" > "$out/tangent_choice.txt"
 python "$here/potential_field_stall.py" > "$out/potential_field_stall.txt"

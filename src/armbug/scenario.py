@@ -254,8 +254,10 @@ def _seed_start_target(rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray
 def _random_clutter_obstacle(rng: np.random.Generator, start: np.ndarray, target: np.ndarray) -> Obstacle:
     axis = (target - start) / np.linalg.norm(target - start)
     along = rng.uniform(*CLUTTER_ALONG)
-    center = (start + along * (target - start)
-              + rng.uniform(0.0, CLUTTER_LATERAL_M) * random_unit_perpendicular(axis, rng))
+    side = random_unit_perpendicular(axis, rng)
+    if side[0] > 0.0:
+        side = -side           # never on the arm's side of the task plane (x > -0.4): the links live there
+    center = start + along * (target - start) + rng.uniform(0.0, CLUTTER_LATERAL_M) * side
     if rng.random() < 0.5:
         return SphereObstacle(center, radius_m=float(rng.uniform(*CLUTTER_RADIUS_M)))
     return BoxObstacle(center, half_extents_m=rng.uniform(*CLUTTER_HALF_EXTENT_M, size=3),
@@ -264,7 +266,8 @@ def _random_clutter_obstacle(rng: np.random.Generator, start: np.ndarray, target
 
 def clutter_scenario(seed: int) -> Scenario:
     """2-4 random spheres and boxes round the straight line from a seed-suite start to its
-    target, d_min = CLUTTER_D_MIN_M. Solvable by construction: the obstacles' d_min-inflated
+    target, off it towards -x or within the x = -0.4 plane (not on the arm's side),
+    d_min = CLUTTER_D_MIN_M. Solvable by construction: the obstacles' d_min-inflated
     bounding balls are pairwise disjoint (CLUTTER_GAP_M apart) and hold neither start nor
     target, and the complement of disjoint convex bodies in 3-D is connected. At least one
     obstacle blocks the straight line."""
