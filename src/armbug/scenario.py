@@ -197,7 +197,8 @@ def _obstacle_from_dict(data: Any, field: str) -> Obstacle:
         norm = float(np.linalg.norm(quat))
         if abs(norm - 1.0) > 1e-3:
             raise InputError(f"{field}.orientation", f"must be a unit quaternion, norm is {norm:.4f}")
-        quat = quat / norm
+        if abs(norm - 1.0) > 1e-12:      # keep an already-unit quaternion bit for bit (round trips)
+            quat = quat / norm
     return BoxObstacle(center, velocity, half_extents_m=half, quat_xyzw=quat)
 
 
