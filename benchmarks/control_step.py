@@ -55,8 +55,8 @@ def time_control_step(steps: int, controller_name: str = "dls",
             t2 = time.perf_counter_ns()
             inp = ControlInput(q, jac, out.v_des_world, sim.timestep_s)
             if controller.needs_proximity:
-                inp.proximities = sim.arm_proximities()
-                inp.point_jacobian = sim.point_jacobian_at_world
+                inp.proximities = sim.arm_proximities(controller.proximity_radius_m())
+                inp.point_jacobians = sim.point_jacobians_at_world
                 inp.obstacle_velocities = [o.velocity_world for o in sim.obstacles]
                 inp.ee_clearances = [o.distance_and_normal(x) for o in sim.obstacles]
                 inp.d_min = scenario.d_min

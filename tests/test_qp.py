@@ -17,7 +17,7 @@ FD_STEP_RAD = 1e-3
 
 def _distance(sim: ArmSimulation, q: np.ndarray, link: int, obstacle_index: int) -> float:
     sim.reset(q)
-    return min(p.distance_m for p in sim.arm_proximities()
+    return min(p.distance_m for p in sim.arm_proximities(5.0)
                if p.link_index == link and p.obstacle_index == obstacle_index)
 
 
@@ -32,9 +32,9 @@ def test_constraint_rows_are_the_distance_gradient(obstacle):
         for _ in range(3):
             q = robot.HOME_Q_RAD + rng.uniform(-0.4, 0.4, robot.NUM_JOINTS)
             sim.reset(q)
-            proximities = [p for p in sim.arm_proximities() if p.link_index >= 0]
+            proximities = [p for p in sim.arm_proximities(5.0) if p.link_index >= 0]
             inp = ControlInput(q, sim.ee_jacobian_world(), np.zeros(3), sim.timestep_s, proximities,
-                               sim.point_jacobian_at_world, [np.zeros(3)])
+                               sim.point_jacobians_at_world, [np.zeros(3)])
             g_rows, h = controller.constraint_rows(inp)
             assert g_rows.shape == (len(proximities), robot.NUM_JOINTS) and h.shape == (len(proximities),)
             checked = 0
@@ -59,9 +59,9 @@ def test_qp_step_respects_speed_limits_and_clearance_rate():
     obstacle = PointObstacle(np.array([-0.3, 0.0, 0.55]))
     with ArmSimulation([obstacle], mode="kinematic") as sim:
         sim.reset(robot.HOME_Q_RAD)
-        proximities = sim.arm_proximities()
+        proximities = sim.arm_proximities(5.0)
         inp = ControlInput(robot.HOME_Q_RAD, sim.ee_jacobian_world(), np.array([5.0, -5.0, 5.0]),
-                           sim.timestep_s, proximities, sim.point_jacobian_at_world, [np.zeros(3)])
+                           sim.timestep_s, proximities, sim.point_jacobians_at_world, [np.zeros(3)])
         out = controller.compute(inp)
         g_rows, h = controller.constraint_rows(inp)
     assert not out.safe_stop
@@ -78,8 +78,8 @@ def test_unconstrained_qp_matches_regularised_least_squares():
         sim.reset(robot.HOME_Q_RAD)
         jac = sim.ee_jacobian_world()
         v = np.array([0.01, -0.02, 0.015])
-        out = controller.compute(ControlInput(robot.HOME_Q_RAD, jac, v, sim.timestep_s, sim.arm_proximities(),
-                                              sim.point_jacobian_at_world, [np.zeros(3)]))
+        out = controller.compute(ControlInput(robot.HOME_Q_RAD, jac, v, sim.timestep_s, sim.arm_proximities(5.0),
+                                              sim.point_jacobians_at_world, [np.zeros(3)]))
     lam = controller.params.regularisation
     expected = np.linalg.solve(jac.T @ jac + lam * np.eye(robot.NUM_JOINTS), jac.T @ v)
     np.testing.assert_allclose(out.qd_rad_s, expected, atol=1e-6)
@@ -91,7 +91,7 @@ def test_impossible_clearance_is_a_safe_stop_not_an_exception():
     with ArmSimulation([PointObstacle(np.array([-0.3, 0.0, 0.55]))], mode="kinematic") as sim:
         sim.reset(robot.HOME_Q_RAD)
         inp = ControlInput(robot.HOME_Q_RAD, sim.ee_jacobian_world(), np.array([0.1, 0.0, 0.0]),
-                           sim.timestep_s, sim.arm_proximities(), sim.point_jacobian_at_world, [np.zeros(3)])
+                           sim.timestep_s, sim.arm_proximities(5.0), sim.point_jacobians_at_world, [np.zeros(3)])
         out = controller.compute(inp)
     assert out.safe_stop and "infeasible" in out.reason
     np.testing.assert_array_equal(out.qd_rad_s, np.zeros(robot.NUM_JOINTS))
@@ -133,10 +133,10 @@ def test_raise_arm_clearance_keeps_the_ee_and_clears_the_links():
     with ArmSimulation(scenario.obstacles, mode="kinematic") as sim:
         q0 = solve_position_ik(sim, scenario.start, "start")
         sim.reset(q0)
-        before = min(p.distance_m for p in sim.arm_proximities() if 0 <= p.link_index < robot.EE_LINK_INDEX)
+        before = min(p.distance_m for p in sim.arm_proximities(5.0) if 0 <= p.link_index < robot.EE_LINK_INDEX)
         q1 = raise_arm_clearance(sim, q0, scenario.start, 0.11)
         sim.reset(q1)
-        after = min(p.distance_m for p in sim.arm_proximities() if 0 <= p.link_index < robot.EE_LINK_INDEX)
+        after = min(p.distance_m for p in sim.arm_proximities(5.0) if 0 <= p.link_index < robot.EE_LINK_INDEX)
         assert np.linalg.norm(sim.ee_position_world() - scenario.start) <= 1e-4
     assert before < 0.05
     assert after >= 0.1

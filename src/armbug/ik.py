@@ -77,7 +77,8 @@ def raise_arm_clearance(sim: ArmSimulation, q_rad: np.ndarray, x_target_world: n
     upper = robot.JOINT_UPPER_RAD - IK_LIMIT_MARGIN_RAD
     for _ in range(CLEARANCE_ITERATIONS):
         sim.reset(q)
-        pairs = [p for p in sim.arm_proximities() if p.link_index >= 0 and p.link_index not in skip_links]
+        pairs = [p for p in sim.arm_proximities(clearance_m)
+                 if p.link_index >= 0 and p.link_index not in skip_links]
         if not pairs:
             break
         short = [p for p in pairs if p.distance_m < clearance_m]

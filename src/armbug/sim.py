@@ -26,6 +26,9 @@ POINT_BODY_RADIUS_M = 0.002
 """Radius of the tiny sphere standing in for a point obstacle in PyBullet [m]."""
 CLOSEST_POINTS_QUERY_M = 5.0
 """Search radius for getClosestPoints [m]: larger than the workspace, so every link answers."""
+PROXIMITY_MOTION_MARGIN_M = 0.05
+"""Query radius beyond last step's closest distance [m]: more than any pair separates in one
+1/240 s step (< 1 cm), so the repeat over the whole workspace is rare."""
 OBSTACLE_RGBA = (0.9, 0.1, 0.1, 1.0)
 D_MIN_SPHERE_RGBA = (0.9, 0.3, 0.3, 0.25)
 
@@ -73,8 +76,9 @@ class Simulation(ABC):
         """Advance one timestep: joint velocities [rad/s] for the arm, EE velocity [m/s] for the point."""
 
     @abstractmethod
-    def arm_proximities(self) -> list[LinkProximity]:
-        """Closest pair between every robot link and every obstacle (the point robot: none)."""
+    def arm_proximities(self, within_m: float = 0.0) -> list[LinkProximity]:
+        """Closest pairs between robot links and obstacles: all nearer than `within_m` [m] and
+        at least each obstacle's closest one (the point robot: none)."""
 
     def close(self) -> None:
         """Release the simulation's resources."""
@@ -114,7 +118,7 @@ class PointSimulation(Simulation):
             obstacle.advance(self.timestep_s)
         self.time_s += self.timestep_s
 
-    def arm_proximities(self) -> list[LinkProximity]:
+    def arm_proximities(self, within_m: float = 0.0) -> list[LinkProximity]:
         return []
 
 
@@ -146,6 +150,7 @@ class ArmSimulation(Simulation):
         # differences of getLinkState's worldLinkFramePosition in the tests): the EE point is 0.
         self._ee_point_in_link = [0.0, 0.0, 0.0]
         self.obstacle_ids = [self._add_obstacle_body(o) for o in self.obstacles]
+        self._query_radius_m = [CLOSEST_POINTS_QUERY_M] * len(self.obstacles)
         self.reset(robot.HOME_Q_RAD if q_init_rad is None else q_init_rad)
 
     # -- set-up ---------------------------------------------------------------------------
@@ -191,11 +196,11 @@ class ArmSimulation(Simulation):
                                     physicsClientId=self._cid)
         self._q = q.copy()
         self._qd = qd.copy()
-        self._frames: tuple[np.ndarray, np.ndarray] | None = None
+        self._ee_cache: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
 
     # -- state ----------------------------------------------------------------------------
     def _read_joint_state(self) -> None:
-        self._frames = None
+        self._ee_cache = None
         states = pb.getJointStates(self.robot_id, self._joint_indices, physicsClientId=self._cid)
         self._q = np.array([s[0] for s in states])
         self._qd = np.array([s[1] for s in states])
@@ -206,13 +211,23 @@ class ArmSimulation(Simulation):
     def joint_velocities_rad_s(self) -> np.ndarray:
         return self._qd.copy()
 
+    def _ee_kinematics(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """EE position (3,) [m], linear (3, 7) and angular (3, 7) Jacobians at the current q,
+        cached until the next reset or step. The angular Jacobian's columns are the joint axes."""
+        if self._ee_cache is None:
+            state = pb.getLinkState(self.robot_id, robot.EE_LINK_INDEX, computeForwardKinematics=True,
+                                    physicsClientId=self._cid)
+            linear, angular = pb.calculateJacobian(self.robot_id, robot.EE_LINK_INDEX, self._ee_point_in_link,
+                                                   self._q.tolist(), self._zeros, self._zeros,
+                                                   physicsClientId=self._cid)
+            self._ee_cache = (np.array(state[4]), np.array(linear), np.array(angular))
+        return self._ee_cache
+
     def ee_position_world(self) -> np.ndarray:
-        state = pb.getLinkState(self.robot_id, robot.EE_LINK_INDEX, computeForwardKinematics=True,
-                                physicsClientId=self._cid)
-        return np.array(state[4])
+        return self._ee_kinematics()[0].copy()
 
     def ee_jacobian_world(self) -> np.ndarray:
-        return self.point_jacobian_world(robot.EE_LINK_INDEX, self._ee_point_in_link)
+        return self._ee_kinematics()[1].copy()
 
     def point_jacobian_world(self, link_index: int, point_in_link: Sequence[float]) -> np.ndarray:
         """Linear Jacobian (3, 7) at the current q of a point fixed to a link, given in the link's
@@ -222,44 +237,55 @@ class ArmSimulation(Simulation):
                                          physicsClientId=self._cid)
         return np.array(linear)
 
-    def _link_frames_world(self) -> tuple[np.ndarray, np.ndarray]:
-        """Origins (7, 3) [m] and joint axes (7, 3) of the link frames at the current q, cached
-        until the next reset or step. Each joint turns its child link about the link frame's z."""
-        if self._frames is None:
-            states = pb.getLinkStates(self.robot_id, self._joint_indices, computeForwardKinematics=True,
-                                      physicsClientId=self._cid)
-            origins = np.array([st[4] for st in states])
-            quats = np.array([st[5] for st in states])                     # [x, y, z, w]
-            x, y, z, w = quats.T
-            axes = np.stack([2 * (x * z + y * w), 2 * (y * z - x * w), 1 - 2 * (x * x + y * y)], axis=1)
-            self._frames = (origins, axes)
-        return self._frames
-
     def point_jacobian_at_world(self, link_index: int, point_world: np.ndarray) -> np.ndarray:
         """Linear Jacobian (3, 7) at the current q of the point of link `link_index` that is now
-        at `point_world` [m] (e.g. a closest point from `arm_proximities`): column j is
-        axis_j x (p - origin_j) for the joints j <= link_index that move the link, else 0."""
-        origins, axes = self._link_frames_world()
-        jac = np.zeros((3, robot.NUM_JOINTS))
-        k = link_index + 1
-        jac[:, :k] = np.cross(axes[:k], np.asarray(point_world) - origins[:k]).T
-        return jac
+        at `point_world` [m] (e.g. a closest point from `arm_proximities`)."""
+        return self.point_jacobians_at_world(np.array([link_index]), np.asarray(point_world)[None])[0]
+
+    def point_jacobians_at_world(self, link_indices: np.ndarray, points_world: np.ndarray) -> np.ndarray:
+        """Linear Jacobians (m, 3, 7) of m points (m, 3) [m], each fixed to its link (m,).
+
+        From the EE's Jacobians alone: joint j moves a point p at a_j x (p - o_j), and
+        a_j x (p - o_j) = J_ee[:, j] + a_j x (p - x_ee), with a_j the angular Jacobian's
+        column j; joints beyond the point's link do not move it."""
+        x_ee, jac_ee, axes = self._ee_kinematics()                          # (3,), (3, 7), (3, 7)
+        r = (points_world - x_ee)[:, :, None]                                # (m, 3, 1)
+        a = axes[None]                                                       # (1, 3, 7)
+        jac = jac_ee[None] + np.stack([a[:, 1] * r[:, 2] - a[:, 2] * r[:, 1],
+                                       a[:, 2] * r[:, 0] - a[:, 0] * r[:, 2],
+                                       a[:, 0] * r[:, 1] - a[:, 1] * r[:, 0]], axis=1)
+        moves = np.arange(robot.NUM_JOINTS)[None, :] <= np.asarray(link_indices)[:, None]   # (m, 7)
+        return jac * moves[:, None, :]
 
     def forward_position_world(self, q_rad: np.ndarray) -> np.ndarray:
         """End-effector position [m] at configuration q, leaving the arm there."""
         self.reset(q_rad)
         return self.ee_position_world()
 
-    def arm_proximities(self) -> list[LinkProximity]:
+    def arm_proximities(self, within_m: float = 0.0) -> list[LinkProximity]:
+        """Every link's closest pair with every obstacle that is nearer than `within_m` [m],
+        and at least each obstacle's closest pair.
+
+        PyBullet culls pairs beyond its query radius cheaply, so each obstacle is queried only
+        as far as needed: its closest distance last time plus PROXIMITY_MOTION_MARGIN_M, or
+        `within_m` if larger. Whatever moved, the answer is exact: if the closest pair is now
+        nearer it is inside the radius, and a query that finds nothing is repeated over the
+        whole workspace."""
         out: list[LinkProximity] = []
         for k, (body, obstacle) in enumerate(zip(self.obstacle_ids, self.obstacles)):
             offset_m = obstacle.body_surface_offset_m(POINT_BODY_RADIUS_M)
-            for c in pb.getClosestPoints(self.robot_id, body, CLOSEST_POINTS_QUERY_M,
-                                         physicsClientId=self._cid):
+            radius = max(self._query_radius_m[k], within_m - offset_m)
+            found = pb.getClosestPoints(self.robot_id, body, radius, physicsClientId=self._cid)
+            if not found and radius < CLOSEST_POINTS_QUERY_M:
+                found = pb.getClosestPoints(self.robot_id, body, CLOSEST_POINTS_QUERY_M, physicsClientId=self._cid)
+            nearest = CLOSEST_POINTS_QUERY_M
+            for c in found:
+                nearest = min(nearest, c[8])
                 out.append(LinkProximity(link_index=c[3], obstacle_index=k,
                                          distance_m=c[8] + offset_m,
                                          point_on_link_world=np.array(c[5]),
                                          point_on_obstacle_world=np.array(c[6])))
+            self._query_radius_m[k] = nearest + PROXIMITY_MOTION_MARGIN_M
         return out
 
     # -- stepping -------------------------------------------------------------------------

@@ -173,6 +173,7 @@ def _loop(sim: Simulation, planner: Any, controller: Any, scenario: Scenario, co
     max_steps = int(math.ceil(config.max_time / dt)) + 1
     rec = TrajectoryRecorder(max_steps, sim.num_joints, len(sim.obstacles))
     wants_proximity = controller.needs_proximity
+    proximity_radius = controller.proximity_radius_m()
     goal = scenario.target
     is_arm = sim.num_joints > 0
     sigma = config.noise
@@ -197,7 +198,7 @@ def _loop(sim: Simulation, planner: Any, controller: Any, scenario: Scenario, co
         if is_arm:
             rec.q[i_rec] = sim.joint_positions_rad()
             rec.qd[i_rec] = sim.joint_velocities_rad_s()
-            proximities = sim.arm_proximities()
+            proximities = sim.arm_proximities(proximity_radius)
             closest = min(proximities, key=lambda p: p.distance_m)
             rec.d_arm[i_rec] = closest.distance_m
             rec.closest_link[i_rec] = closest.link_index
@@ -242,7 +243,7 @@ def _loop(sim: Simulation, planner: Any, controller: Any, scenario: Scenario, co
             inp = ControlInput(sim.joint_positions_rad(), sim.ee_jacobian_world(), out.v_des_world, dt)
             if wants_proximity:
                 inp.proximities = proximities
-                inp.point_jacobian = sim.point_jacobian_at_world
+                inp.point_jacobians = sim.point_jacobians_at_world
                 inp.obstacle_velocities = [o.velocity_world for o in obstacles]
                 inp.ee_clearances = ee_clearances
                 inp.d_min = scenario.d_min

@@ -21,8 +21,9 @@ class ControlInput:
     v_des_world: np.ndarray        # (3,) desired EE velocity [m/s]
     timestep_s: float
     proximities: list[LinkProximity] = field(default_factory=list)  # filled if needs_proximity
-    point_jacobian: Callable[[int, np.ndarray], np.ndarray] | None = None
-    """(link index, point [m] in world) -> (3, 7) linear Jacobian of that point, fixed to the link."""
+    point_jacobians: Callable[[np.ndarray, np.ndarray], np.ndarray] | None = None
+    """(link indices (m,), points (m, 3) [m] in world) -> (m, 3, 7) linear Jacobians of those
+    points, each fixed to its link."""
     obstacle_velocities: list[np.ndarray] = field(default_factory=list)  # (3,) each [m/s]
     ee_clearances: list[tuple[float, np.ndarray]] = field(default_factory=list)
     """Per obstacle: the EE point's surface distance [m] and unit outward normal (3,)."""
@@ -45,6 +46,10 @@ class Controller(ABC):
 
     name: ClassVar[str]
     needs_proximity: ClassVar[bool] = False
+
+    def proximity_radius_m(self) -> float:
+        """Link-obstacle pairs nearer than this [m] must be in ControlInput.proximities."""
+        return 0.0
 
     def start_clearance_m(self) -> float | None:
         """Arm clearance [m] the start configuration should have (None: any IK answer)."""

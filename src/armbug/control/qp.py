@@ -105,39 +105,48 @@ class QpController(Controller):
         self._p_base[:n, :n] = self.params.regularisation * np.eye(n)
         self._p_base[n, n] = self.params.slack_weight
 
+    def proximity_radius_m(self) -> float:
+        p = self.params
+        return max(p.arm_clearance, p.ee_link_clearance) + p.influence_margin
+
     def start_clearance_m(self) -> float | None:
         return self.params.arm_clearance + START_CLEARANCE_MARGIN_M
 
     def constraint_rows(self, inp: ControlInput) -> tuple[np.ndarray, np.ndarray]:
         """G (m, n), h (m,) of the clearance constraints written G qd <= h (slack not included)."""
         p = self.params
-        rows, rhs = [], []
-        for prox in inp.proximities:
-            d_s = p.ee_link_clearance if prox.link_index == robot.EE_LINK_INDEX else p.arm_clearance
-            d_i = d_s + p.influence_margin
-            if prox.link_index < 0 or prox.distance_m >= d_i:
-                continue                                  # the base cannot move; far pairs are free
-            normal = prox.point_on_link_world - prox.point_on_obstacle_world
-            norm = math.sqrt(float(normal @ normal))
-            if norm < 1e-9:
-                continue                                  # touching: no direction (sigma takes it)
-            normal /= norm
-            jac = inp.point_jacobian(prox.link_index, prox.point_on_link_world)    # (3, n)
-            v_obs = inp.obstacle_velocities[prox.obstacle_index]
-            rows.append(-(normal @ jac))
-            rhs.append(p.approach_gain * (prox.distance_m - d_s) / (d_i - d_s) - float(normal @ v_obs))
+        n = inp.q_rad.shape[0]
+        blocks_g, blocks_h = [], []
+        ee_link, d_s_arm, d_s_ee = robot.EE_LINK_INDEX, p.arm_clearance, p.ee_link_clearance
+        pairs = [(prox, d_s_ee if prox.link_index == ee_link else d_s_arm) for prox in inp.proximities
+                 if prox.link_index >= 0 and prox.distance_m < p.influence_margin + (
+                     d_s_ee if prox.link_index == ee_link else d_s_arm)]    # base fixed; far pairs free
+        if pairs:
+            links = np.array([prox.link_index for prox, _ in pairs])
+            distance = np.array([prox.distance_m for prox, _ in pairs])
+            d_s = np.array([d for _, d in pairs])
+            on_link = np.array([prox.point_on_link_world for prox, _ in pairs])   # (m, 3)
+            normal = on_link - np.array([prox.point_on_obstacle_world for prox, _ in pairs])
+            length = np.sqrt(np.sum(normal * normal, axis=1))
+            keep = length > 1e-9                          # touching: no direction (sigma takes it)
+            normal = normal[keep] / length[keep, None]
+            jac = inp.point_jacobians(links[keep], on_link[keep])                    # (m, 3, n)
+            v_obs = np.array([inp.obstacle_velocities[prox.obstacle_index] for prox, _ in pairs])[keep]
+            blocks_g.append(-(normal[:, :, None] * jac).sum(axis=1))
+            blocks_h.append(p.approach_gain * (distance[keep] - d_s[keep]) / p.influence_margin
+                            - np.sum(normal * v_obs, axis=1))
         if inp.d_min is not None:                         # the EE point itself, d_min from each surface
             d_hard = inp.d_min - p.ee_hard_margin
-            d_i = inp.d_min + p.ee_influence
-            for k, (distance, normal) in enumerate(inp.ee_clearances):
-                if distance < d_i:
-                    rows.append(-(normal @ inp.ee_jacobian))
+            d_i_ee = inp.d_min + p.ee_influence
+            for k, (distance_ee, normal_ee) in enumerate(inp.ee_clearances):
+                if distance_ee < d_i_ee:
                     v_obs = inp.obstacle_velocities[k] if inp.obstacle_velocities else np.zeros(3)
-                    rhs.append(p.approach_gain * (distance - d_hard) / (d_i - d_hard) - float(normal @ v_obs))
-        n = inp.q_rad.shape[0]
-        if not rows:
+                    blocks_g.append(-(normal_ee @ inp.ee_jacobian)[None])
+                    blocks_h.append(np.array([p.approach_gain * (distance_ee - d_hard) / (d_i_ee - d_hard)
+                                              - float(normal_ee @ v_obs)]))
+        if not blocks_g:
             return np.zeros((0, n)), np.zeros(0)
-        return np.array(rows), np.array(rhs)
+        return np.vstack(blocks_g), np.concatenate(blocks_h)
 
     def compute(self, inp: ControlInput) -> ControlOutput:
         n = inp.q_rad.shape[0]
