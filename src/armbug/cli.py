@@ -214,26 +214,106 @@ def cmd_export(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _viz(module: str):  # type: ignore[no-untyped-def]
+    """Import armbug.viz.<module>, or bad input naming the extra that provides it."""
+    import importlib
+
+    try:
+        return importlib.import_module(f".viz.{module}", __package__)
+    except ImportError as exc:
+        raise InputError("viz", f"needs the viz extra ({exc.name} is missing): pip install 'armbug[viz]'") from None
+
+
 def cmd_report(args: argparse.Namespace) -> int:
     from .experiments.report import REPORT_HEADER, group_rows, markdown_report, report_cells
     from .experiments.store import ResultsStore
 
-    with ResultsStore.open_existing(args.store) as store:
-        groups = group_rows(store.rows())
-    from rich.console import Console
-    from rich.markup import escape
-    from rich.table import Table
+    path = Path(args.store)
+    replays = _replay_specs(args.replay) if args.html else []
+    if path.is_dir():                                     # a bench folder: its summary table
+        from .experiments.bench import markdown_table
 
-    table = Table(title=f"armbug report {args.store}")
-    for name in REPORT_HEADER:
-        table.add_column(escape(name), no_wrap=name in ("planner", "params"))
-    for cells in report_cells(groups):
-        table.add_row(*(escape(c) for c in cells))
-    Console(width=max(240, Console().width)).print(table)
+        summary_file = path / "summary.json"
+        if not summary_file.is_file():
+            raise InputError("STORE", f"{path} holds no summary.json (not a bench folder)")
+        markdown = markdown_table(json.loads(summary_file.read_text())["groups"]) + "\n"
+        print(markdown, end="")
+    else:
+        with ResultsStore.open_existing(path) as store:
+            groups = group_rows(store.rows())
+        from rich.console import Console
+        from rich.markup import escape
+        from rich.table import Table
+
+        table = Table(title=f"armbug report {path}")
+        for name in REPORT_HEADER:
+            table.add_column(escape(name), no_wrap=name in ("planner", "params"))
+        for cells in report_cells(groups):
+            table.add_row(*(escape(c) for c in cells))
+        Console(width=max(240, Console().width)).print(table)
+        markdown = markdown_report(groups)
     if args.md:
         tmp = Path(args.md).with_name(f".{Path(args.md).name}.tmp")
-        tmp.write_text(markdown_report(groups))
+        tmp.write_text(markdown)
         os.replace(tmp, args.md)
+    if args.html:
+        from .scenario import make_scenario
+        from .trial import run_trial
+
+        report = _viz("report")
+        results = [run_trial(make_scenario(suite, seed), planner=planner, sim="kinematic")
+                   for planner, suite, seed in replays]
+        print(report.write_html_report(path, args.html, replay_results=results))
+    return EXIT_OK
+
+
+def _replay_specs(items: list[str]) -> list[tuple[str, str, int]]:
+    """PLANNER:SUITE:SEED strings, validated (default: boundary-following on seed 0)."""
+    from .planners import planner_class
+    from .scenario import SUITES
+
+    out = []
+    for item in items or ["boundary-following:seed:0"]:
+        parts = item.split(":")
+        if len(parts) != 3 or not parts[2].isdigit():
+            raise InputError("--replay", f"expected PLANNER:SUITE:SEED, got {item!r}")
+        planner_class(parts[0])
+        if parts[1] not in SUITES:
+            raise InputError("--replay", f"unknown suite {parts[1]!r}; use one of {sorted(SUITES)}")
+        out.append((parts[0], parts[1], int(parts[2])))
+    return out
+
+
+def cmd_video(args: argparse.Namespace) -> int:
+    from .trial import run_trial
+
+    camera, encode, video = _viz("camera"), _viz("encode"), _viz("video")
+    out = encode.check_video_path(args.out)             # a bad suffix is bad input before any work
+    if not args.fps > 0:
+        raise InputError("--fps", f"must be > 0, got {args.fps}")
+    if args.hold < 0:
+        raise InputError("--hold", f"must be >= 0 [s], got {args.hold}")
+    result = run_trial(_scenario(args), planner=args.planner, sim=args.sim, controller=args.controller,
+                       planner_params=_planner_params(args), controller_params=_controller_params(args),
+                       noise=args.noise, seed=args.seed)
+    info = video.render_trial_video(result, out, fps=args.fps, width=args.width, height=args.height,
+                                    camera=camera.camera_preset(args.camera), gif=args.gif, hold_s=args.hold)
+    print(result.summary_line())
+    for made in (info, info.gif):
+        if made is not None:
+            print(f"{made.path}: {made.frames} frames, {made.width_px}x{made.height_px} at {made.fps:g} fps, "
+                  f"rendered in {made.wall_time_s:.1f} s")
+    return EXIT_OK
+
+
+def cmd_plot(args: argparse.Namespace) -> int:
+    path = Path(args.path)
+    if not path.exists():
+        raise InputError("PATH", f"{path} does not exist")
+    plots = _viz("plots")
+    out = Path(args.out) if args.out else (path / "plots" if path.is_dir() else path.with_name(path.stem + "-plots"))
+    for made in plots.plot_path(path, out):
+        print(made)
     return EXIT_OK
 
 
@@ -291,10 +371,30 @@ def build_parser() -> argparse.ArgumentParser:
     export.add_argument("--parquet", metavar="FILE")
     export.set_defaults(func=cmd_export)
 
-    report = sub.add_parser("report", help="per-group tables of a results store")
-    report.add_argument("store", metavar="STORE")
+    report = sub.add_parser("report", help="tables of a results store or bench folder; --html page")
+    report.add_argument("store", metavar="STORE|BENCH_DIR")
     report.add_argument("--md", metavar="FILE", help="also write the table as Markdown")
+    report.add_argument("--html", metavar="FILE", help="a self-contained page: tables, plots, 3-D replays")
+    report.add_argument("--replay", action="append", default=[], metavar="PLANNER:SUITE:SEED",
+                        help="a trial to replay in 3-D in the HTML page (repeatable)")
     report.set_defaults(func=cmd_report)
+
+    video = sub.add_parser("video", help="render a trial headless to MP4 or GIF with the debug drawing")
+    _add_trial_options(video)
+    video.add_argument("--out", required=True, metavar="FILE.mp4|FILE.gif")
+    video.add_argument("--gif", action="store_true", help="with an .mp4: also a small GIF beside it")
+    video.add_argument("--fps", type=_finite_float, default=30.0)
+    video.add_argument("--width", type=_positive_int, default=640, help="pixels")
+    video.add_argument("--height", type=_positive_int, default=480, help="pixels")
+    video.add_argument("--camera", choices=["side", "oblique", "top", "wide"], default="side")
+    video.add_argument("--hold", type=_finite_float, default=0.0, metavar="SECONDS",
+                       help="repeat the last frame this long")
+    video.set_defaults(func=cmd_video)
+
+    plot = sub.add_parser("plot", help="PNG and SVG plots of a run folder, bench folder or store")
+    plot.add_argument("path", metavar="RUN_DIR|BENCH_DIR|STORE")
+    plot.add_argument("--out", metavar="DIR")
+    plot.set_defaults(func=cmd_plot)
     return parser
 
 

@@ -194,7 +194,7 @@ def run_sweep(specs: list[TrialSpec], store: ResultsStore, workers: int | None =
         store.write(spec, row["status"], row["metrics"], row["wall_time"], row["error"], attempts)
         counts["errors"] += row["status"] == "error"
         counts["reached"] += row["status"] == "reached"
-        bar.advance(row["status"] != "reached")
+        bar.advance(row["status"] == "error")
 
     def died(spec: TrialSpec, attempts: int, why: str) -> None:
         record(spec, {"status": "error", "metrics": {}, "error": why, "wall_time": 0.0}, attempts)

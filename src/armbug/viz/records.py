@@ -1,0 +1,248 @@
+"""What the pictures are made from: one trial (a TrialResult or an `armbug run --out` folder), and
+many trials (an `armbug bench --out` folder with results.csv and summary.json, or a sweep's
+results store). No heavy imports here."""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+from collections.abc import Iterable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..errors import InputError
+from ..planners import MODE_NAMES
+from ..scenario import Scenario
+from ..trajectory import Trajectory
+from ..trial import TrialResult
+
+RUN_FILES = ("scenario.json", "trajectory.npz", "result.json")
+BENCH_FILES = ("results.csv",)
+NUMERIC_COLUMNS = ("seed", "time", "path_length", "shortest_path", "path_ratio", "time_ratio",
+                   "min_clearance_ee", "min_clearance_arm", "mode_switches", "max_joint_speed_ratio",
+                   "min_joint_limit_margin", "longest_stall", "final_error", "wall_time")
+INT_COLUMNS = ("seed", "mode_switches")
+
+
+@dataclass
+class TrialRecord:
+    """One trial as the viz needs it: scenario, trajectory and the labels of its result."""
+
+    scenario: Scenario
+    trajectory: Trajectory
+    planner: str
+    sim: str
+    status: str
+    metrics: dict[str, Any] = field(default_factory=dict)
+    mode_names: dict[int, str] = field(default_factory=lambda: dict(MODE_NAMES))
+
+    @property
+    def has_arm(self) -> bool:
+        """False for the point sim (q has shape (T, 0))."""
+        return self.trajectory.q.shape[1] > 0
+
+    @property
+    def duration_s(self) -> float:
+        """Simulated time of the last recorded sample [s]."""
+        return float(self.trajectory.t[-1]) if len(self.trajectory) else 0.0
+
+    @property
+    def label(self) -> str:
+        """e.g. 'seed-0 boundary-following [kinematic]: reached'."""
+        return f"{self.scenario.name} {self.planner} [{self.sim}]: {self.status}"
+
+    def mode_name(self, code: int) -> str:
+        return self.mode_names.get(int(code), str(int(code)))
+
+    @classmethod
+    def from_result(cls, result: TrialResult) -> TrialRecord:
+        return cls(scenario=result.scenario, trajectory=result.trajectory, planner=result.config.planner,
+                   sim=result.config.sim, status=result.status, metrics=dict(result.metrics))
+
+    @classmethod
+    def from_run_dir(cls, run_dir: str | Path) -> TrialRecord:
+        """Read `armbug run --out DIR`'s three files; InputError naming a missing one."""
+        run_dir = Path(run_dir)
+        for name in RUN_FILES:
+            if not (run_dir / name).is_file():
+                raise InputError("run_dir", f"{run_dir} has no {name} (expected `armbug run --out` output)")
+        scenario = Scenario.from_json(run_dir / "scenario.json")
+        trajectory = Trajectory.load_npz(run_dir / "trajectory.npz")
+        result = json.loads((run_dir / "result.json").read_text())
+        modes = {int(k): str(v) for k, v in result.get("modes", {}).items()} or dict(MODE_NAMES)
+        return cls(scenario=scenario, trajectory=trajectory, planner=str(result.get("planner", "?")),
+                   sim=str(result.get("sim", "?")), status=str(result.get("status", "?")),
+                   metrics=result, mode_names=modes)
+
+
+TrialLike = TrialResult | TrialRecord | str | Path
+
+
+def as_record(trial: TrialLike) -> TrialRecord:
+    """A TrialRecord from a TrialResult, a TrialRecord or an `armbug run --out` folder."""
+    if isinstance(trial, TrialRecord):
+        return trial
+    if isinstance(trial, TrialResult):
+        return TrialRecord.from_result(trial)
+    if isinstance(trial, (str, Path)):
+        return TrialRecord.from_run_dir(trial)
+    raise InputError("trial", f"expected a TrialResult, TrialRecord or run folder, got {type(trial).__name__}")
+
+
+def obstacle_centers_at(record: TrialRecord, t_s: float) -> list[np.ndarray]:
+    """Every obstacle's centre [m] at time t [s] (moving obstacles move at constant velocity from
+    the scenario's centre at t = 0, as the simulation moves them)."""
+    return [o.center_world + o.velocity_world * t_s for o in record.scenario.obstacles]
+
+
+def switch_indices(mode: np.ndarray) -> np.ndarray:
+    """Sample indices where the mode differs from the previous sample's, shape (S,)."""
+    return np.flatnonzero(np.diff(np.asarray(mode, dtype=int))) + 1
+
+
+def frame_sample_indices(t_s: np.ndarray, fps: float, hold_s: float = 0.0) -> np.ndarray:
+    """Trajectory row shown by each video frame, shape (N,): for a trajectory lasting D [s],
+    N = round(D * fps) + 1 frames, frame k showing the sample nearest to min(k / fps, D) and the
+    last frame the last sample, then round(hold_s * fps) repeats of the last sample."""
+    if not (np.isfinite(fps) and fps > 0):
+        raise InputError("fps", f"must be a finite number > 0 [1/s], got {fps}")
+    if not (np.isfinite(hold_s) and hold_s >= 0):
+        raise InputError("hold_s", f"must be a finite number >= 0 [s], got {hold_s}")
+    t_s = np.asarray(t_s, dtype=float)
+    if t_s.size == 0:
+        raise InputError("trajectory", "has no samples")
+    duration = float(t_s[-1] - t_s[0])
+    count = int(round(duration * fps)) + 1
+    times = np.minimum(t_s[0] + np.arange(count) / fps, t_s[-1])
+    times[-1] = t_s[-1]
+    after = np.clip(np.searchsorted(t_s, times), 0, len(t_s) - 1)    # first sample at or after
+    before = np.clip(after - 1, 0, len(t_s) - 1)
+    nearest = np.where(np.abs(t_s[before] - times) <= np.abs(t_s[after] - times), before, after)
+    hold = np.full(int(round(hold_s * fps)), nearest[-1])
+    return np.concatenate([nearest, hold]).astype(int)
+
+
+# -- bench folders --------------------------------------------------------------------------------
+def _parse_cell(column: str, text: str) -> Any:
+    if column not in NUMERIC_COLUMNS:
+        return text
+    if text == "" or text.lower() in ("none", "nan"):
+        return None
+    value = float(text)
+    if column in INT_COLUMNS and math.isfinite(value):
+        return int(value)
+    return value
+
+
+def read_results_csv(path: str | Path) -> list[dict[str, Any]]:
+    """results.csv as a list of rows (numbers parsed, empty cells None)."""
+    with Path(path).open(newline="") as fh:
+        return [{k: _parse_cell(k, v) for k, v in row.items()} for row in csv.DictReader(fh)]
+
+
+GROUP_BY = ("planner", "controller", "sim", "suite", "noise", "params")
+"""A bench or sweep row's group: as experiments.report.GROUP_BY (fields a bench row lacks are None)."""
+SQLITE_MAGIC = b"SQLite format 3\x00"
+
+
+def _params_text(value: Any) -> str:
+    if value in (None, "", "{}"):
+        return ""
+    data = json.loads(value) if isinstance(value, str) else value
+    parts = [f"{k}={v}" for owner in ("planner", "controller") for k, v in sorted((data.get(owner) or {}).items())]
+    return ", ".join(parts)
+
+
+@dataclass
+class BenchData:
+    """A bench folder or a sweep store: every trial row and the run's meta (bench only, may be empty)."""
+
+    rows: list[dict[str, Any]]
+    meta: dict[str, Any] = field(default_factory=dict)
+    source: Path | None = None
+    is_store: bool = False
+
+    def groups(self) -> dict[tuple[Any, ...], list[dict[str, Any]]]:
+        """Rows by GROUP_BY values, in first-seen order."""
+        out: dict[tuple[Any, ...], list[dict[str, Any]]] = {}
+        for row in self.rows:
+            out.setdefault(tuple(row.get(k) for k in GROUP_BY), []).append(row)
+        return out
+
+    def group_label(self, key: tuple[Any, ...], sep: str = "\n") -> str:
+        """'planner' + sep + 'suite', then every other GROUP_BY field that varies between groups."""
+        values = dict(zip(GROUP_BY, key))
+        varying = [k for k in GROUP_BY[1:] if k != "suite" and len({g[GROUP_BY.index(k)] for g in self.groups()}) > 1]
+        extra = []
+        for k in varying:
+            if k == "params":
+                extra.append(_params_text(values[k]) or "defaults")
+            elif k == "noise":
+                extra.append(f"noise {values[k]:g} m" if values[k] is not None else "noise -")
+            else:
+                extra.append(str(values[k]))
+        return sep.join([str(values["planner"]), ", ".join([str(values["suite"]), *extra])])
+
+
+def load_store_rows(path: str | Path) -> list[dict[str, Any]]:
+    """Every row of a sweep's results store (SQLite)."""
+    from ..experiments.store import ResultsStore
+
+    with ResultsStore.open_existing(path) as store:
+        return list(store.rows())
+
+
+def is_store_file(path: str | Path) -> bool:
+    """True when `path` is an SQLite file (a results store)."""
+    path = Path(path)
+    if not path.is_file():
+        return False
+    with path.open("rb") as fh:
+        return fh.read(len(SQLITE_MAGIC)) == SQLITE_MAGIC
+
+
+BenchLike = BenchData | str | Path | Iterable[dict[str, Any]]
+"""A bench folder, its results.csv, a sweep store (SQLite file), rows (dicts) or a BenchData."""
+
+
+def load_bench(bench: BenchLike) -> BenchData:
+    """A BenchData from a bench folder, a results.csv file, a sweep store, or rows in memory."""
+    if isinstance(bench, BenchData):
+        return bench
+    if isinstance(bench, (str, Path)):
+        path = Path(bench)
+        if is_store_file(path):
+            rows = load_store_rows(path)
+            if not rows:
+                raise InputError("store", f"{path} holds no trials")
+            return BenchData(rows=rows, source=path, is_store=True)
+        csv_path = path if path.is_file() else path / "results.csv"
+        if not csv_path.is_file():
+            raise InputError("bench_dir", f"{path} is neither an `armbug bench --out` folder (results.csv) "
+                                          "nor a results store")
+        meta: dict[str, Any] = {}
+        summary = csv_path.parent / "summary.json"
+        if summary.is_file():
+            meta = json.loads(summary.read_text()).get("meta", {})
+        rows = read_results_csv(csv_path)
+        if not rows:
+            raise InputError("bench_dir", f"{csv_path} holds no trial rows")
+        return BenchData(rows=rows, meta=meta, source=csv_path.parent)
+    rows = [dict(r) for r in bench]
+    if not rows:
+        raise InputError("rows", "no trial rows")
+    return BenchData(rows=rows, is_store="params" in rows[0])
+
+
+def is_run_dir(path: str | Path) -> bool:
+    """True when `path` holds `armbug run --out`'s files."""
+    return all((Path(path) / name).is_file() for name in RUN_FILES)
+
+
+def is_bench_dir(path: str | Path) -> bool:
+    """True when `path` holds `armbug bench --out`'s results.csv."""
+    return (Path(path) / "results.csv").is_file()

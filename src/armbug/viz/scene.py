@@ -1,0 +1,132 @@
+"""A replay scene: the arm and the obstacles in their own PyBullet DIRECT client, posed from a
+recorded trajectory and rendered with PyBullet's CPU renderer (ER_TINY_RENDERER).
+
+The arm is an `ArmSimulation(obstacles, "kinematic")` teleported with `reset(q)`; the point sim
+(q of shape (T, 0)) gets a client with the obstacles only. Obstacles get visual bodies here (the
+simulation gives them none in DIRECT mode) so they render with depth, and so does a floor.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from .. import robot
+from .._pybullet import pb
+from ..obstacles import Obstacle
+from ..sim import OBSTACLE_RGBA, POINT_BODY_RADIUS_M, ArmSimulation
+from .camera import CameraSpec
+
+POINT_OBSTACLE_VISUAL_RADIUS_M = 0.012
+"""A point obstacle is drawn as a ball this big [m] (it has no size of its own)."""
+FLOOR_HALF_EXTENT_M = 1.5
+FLOOR_THICKNESS_M = 0.002
+FLOOR_RGBA = (0.82, 0.84, 0.86, 1.0)
+BASE_LINK = -1
+INVISIBLE_RGBA = (1.0, 1.0, 1.0, 0.0)
+
+
+class ReplayScene:
+    """Pose the arm at recorded configurations and render or read its link frames."""
+
+    def __init__(self, obstacles: Sequence[Obstacle], with_arm: bool = True, floor: bool = True) -> None:
+        self.obstacles = [o.clone() for o in obstacles]
+        self._sim: ArmSimulation | None = None
+        if with_arm:
+            self._sim = ArmSimulation(self.obstacles, "kinematic")
+            self._cid = self._sim.client_id
+            for body in self._sim.obstacle_ids:      # its collision-only bodies would z-fight with ours
+                pb.changeVisualShape(body, BASE_LINK, rgbaColor=INVISIBLE_RGBA, physicsClientId=self._cid)
+        else:
+            self._cid = pb.connect(pb.DIRECT)
+            if self._cid < 0:
+                raise RuntimeError("could not connect to PyBullet")
+        self._obstacle_visuals = [self._add_visual(o) for o in self.obstacles]
+        if floor:
+            self._add_floor()
+
+    @property
+    def has_arm(self) -> bool:
+        return self._sim is not None
+
+    @property
+    def client_id(self) -> int:
+        return self._cid
+
+    def _add_visual(self, obstacle: Obstacle) -> int:
+        visual = obstacle.create_visual_shape(pb, self._cid, max(POINT_BODY_RADIUS_M, POINT_OBSTACLE_VISUAL_RADIUS_M),
+                                              OBSTACLE_RGBA)
+        return pb.createMultiBody(baseMass=0.0, baseCollisionShapeIndex=-1, baseVisualShapeIndex=visual,
+                                  basePosition=obstacle.center_world.tolist(),
+                                  baseOrientation=obstacle.orientation_xyzw.tolist(), physicsClientId=self._cid)
+
+    def _add_floor(self) -> None:
+        half = [FLOOR_HALF_EXTENT_M, FLOOR_HALF_EXTENT_M, FLOOR_THICKNESS_M]
+        visual = pb.createVisualShape(pb.GEOM_BOX, halfExtents=half, rgbaColor=FLOOR_RGBA,
+                                      physicsClientId=self._cid)
+        pb.createMultiBody(baseMass=0.0, baseCollisionShapeIndex=-1, baseVisualShapeIndex=visual,
+                           basePosition=[0.0, 0.0, -FLOOR_THICKNESS_M], physicsClientId=self._cid)
+
+    # -- posing ---------------------------------------------------------------------------------
+    def set_state(self, q_rad: np.ndarray | None, obstacle_centers_world: Sequence[np.ndarray] | None = None) -> None:
+        """Teleport the arm to q [rad] (ignored without an arm) and the obstacles to their centres [m]."""
+        if self._sim is not None and q_rad is not None and len(q_rad):
+            self._sim.reset(np.asarray(q_rad, dtype=float))
+        if obstacle_centers_world is not None:
+            for body, obstacle, center in zip(self._obstacle_visuals, self.obstacles, obstacle_centers_world):
+                pb.resetBasePositionAndOrientation(body, np.asarray(center).tolist(),
+                                                   obstacle.orientation_xyzw.tolist(), physicsClientId=self._cid)
+
+    def link_frames_world(self) -> np.ndarray:
+        """World positions [m] of the base and of links 0..6's URDF frames, shape (8, 3); the
+        last row is the end-effector point. Empty (0, 3) without an arm."""
+        if self._sim is None:
+            return np.zeros((0, 3))
+        cid, body = self._cid, self._sim.robot_id
+        # getBasePositionAndOrientation gives the base's inertial frame; its URDF frame is that
+        # times the inverse of the inertial offset (getDynamicsInfo's local inertial pose).
+        com_pos, com_orn = pb.getBasePositionAndOrientation(body, physicsClientId=cid)
+        info = pb.getDynamicsInfo(body, BASE_LINK, physicsClientId=cid)
+        inv_pos, inv_orn = pb.invertTransform(info[3], info[4])
+        base, _ = pb.multiplyTransforms(com_pos, com_orn, inv_pos, inv_orn)
+        states = pb.getLinkStates(body, list(robot.JOINT_INDICES), computeForwardKinematics=True,
+                                  physicsClientId=cid)
+        return np.array([base, *[s[4] for s in states]])
+
+    # -- rendering ------------------------------------------------------------------------------
+    def render_rgb(self, camera: CameraSpec, width_px: int, height_px: int) -> np.ndarray:
+        """The scene through `camera`: (height, width, 3) uint8, row 0 at the top."""
+        _, _, rgba, _, _ = pb.getCameraImage(width_px, height_px, camera.view_matrix_list(),
+                                             camera.projection_matrix_list(width_px, height_px),
+                                             renderer=pb.ER_TINY_RENDERER, flags=pb.ER_NO_SEGMENTATION_MASK,
+                                             physicsClientId=self._cid)
+        return np.reshape(np.asarray(rgba, dtype=np.uint8), (height_px, width_px, 4))[:, :, :3].copy()
+
+    def render_segmentation(self, camera: CameraSpec, width_px: int, height_px: int) -> np.ndarray:
+        """PyBullet's segmentation mask (height, width) int: body id + (link index + 1) << 24, -1 empty."""
+        _, _, _, _, seg = pb.getCameraImage(width_px, height_px, camera.view_matrix_list(),
+                                            camera.projection_matrix_list(width_px, height_px),
+                                            renderer=pb.ER_TINY_RENDERER,
+                                            flags=pb.ER_SEGMENTATION_MASK_OBJECT_AND_LINKINDEX,
+                                            physicsClientId=self._cid)
+        return np.reshape(np.asarray(seg), (height_px, width_px))
+
+    @property
+    def robot_id(self) -> int | None:
+        return None if self._sim is None else self._sim.robot_id
+
+    def close(self) -> None:
+        if self._sim is not None:
+            self._sim.close()
+            self._sim = None
+            self._cid = -1
+        elif self._cid >= 0:
+            pb.disconnect(physicsClientId=self._cid)
+            self._cid = -1
+
+    def __enter__(self) -> ReplayScene:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()

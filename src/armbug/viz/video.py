@@ -1,0 +1,163 @@
+"""Headless video of a trial: PyBullet's CPU renderer (DIRECT client, ER_TINY_RENDERER), the
+write-up's drawing composited in image space, encoded by imageio (MP4: libx264 + yuv420p via
+imageio-ffmpeg; GIF: imageio's Pillow plugin).
+
+Frame schedule: a trial of duration D [s] (its last recorded time) at `fps` gives
+N = round(D * fps) + 1 frames; frame k shows the recorded sample nearest to min(k / fps, D)
+and the last frame the final sample, so the first frame is the start and the video plays about
+D + 1/fps seconds (plus `hold_s` [s] of repeated final frame: N + round(hold_s * fps) frames in
+all). `records.frame_sample_indices` gives each frame's trajectory row.
+
+    from armbug.viz.video import render_trial_video
+    info = render_trial_video(result, "bf.mp4", gif=True)   # also bf.gif, small
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Iterator
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import InputError
+from .camera import CameraSpec, project_world_to_pixels
+from .encode import MP4_PIXEL_FORMAT, YUV420_BLOCK_PX, check_video_path, write_video
+from .overlay import OverlayStyle, TrialOverlay
+from .records import TrialLike, TrialRecord, as_record, frame_sample_indices, obstacle_centers_at
+from .scene import ReplayScene
+
+DEFAULT_FPS = 30.0
+DEFAULT_WIDTH_PX = 640
+DEFAULT_HEIGHT_PX = 480
+GIF_FPS = 10.0
+"""A GIF's frame rate when it is written beside an MP4 (or by default for a .gif) [1/s]."""
+GIF_SCALE = 0.5
+"""A GIF beside an MP4 is this fraction of the MP4's width and height."""
+MAX_DIMENSION_PX = 4096
+
+
+@dataclass
+class VideoInfo:
+    """What `render_trial_video` wrote."""
+
+    path: Path
+    frames: int          # frames rendered (a GIF stores identical consecutive frames, e.g. the hold, once)
+    width_px: int
+    height_px: int
+    fps: float
+    trial_duration_s: float
+    wall_time_s: float
+    sample_index: np.ndarray = field(repr=False)     # (frames,) trajectory row shown by each frame
+    ee_pixels_px: np.ndarray = field(repr=False)     # (frames, 2) projected EE (u, v) per frame [px]
+    gif: VideoInfo | None = None                     # the small GIF written beside an MP4
+
+    @property
+    def video_duration_s(self) -> float:
+        return self.frames / self.fps
+
+
+def frame_count(duration_s: float, fps: float, hold_s: float = 0.0) -> int:
+    """Frames of a trial lasting `duration_s` [s]: round(D fps) + 1 + round(hold_s fps)."""
+    return int(round(duration_s * fps)) + 1 + int(round(hold_s * fps))
+
+
+def ee_pixels_per_frame(trial: TrialLike, fps: float = DEFAULT_FPS, width_px: int = DEFAULT_WIDTH_PX,
+                        height_px: int = DEFAULT_HEIGHT_PX, camera: CameraSpec | None = None,
+                        hold_s: float = 0.0) -> np.ndarray:
+    """Projected end-effector pixel (u, v) of each video frame, shape (N, 2) [px]."""
+    record = as_record(trial)
+    idx = frame_sample_indices(record.trajectory.t, fps, hold_s)
+    return project_world_to_pixels(record.trajectory.x[idx], camera or CameraSpec(), width_px, height_px)
+
+
+def caption_text(record: TrialRecord, index: int) -> str:
+    """The frame's caption: planner, sim, scenario; mode and time (and the ending on the last sample)."""
+    traj = record.trajectory
+    line2 = f"{record.mode_name(int(traj.mode[index]))}   t = {float(traj.t[index]):5.2f} s"
+    if index == len(traj) - 1:
+        line2 += f"   {record.status}"
+    return f"{record.planner} [{record.sim}]  {record.scenario.name}\n{line2}"
+
+
+def _check_size(width_px: int, height_px: int, even: bool) -> None:
+    for name, value in (("width", width_px), ("height", height_px)):
+        if not isinstance(value, (int, np.integer)) or not 0 < value <= MAX_DIMENSION_PX:
+            raise InputError(name, f"must be an integer in 1..{MAX_DIMENSION_PX} [px], got {value!r}")
+        if even and value % YUV420_BLOCK_PX:
+            raise InputError(name, f"must be even for {MP4_PIXEL_FORMAT} MP4, got {value}")
+
+
+def render_trial_frames(trial: TrialLike, fps: float = DEFAULT_FPS, width_px: int = DEFAULT_WIDTH_PX,
+                        height_px: int = DEFAULT_HEIGHT_PX, camera: CameraSpec | None = None,
+                        style: OverlayStyle | None = None, hold_s: float = 0.0,
+                        floor: bool = True) -> Iterator[np.ndarray]:
+    """Every video frame, (height, width, 3) uint8, with the drawing composited; one PyBullet
+    DIRECT client for the whole generator (closed when it is exhausted or closed)."""
+    record = as_record(trial)
+    camera = camera or CameraSpec()
+    _check_size(width_px, height_px, even=False)
+    indices = frame_sample_indices(record.trajectory.t, fps, hold_s)
+    overlay = TrialOverlay(record, camera, width_px, height_px, style)
+    traj = record.trajectory
+    scene = ReplayScene(record.scenario.obstacles, with_arm=record.has_arm, floor=floor)
+    try:
+        last = None
+        cached = None
+        for i in indices:
+            if i != last:
+                scene.set_state(traj.q[i] if record.has_arm else None,
+                                obstacle_centers_at(record, float(traj.t[i])))
+                frame = scene.render_rgb(camera, width_px, height_px)
+                cached = overlay.draw(frame, int(i), caption_text(record, int(i)))
+                last = i
+            yield cached
+    finally:
+        scene.close()
+
+
+def render_trial_video(trial: TrialLike, out_path: str | Path, fps: float = DEFAULT_FPS,
+                       width: int = DEFAULT_WIDTH_PX, height: int = DEFAULT_HEIGHT_PX,
+                       camera: CameraSpec | None = None, gif: bool = False, gif_fps: float = GIF_FPS,
+                       gif_scale: float = GIF_SCALE, style: OverlayStyle | None = None,
+                       hold_s: float = 0.0) -> VideoInfo:
+    """Render `trial` (a TrialResult, TrialRecord or run folder) to `out_path`.
+
+    `.mp4`: H.264 (libx264, yuv420p; width and height even) at `fps` [1/s], `width` x `height`
+    [px]; with `gif=True` also a small GIF beside it (same stem, `.gif`, at `gif_fps` and
+    `gif_scale` of the size). `.gif`: only the GIF, at `gif_fps` and `gif_scale` of the size.
+    `hold_s` [s] repeats the final frame at the end. Camera: `CameraSpec()` (from -x at the
+    x = -0.4 plane) unless given; see camera.CAMERA_PRESETS. Returns what was written."""
+    out_path = check_video_path(out_path)
+    if not (np.isfinite(gif_scale) and 0.0 < gif_scale <= 1.0):
+        raise InputError("gif_scale", f"must be in (0, 1], got {gif_scale}")
+    record = as_record(trial)
+    camera = camera or CameraSpec()
+    if out_path.suffix.lower() == ".gif":
+        return _render_gif(record, out_path, gif_fps, width, height, gif_scale, camera, style, hold_s)
+    _check_size(width, height, even=True)
+    start = time.perf_counter()
+    indices = frame_sample_indices(record.trajectory.t, fps, hold_s)
+    count = write_video(out_path, render_trial_frames(record, fps, width, height, camera, style, hold_s), fps)
+    info = VideoInfo(path=out_path, frames=count, width_px=width, height_px=height, fps=float(fps),
+                     trial_duration_s=record.duration_s, wall_time_s=time.perf_counter() - start,
+                     sample_index=indices,
+                     ee_pixels_px=project_world_to_pixels(record.trajectory.x[indices], camera, width, height))
+    if gif:
+        info.gif = _render_gif(record, out_path.with_suffix(".gif"), gif_fps, width, height, gif_scale,
+                               camera, style, hold_s)
+    return info
+
+
+def _render_gif(record: TrialRecord, path: Path, fps: float, width: int, height: int, scale: float,
+                camera: CameraSpec, style: OverlayStyle | None, hold_s: float) -> VideoInfo:
+    start = time.perf_counter()
+    w, h = max(1, int(round(width * scale))), max(1, int(round(height * scale)))
+    _check_size(w, h, even=False)
+    indices = frame_sample_indices(record.trajectory.t, fps, hold_s)
+    count = write_video(path, render_trial_frames(record, fps, w, h, camera, style, hold_s), fps)
+    return VideoInfo(path=path, frames=count, width_px=w, height_px=h, fps=float(fps),
+                     trial_duration_s=record.duration_s, wall_time_s=time.perf_counter() - start,
+                     sample_index=indices,
+                     ee_pixels_px=project_world_to_pixels(record.trajectory.x[indices], camera, w, h))
