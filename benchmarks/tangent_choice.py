@@ -1,4 +1,4 @@
-"""Which tangent plane should boundary following use? seed (random R) vs goal vs away.
+"""Which tangent plane should boundary following use? seed (random R) vs goal vs up.
 
     python benchmarks/tangent_choice.py [--trials 50] [--offset 0.03] [--sim dynamic]
 
@@ -22,7 +22,7 @@ import numpy as np
 from armbug import run_trial, seed_scenario
 from armbug.obstacles import PointObstacle
 
-TANGENTS = ("seed", "goal", "away")
+TANGENTS = ("seed", "goal", "up")
 
 
 def offset_directions(start: np.ndarray, target: np.ndarray) -> dict[str, np.ndarray]:

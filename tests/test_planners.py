@@ -107,7 +107,7 @@ def test_lookahead_enters_before_the_boundary_only_when_the_line_is_blocked():
 # -- tangent geometry ---------------------------------------------------------------------------
 
 @SETTINGS
-@given(u=unit3, w=unit3, tangent=st.sampled_from(["seed", "goal", "away"]), du=unit3,
+@given(u=unit3, w=unit3, tangent=st.sampled_from(["seed", "goal", "up"]), du=unit3,
        tilt=st.floats(0.0, 0.3), k=st.floats(0.97, 1.03), lookahead=st.sampled_from([0.0, 0.1]))
 def test_tangent_is_unit_and_perpendicular_to_normal_while_following(u, w, tangent, du, tilt, k, lookahead):
     goal = CENTER - 0.5 * u + 0.1 * w                 # behind the obstacle as seen from the entry point
@@ -140,30 +140,35 @@ def test_goal_tangent_turns_towards_a_non_collinear_goal():
     assert abs(out.tangent_world @ unit(np.cross(n, goal - x))) < 1e-12
 
 
-def test_away_tangent_goes_round_the_far_side_from_the_shoulder_when_collinear():
-    from armbug.robot import SHOULDER_WORLD_M
-
+def test_up_tangent_goes_over_the_top_when_collinear():
     x = CENTER + np.array([0.0, -D_MIN, 0.0])          # horizontal approach along +y
     goal = CENTER + np.array([0.0, 0.4, 0.0])
-    out = bf(goal, tangent="away", lookahead=0.0).plan(x, OBSTACLES)
+    out = bf(goal, tangent="up", lookahead=0.0).plan(x, OBSTACLES)
     assert out.mode == Mode.FOLLOW_BOUNDARY
-    away = CENTER - SHOULDER_WORLD_M
-    n = np.array([0.0, -1.0, 0.0])
-    expected = unit(away - (away @ n) * n)              # shoulder->obstacle, minus its normal part
-    np.testing.assert_allclose(out.tangent_world, expected, atol=1e-12)
+    np.testing.assert_allclose(out.tangent_world, [0.0, 0.0, 1.0], atol=1e-12)   # up minus its normal part
 
 
-def test_away_tangent_flips_the_goal_plane_to_the_far_side():
-    """Off the line the plane is the goal plane, but the turn is away from the shoulder even
-    when the short way round is on the shoulder's side."""
-    from armbug.robot import SHOULDER_WORLD_M
+def test_up_tangent_turns_the_goal_plane_over_the_top():
+    """Off the line the plane is the goal plane, turned over the top even when the short way
+    round is underneath."""
+    x = CENTER + np.array([0.0, -D_MIN, 0.0])
+    goal = CENTER + np.array([0.0, 0.4, -0.05])         # the short way is underneath
+    short = bf(goal, tangent="goal", lookahead=0.0).plan(x, OBSTACLES)
+    over = bf(goal, tangent="up", lookahead=0.0).plan(x, OBSTACLES)
+    np.testing.assert_allclose(over.tangent_world, -short.tangent_world, atol=1e-12)
+    assert over.tangent_world[2] > 0.0
 
+
+def test_up_tangent_breaks_a_vertical_tie_away_from_the_arm():
+    """A goal plane across the task plane (tangent horizontal): the turn goes away from the
+    shoulder (towards -x here), not towards the base."""
     x = CENTER + np.array([0.0, -D_MIN, 0.0])
     goal = CENTER + np.array([0.05, 0.4, 0.0])          # the short way is towards +x, the arm's side
     short = bf(goal, tangent="goal", lookahead=0.0).plan(x, OBSTACLES)
-    far = bf(goal, tangent="away", lookahead=0.0).plan(x, OBSTACLES)
-    np.testing.assert_allclose(far.tangent_world, -short.tangent_world, atol=1e-12)
-    assert far.tangent_world @ (CENTER - SHOULDER_WORLD_M) > 0.0
+    over = bf(goal, tangent="up", lookahead=0.0).plan(x, OBSTACLES)
+    assert abs(over.tangent_world[2]) < 1e-12
+    np.testing.assert_allclose(over.tangent_world, -short.tangent_world, atol=1e-12)
+    assert over.tangent_world[0] < 0.0
 
 
 # -- following with the planner alone (Euler integration) ---------------------------------------

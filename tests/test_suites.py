@@ -77,7 +77,7 @@ def _scenario_with(obstacle, d_min=0.1, base=None):
                     obstacles=(obstacle,))
 
 
-@pytest.mark.parametrize("tangent", ["away", "goal", "seed"])
+@pytest.mark.parametrize("tangent", ["up", "goal", "seed"])
 @pytest.mark.parametrize("make", [
     lambda c: SphereObstacle(c, radius_m=0.08),
     lambda c: BoxObstacle(c, half_extents_m=np.array([0.06, 0.09, 0.05])),

@@ -70,8 +70,8 @@ def _add_trial_options(p: argparse.ArgumentParser) -> None:
     _add_controller_options(p)
     p.add_argument("--noise", type=_finite_float, default=0.0, metavar="SIGMA",
                    help="sensing noise std dev on EE and obstacle positions [m]")
-    p.add_argument("--tangent", choices=["seed", "goal", "away"],
-                   help="boundary-following: how the following plane is chosen (default away)")
+    p.add_argument("--tangent", choices=["seed", "goal", "up"],
+                   help="boundary-following: how the following plane is chosen (default up)")
     p.add_argument("--param", action="append", default=[], metavar="NAME=VALUE",
                    help="planner parameter, e.g. fat_guard=0.02 (repeatable)")
 
@@ -351,7 +351,7 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--sim", choices=list(SIM_MODES), default="dynamic")
     _add_controller_options(bench)
     bench.add_argument("--noise", type=_finite_float, default=0.0, metavar="SIGMA")
-    bench.add_argument("--tangent", choices=["seed", "goal", "away"])
+    bench.add_argument("--tangent", choices=["seed", "goal", "up"])
     bench.add_argument("--param", action="append", default=[], metavar="NAME=VALUE",
                        help="boundary-following parameter (repeatable)")
     bench.set_defaults(func=cmd_bench)

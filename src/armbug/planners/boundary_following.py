@@ -18,14 +18,16 @@ Tangent plane (`tangent`):
           generator) turns the entry normal n0 into R n0; the plane has normal n0 x R n0.
   goal -- the write-up's improvement 1: the plane through the obstacle, the robot and the
           goal (so the robot turns towards the goal), falling back to R when collinear.
-  away -- the plane through obstacle, robot and goal (when collinear: the plane that also
-          holds the direction from the arm's shoulder to the obstacle), turning the way that
-          takes the end effector round the far side of the obstacle from the arm's shoulder.
-          The default. The links lie between shoulder and end effector, so they then stay
-          clear of the obstacle; a random R sweeps them through it in ~40% of the seed trials,
-          and the goal plane's shorter way does so whenever it passes on the arm's side
-          (benchmarks/tangent_choice.py; numbers in the README). On the seed suite this is over
-          the top. The plane always holds the goal, so the clear shot is always reachable.
+  up   -- the default: over the top. The plane through obstacle, robot and goal, turning the
+          way whose tangent points most along "up, then away from the arm" (+z, plus half the
+          horizontal direction from the shoulder to the obstacle, which breaks the tie when
+          the plane is vertical across the task plane); when they are collinear (every seed
+          scenario: the obstacle is the midpoint), the vertical plane, detouring upwards.
+          With the iiwa's elbow-up posture the links, which lie between shoulder and end
+          effector, then stay clear of the obstacle; a random R sweeps them through it in
+          ~40% of the seed trials, and the goal plane's shorter way does so whenever it passes
+          underneath (benchmarks/tangent_choice.py; numbers in the README). The plane holds
+          the goal whenever it can, so the clear shot stays reachable.
 
 Look-ahead (`lookahead` [m]): with 0 the automaton is the write-up's exactly -- following
 starts on the boundary, head-on. With L > 0, following starts as soon as the straight line
@@ -48,19 +50,21 @@ from ..geometry import random_rotation
 from ..obstacles import Obstacle
 from .base import Mode, Planner, PlannerOutput, PlannerParams, attractive_velocity, cap_speed
 
-TANGENT_CHOICES = ("seed", "goal", "away")
+TANGENT_CHOICES = ("seed", "goal", "up")
 COLLINEAR_SIN = 1e-3
 """`goal` tangent: below this sine of the angle between normal and goal direction, the three
 points count as collinear and R decides the plane."""
 PARALLEL_EPS = 1e-9
+WORLD_UP = np.array([0.0, 0.0, 1.0])
 SHOULDER_WORLD_M = robot.SHOULDER_WORLD_M
-"""`away` tangent: the detour goes round the side of the obstacle away from this point [m]."""
+AWAY_WEIGHT = 0.5
+"""`up` tangent: weight of the horizontal shoulder-to-obstacle direction against +z."""
 
 
 @dataclass(frozen=True)
 class BoundaryFollowingParams(PlannerParams):
     fat_guard: float = 0.01        # eps [m]
-    tangent: str = "away"          # seed | goal | away
+    tangent: str = "up"            # seed | goal | up
     lookahead: float = 0.1         # L [m]; 0 is the write-up's automaton exactly
     radial_gain: float = 10.0      # holds |x - c| at d_min while following [1/s]
     plane_gain: float = 10.0       # pulls x back into the following plane [1/s]
@@ -117,16 +121,18 @@ class BoundaryFollowingPlanner(Planner):
     def _choose_plane(self, n: np.ndarray, to_goal: np.ndarray, obstacle: Obstacle) -> np.ndarray:
         """Unit normal p of the following plane; the robot then moves along t = p x n."""
         tangent = self.params.tangent
-        away = obstacle.center_world - SHOULDER_WORLD_M            # shoulder -> obstacle
-        if tangent in ("goal", "away"):
+        if tangent in ("goal", "up"):
             p, norm = _unit(cross3(n, to_goal))            # t = p x n turns towards the goal
             if norm > COLLINEAR_SIN * math.sqrt(float(to_goal @ to_goal)):
-                if tangent == "away" and float(cross3(p, n) @ away) < 0.0:
-                    return -p                               # same plane, round the far side
+                if tangent == "up" and float(cross3(p, n) @ self._up_preference(obstacle)) < 0.0:
+                    return -p                               # same plane, the other way round
                 return p
-        if tangent == "away":
-            p, norm = _unit(cross3(n, away))
-            if norm > COLLINEAR_SIN * math.sqrt(float(away @ away)):
+        if tangent == "up":
+            p, norm = _unit(cross3(n, WORLD_UP))
+            if norm > COLLINEAR_SIN:
+                return p
+            p, norm = _unit(cross3(n, self._up_preference(obstacle)))
+            if norm > COLLINEAR_SIN:
                 return p
         p, norm = _unit(cross3(n, self.rotation @ n))
         if norm > COLLINEAR_SIN:
@@ -134,6 +140,14 @@ class BoundaryFollowingPlanner(Planner):
         # R n parallel to n (R's axis along n): any axis not parallel to n will do.
         helper = np.eye(3)[int(np.argmin(np.abs(n)))]
         return _unit(cross3(n, helper))[0]
+
+    @staticmethod
+    def _up_preference(obstacle: Obstacle) -> np.ndarray:
+        """+z plus AWAY_WEIGHT times the horizontal unit direction from the shoulder to the obstacle."""
+        away = obstacle.center_world - SHOULDER_WORLD_M
+        away[2] = 0.0
+        away_unit, norm = _unit(away)
+        return WORLD_UP + AWAY_WEIGHT * away_unit if norm > PARALLEL_EPS else WORLD_UP
 
     def _enter(self, k: int, x: np.ndarray, n: np.ndarray, to_goal: np.ndarray, obstacle: Obstacle) -> None:
         self.mode = Mode.FOLLOW_BOUNDARY
