@@ -21,9 +21,8 @@ from armbug.viz.video import render_trial_video
 SEED = 0
 SIM = "dynamic"
 """The write-up's setting (and `armbug run`'s default)."""
-GIF_CAMERA = "oblique"
-"""From -x and -y, above: the boundary-following detour leaves the x = -0.4 plane, so the side view
-would see it edge-on."""
+GIF_CAMERA = "side"
+"""From -x at the x = -0.4 plane, where the default (`up`) tangent's detour over the top lies."""
 GIF_SCALE = 0.75
 """480 x 360 px: the video's 640 x 480 scaled."""
 HOLD_S = 1.0
