@@ -26,6 +26,7 @@ from typing import Any
 from ..errors import InputError
 from ..scenario import make_scenario
 from ..trial import run_trial_config
+from .progress import TrialProgress
 from .spec import TrialSpec
 from .store import ResultsStore
 
@@ -137,47 +138,6 @@ class _Workers:
             self.executor.shutdown(wait=False, cancel_futures=True)
 
 
-class _Progress:
-    """rich progress bar: done/total, failures, trials per second, ETA (or nothing)."""
-
-    def __init__(self, total: int, enabled: bool) -> None:
-        self._bar = None
-        self.failed = 0
-        if not enabled:
-            return
-        import sys
-
-        from rich.console import Console
-        from rich.progress import (
-            BarColumn,
-            MofNCompleteColumn,
-            Progress,
-            TextColumn,
-            TimeElapsedColumn,
-            TimeRemainingColumn,
-        )
-
-        self._bar = Progress(TextColumn("sweep"), BarColumn(), MofNCompleteColumn(),
-                             TextColumn("{task.fields[failed]} errors"),
-                             TextColumn("{task.fields[rate]} trials/s"), TimeElapsedColumn(),
-                             TimeRemainingColumn(), console=Console(file=sys.stderr))
-        self._bar.start()
-        self._task = self._bar.add_task("sweep", total=total, failed=0, rate="-")
-
-    def advance(self, failed: bool) -> None:
-        self.failed += failed
-        if self._bar is None:
-            return
-        task = self._bar.tasks[0]
-        elapsed = task.elapsed or 0.0
-        rate = f"{(task.completed + 1) / elapsed:.1f}" if elapsed else "-"
-        self._bar.update(self._task, advance=1, failed=self.failed, rate=rate)
-
-    def close(self) -> None:
-        if self._bar is not None:
-            self._bar.stop()
-
-
 def run_sweep(specs: list[TrialSpec], store: ResultsStore, workers: int | None = None,
               scheduler: str | None = None, timeout_s: float = 300.0, save_trajectories: bool = False,
               trial_fn: TrialFunction = run_armbug_trial, progress: bool = True) -> SweepSummary:
@@ -187,7 +147,7 @@ def run_sweep(specs: list[TrialSpec], store: ResultsStore, workers: int | None =
     finished = store.finished_keys()
     todo = [s for s in specs if s.key not in finished]
     traj_dir = str(store.trajectory_dir) if save_trajectories else None
-    bar = _Progress(len(todo), progress)
+    bar = TrialProgress("sweep", len(todo), "errors", progress)
     counts = {"errors": 0, "reached": 0}
 
     def record(spec: TrialSpec, row: dict[str, Any], attempts: int) -> None:
