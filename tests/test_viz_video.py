@@ -15,7 +15,13 @@ pytest.importorskip("imageio_ffmpeg")
 import armbug  # noqa: E402
 from armbug.errors import InputError  # noqa: E402
 from armbug.planners import Mode  # noqa: E402
-from armbug.viz.camera import CAMERA_PRESETS, CameraSpec, camera_preset, project_world_to_pixels  # noqa: E402
+from armbug.viz.camera import (  # noqa: E402
+    CAMERA_PRESETS,
+    CameraSpec,
+    camera_preset,
+    project_world_to_pixels,
+    projected_radius_px,
+)
 from armbug.viz.debug import TANGENT_EVERY_STEPS, TANGENT_LENGTH_M  # noqa: E402
 from armbug.viz.overlay import (  # noqa: E402
     EE_RING_RADIUS_PX,
@@ -173,8 +179,15 @@ def test_trail_pixels_are_red_where_the_end_effector_was(mp4, bf_result):
     final = frames[-1]
     red_last = _red(final[ij[:, 1], ij[:, 0]])
     assert red_last.mean() >= MIN_RED_FRACTION, f"only {red_last.mean():.1%} of trail pixels red"
+    # Away from the d_min sphere's drawn outline (itself reddish, and the trail runs along it
+    # while following), nothing is red before the trail is drawn.
+    sc = bf_result.scenario
+    centre_px = project_world_to_pixels(sc.obstacles[0].center_world, CameraSpec(), WIDTH, HEIGHT)
+    radius_px = np.mean(projected_radius_px(sc.obstacles[0].center_world, sc.d_min, CameraSpec(), WIDTH, HEIGHT))
+    off_outline = np.abs(np.linalg.norm(pts[keep] - centre_px, axis=1) - radius_px) > 3 * KEEP_OUT_PX * scale
+    assert off_outline.sum() > 50
     red_first = _red(frames[0][ij[:, 1], ij[:, 0]])
-    assert red_first.mean() < 0.1                      # no trail yet at t = 0
+    assert red_first[off_outline].mean() < 0.1         # no trail yet at t = 0
     # Half way: the trail covers the path so far, and not the rest.
     mid = len(frames) // 2
     upto = int(mp4.sample_index[mid])
@@ -185,7 +198,7 @@ def test_trail_pixels_are_red_where_the_end_effector_was(mp4, bf_result):
     assert drawn.sum() > 50 and not_yet.sum() > 50
     red_mid = _red(frames[mid][ij[:, 1], ij[:, 0]])
     assert red_mid[drawn].mean() >= MIN_RED_FRACTION
-    assert red_mid[not_yet].mean() < 0.1
+    assert red_mid[not_yet & off_outline].mean() < 0.1
 
 
 def test_tangent_lines_are_blue_while_following(bf_result):

@@ -21,9 +21,9 @@ from .control import ControlInput, make_controller
 from .errors import InputError
 from .ik import raise_arm_clearance, solve_position_ik
 from .metrics import trial_metrics
-from .obstacles import Obstacle
 from .planners import MODE_NAMES, PlannerOutput, make_planner
 from .scenario import Scenario
+from .sensing import NoisySensor
 from .sim import POINT_BODY_RADIUS_M, SIM_MODES, ArmSimulation, PointSimulation, Simulation
 from .trajectory import Trajectory, TrajectoryRecorder
 
@@ -113,15 +113,6 @@ def _make_sim(scenario: Scenario, config: TrialConfig, gui: bool,
     return sim, q_start, q_target
 
 
-def _sensed(obstacles: list[Obstacle], rng: np.random.Generator, sigma: float) -> list[Obstacle]:
-    out = []
-    for o in obstacles:
-        c = o.clone()
-        c.center_world = c.center_world + rng.normal(0.0, sigma, 3)
-        out.append(c)
-    return out
-
-
 def run_trial(scenario: Scenario, planner: str = "boundary-following", sim: str = "dynamic",
               controller: str = "dls", planner_params: dict[str, Any] | None = None,
               controller_params: dict[str, Any] | None = None, noise: float = 0.0,
@@ -176,7 +167,7 @@ def _loop(sim: Simulation, planner: Any, controller: Any, scenario: Scenario, co
     proximity_radius = controller.proximity_radius_m()
     goal = scenario.target
     is_arm = sim.num_joints > 0
-    sigma = config.noise
+    sensor = NoisySensor(config.noise, noise_rng, dt) if config.noise > 0.0 else None
     # A touch is contact with the obstacle's PyBullet body: a point stands in as a 2 mm ball.
     contact_m = [o.body_surface_offset_m(POINT_BODY_RADIUS_M) for o in sim.obstacles]
     slow_time = 0.0
@@ -227,12 +218,13 @@ def _loop(sim: Simulation, planner: Any, controller: Any, scenario: Scenario, co
             break
         x_prev = x
         # -- sense, plan, act -----------------------------------------------------------------
-        if sigma > 0.0:
-            x_sensed = x + noise_rng.normal(0.0, sigma, 3)
-            sensed = _sensed(obstacles, noise_rng, sigma)
+        if sensor is not None:
+            x_sensed, sensed = sensor.sense(x, obstacles)
         else:
             x_sensed, sensed = x, obstacles
         out = planner.plan(x_sensed, sensed)
+        if sensor is not None:
+            sensor.predict(out.v_des_world)
         rec.mode[i_rec] = int(out.mode)
         rec.v_des[i_rec] = out.v_des_world
         if out.tangent_world is not None:

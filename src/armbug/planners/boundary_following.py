@@ -54,6 +54,9 @@ TANGENT_CHOICES = ("seed", "goal", "up")
 COLLINEAR_SIN = 1e-3
 """`goal` tangent: below this sine of the angle between normal and goal direction, the three
 points count as collinear and R decides the plane."""
+UP_COLLINEAR_SIN = 0.05
+"""`up` tangent: the goal plane only when the goal is more than ~3 deg off the line through
+obstacle and robot; nearer, the vertical plane, so sensing noise cannot tilt the plane at random."""
 PARALLEL_EPS = 1e-9
 WORLD_UP = np.array([0.0, 0.0, 1.0])
 SHOULDER_WORLD_M = robot.SHOULDER_WORLD_M
@@ -123,7 +126,8 @@ class BoundaryFollowingPlanner(Planner):
         tangent = self.params.tangent
         if tangent in ("goal", "up"):
             p, norm = _unit(cross3(n, to_goal))            # t = p x n turns towards the goal
-            if norm > COLLINEAR_SIN * math.sqrt(float(to_goal @ to_goal)):
+            collinear_sin = COLLINEAR_SIN if tangent == "goal" else UP_COLLINEAR_SIN
+            if norm > collinear_sin * math.sqrt(float(to_goal @ to_goal)):
                 if tangent == "up" and float(cross3(p, n) @ self._up_preference(obstacle)) < 0.0:
                     return -p                               # same plane, the other way round
                 return p
