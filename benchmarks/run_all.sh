@@ -36,6 +36,7 @@ for w in 1 2; do
 done
 python "$here/tangent_choice.py" > "$out/tangent_choice.txt"
 python "$here/potential_field_stall.py" > "$out/potential_field_stall.txt"
+python "$here/chattering.py" > "$out/chattering.txt"
 python "$here/render_video.py" > "$out/render_video.txt"
 python "$here/control_step.py" --controller dls > "$out/control_step_dls.txt"
 python "$here/control_step.py" --controller qp > "$out/control_step_qp.txt"

@@ -23,7 +23,7 @@ from .ik import raise_arm_clearance, solve_position_ik
 from .metrics import trial_metrics
 from .planners import MODE_NAMES, PlannerOutput, make_planner
 from .scenario import Scenario
-from .sensing import NoisySensor
+from .sensing import FILTER_TIME_S, NoisySensor
 from .sim import POINT_BODY_RADIUS_M, SIM_MODES, ArmSimulation, PointSimulation, Simulation
 from .trajectory import Trajectory, TrajectoryRecorder
 
@@ -48,6 +48,7 @@ class TrialConfig:
     noise: float = 0.0            # sensing noise sigma [m] on EE and obstacle positions
     max_time: float = MAX_TIME_S  # [s]
     deadlock_time: float = DEADLOCK_TIME_S  # [s] of standstill that ends a trial; inf: never
+    sensing_filter: float = FILTER_TIME_S   # tau [s] of the noisy-sensing filter; 0: raw measurements
 
     def __post_init__(self) -> None:
         if self.sim not in SIM_MODES:
@@ -56,6 +57,8 @@ class TrialConfig:
             raise InputError("noise", f"must be a finite number >= 0 [m], got {self.noise!r}")
         if not (math.isfinite(self.max_time) and self.max_time > 0):
             raise InputError("max_time", f"must be a finite number > 0 [s], got {self.max_time!r}")
+        if not (math.isfinite(self.sensing_filter) and self.sensing_filter >= 0):
+            raise InputError("sensing_filter", f"must be a finite number >= 0 [s], got {self.sensing_filter!r}")
         if not self.deadlock_time > 0:
             raise InputError("deadlock_time", f"must be > 0 [s] (inf: never), got {self.deadlock_time!r}")
 
@@ -167,7 +170,7 @@ def _loop(sim: Simulation, planner: Any, controller: Any, scenario: Scenario, co
     proximity_radius = controller.proximity_radius_m()
     goal = scenario.target
     is_arm = sim.num_joints > 0
-    sensor = NoisySensor(config.noise, noise_rng, dt) if config.noise > 0.0 else None
+    sensor = NoisySensor(config.noise, noise_rng, dt, config.sensing_filter) if config.noise > 0.0 else None
     # A touch is contact with the obstacle's PyBullet body: a point stands in as a 2 mm ball.
     contact_m = [o.body_surface_offset_m(POINT_BODY_RADIUS_M) for o in sim.obstacles]
     slow_time = 0.0
