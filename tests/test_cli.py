@@ -232,3 +232,14 @@ def test_bench_on_another_suite(tmp_path, capsys):
     with (out_dir / "results.csv").open(newline="") as fh:
         rows = list(csv.DictReader(fh))
     assert [(r["suite"], r["seed"]) for r in rows] == [("clutter", "0"), ("clutter", "1")]
+
+
+def test_out_that_is_a_file_is_bad_input_before_any_work(tmp_path, capsys):
+    blocker = tmp_path / "taken"
+    blocker.write_text("not a folder")
+    assert run_cli(["run", "--sim", "point", "--out", blocker]) == 2
+    assert run_cli(["bench", "--planners", "go-to-goal", "--trials", 1, "--wide", 0, "--sim", "point",
+                    "--workers", 1, "--out", blocker]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 2 and all("--out" in line for line in err)
+    assert blocker.read_text() == "not a folder"

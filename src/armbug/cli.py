@@ -113,6 +113,16 @@ def _scenario(args: argparse.Namespace):
     return make_scenario(args.suite, args.seed)
 
 
+def _check_out_dir(path: str | None) -> Path | None:
+    """--out DIR, checked before any work: an existing non-folder is bad input."""
+    if path is None:
+        return None
+    out = Path(path)
+    if out.exists() and not out.is_dir():
+        raise InputError("--out", f"{out} exists and is not a folder")
+    return out
+
+
 def _write_atomically(out_dir: Path, files: dict[str, Any]) -> None:
     """Write every file into a temporary folder inside out_dir, then move each into place:
     bad input or a crash leaves no half-written file."""
@@ -129,13 +139,14 @@ def cmd_run(args: argparse.Namespace) -> int:
 
     scenario = _scenario(args)
     params = _planner_params(args)
+    out_dir = _check_out_dir(args.out)
     result = run_trial(scenario, planner=args.planner, sim=args.sim, controller=args.controller,
                        planner_params=params, controller_params=_controller_params(args),
                        noise=args.noise, seed=args.seed, gui=args.gui)
     result_dict = result.to_dict()
     result_dict["suite"] = None if args.scenario else args.suite
-    if args.out:
-        _write_atomically(Path(args.out), {
+    if out_dir is not None:
+        _write_atomically(out_dir, {
             "scenario.json": lambda p: p.write_text(scenario.to_json() + "\n"),
             "trajectory.npz": result.trajectory.save_npz,
             "result.json": lambda p: p.write_text(json.dumps(result_dict, indent=2) + "\n"),
@@ -172,17 +183,18 @@ def cmd_bench(args: argparse.Namespace) -> int:
     jobs = bench_jobs(planners, counts, config, params_by_planner)
     if not jobs:
         raise InputError("--trials", "with --wide 0 there is nothing to run")
+    out_dir = _check_out_dir(args.out)
     workers = args.workers or os.cpu_count() or 1
     rows = list(progress_rows(run_jobs(jobs, workers), len(jobs)))
     summary = summarize(rows)
     print_table(summary)
-    if args.out:
+    if out_dir is not None:
         meta = {"trials": args.trials, "wide": 0 if args.suite else args.wide, "suite": args.suite,
                 "trials_per_suite": counts, "workers": workers, "sim": args.sim,
                 "controller": args.controller, "controller_params": config.controller_params,
                 "noise": args.noise, "planners": planners,
                 "planner_params": params_by_planner, "cpu_count": os.cpu_count()}
-        write_outputs(Path(args.out), rows, summary, meta)
+        write_outputs(out_dir, rows, summary, meta)
     return EXIT_OK
 
 
