@@ -242,6 +242,9 @@ def cmd_report(args: argparse.Namespace) -> int:
 
     path = Path(args.store)
     replays = _replay_specs(args.replay) if args.html else []
+    for flag, target in (("--md", args.md), ("--html", args.html)):
+        if target and not Path(target).resolve().parent.is_dir():
+            raise InputError(flag, f"the folder of {target} does not exist")
     if path.is_dir():                                     # a bench folder: its summary table
         from .experiments.bench import markdown_table
 
@@ -323,7 +326,8 @@ def cmd_plot(args: argparse.Namespace) -> int:
     if not path.exists():
         raise InputError("PATH", f"{path} does not exist")
     plots = _viz("plots")
-    out = Path(args.out) if args.out else (path / "plots" if path.is_dir() else path.with_name(path.stem + "-plots"))
+    out = _check_out_dir(args.out) if args.out else (
+        path / "plots" if path.is_dir() else path.with_name(path.stem + "-plots"))
     for made in plots.plot_path(path, out):
         print(made)
     return EXIT_OK
