@@ -192,3 +192,24 @@ def test_point_simulation_integrates_velocity():
 def test_unknown_arm_mode_is_bad_input():
     with pytest.raises(armbug.InputError, match="sim"):
         ArmSimulation([], mode="teleport")
+
+
+def test_batched_point_jacobians_match_pybullets_per_link_jacobian(kin_sim):
+    """point_jacobians_at_world derives every link point's Jacobian from the EE's linear and
+    angular Jacobians; PyBullet's calculateJacobian per link (point in the link frame) agrees."""
+    import pybullet as pb
+
+    rng = np.random.default_rng(5)
+    q = robot.HOME_Q_RAD + rng.uniform(-0.5, 0.5, robot.NUM_JOINTS)
+    kin_sim.reset(q)
+    links = np.arange(robot.NUM_JOINTS)
+    offsets = rng.uniform(-0.1, 0.1, (robot.NUM_JOINTS, 3))              # in each link's frame
+    points_world = []
+    for link, off in zip(links, offsets):
+        pos, orn = pb.getLinkState(kin_sim.robot_id, int(link), computeForwardKinematics=True,
+                                   physicsClientId=kin_sim.client_id)[4:6]
+        rot = np.reshape(pb.getMatrixFromQuaternion(orn), (3, 3))
+        points_world.append(np.array(pos) + rot @ off)
+    batched = kin_sim.point_jacobians_at_world(links, np.array(points_world))
+    for link, off, jac in zip(links, offsets, batched):
+        np.testing.assert_allclose(jac, kin_sim.point_jacobian_world(int(link), off), atol=1e-6)

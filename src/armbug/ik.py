@@ -84,12 +84,13 @@ def raise_arm_clearance(sim: ArmSimulation, q_rad: np.ndarray, x_target_world: n
         short = [p for p in pairs if p.distance_m < clearance_m]
         if not short:
             break
-        grad = np.zeros(robot.NUM_JOINTS)     # of sum over short pairs of -(clearance - d)^2 / 2
-        for p in short:
-            normal = p.point_on_link_world - p.point_on_obstacle_world
-            normal /= max(float(np.linalg.norm(normal)), 1e-9)
-            grad += (clearance_m - p.distance_m) * (normal @ sim.point_jacobian_at_world(p.link_index,
-                                                                                    p.point_on_link_world))
+        on_link = np.array([p.point_on_link_world for p in short])            # (m, 3)
+        normals = on_link - np.array([p.point_on_obstacle_world for p in short])
+        normals /= np.maximum(np.linalg.norm(normals, axis=1), 1e-9)[:, None]
+        jacs = sim.point_jacobians_at_world(np.array([p.link_index for p in short]), on_link)   # (m, 3, 7)
+        shortfall = clearance_m - np.array([p.distance_m for p in short])
+        # gradient of the summed squared shortfall -(clearance - d)^2 / 2, with d' = n^T J_p
+        grad = np.einsum("m,mi,mij->j", shortfall, normals, jacs)
         jac = sim.ee_jacobian_world()
         jac_pinv = np.linalg.pinv(jac)                                   # (7, 3)
         nullspace = np.eye(robot.NUM_JOINTS) - jac_pinv @ jac

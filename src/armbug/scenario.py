@@ -35,7 +35,8 @@ WIDE_Z_M = (0.2, 0.85)
 """... and z range [m]."""
 WIDE_MIN_SEPARATION_M = 2.0 * D_MIN_M + 0.1
 """`wide` start and target are at least this far apart [m], so both lie 5 cm outside d_min."""
-WIDE_MAX_DRAWS = 1000
+MAX_DRAWS = 1000
+"""Rejection-sampling budget of the `wide` and `clutter` generators."""
 CLUTTER_D_MIN_M = 0.1
 """`clutter` suite: end-effector clearance [m]: smaller than the seed's, so that 2-4 obstacles
 fit, and no smaller, since the end-effector link's own radius is about 5 cm."""
@@ -233,7 +234,7 @@ def wide_scenario(seed: int) -> Scenario:
     the seed's start and target boxes; a point obstacle at the midpoint, d_min = 0.2 m."""
     seed = _check_seed(seed)
     rng = np.random.default_rng(seed)
-    for _ in range(WIDE_MAX_DRAWS):
+    for _ in range(MAX_DRAWS):
         start = np.array([PLANE_X_M, rng.uniform(*WIDE_Y_M), rng.uniform(*WIDE_Z_M)])
         target = np.array([PLANE_X_M, rng.uniform(*WIDE_Y_M), rng.uniform(*WIDE_Z_M)])
         if np.linalg.norm(target - start) < WIDE_MIN_SEPARATION_M:
@@ -242,7 +243,7 @@ def wide_scenario(seed: int) -> Scenario:
                 and _in_seed_bounds(target, SEED_TARGET_Y_M, SEED_TARGET_Z_M)):
             continue
         return _midpoint_scenario(f"wide-{seed}", seed, start, target)
-    raise RuntimeError(f"wide_scenario({seed}): no valid draw in {WIDE_MAX_DRAWS} tries")
+    raise RuntimeError(f"wide_scenario({seed}): no valid draw in {MAX_DRAWS} tries")
 
 
 def _seed_start_target(rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
@@ -276,9 +277,9 @@ def clutter_scenario(seed: int) -> Scenario:
     rng = np.random.default_rng(seed)
     start, target = _seed_start_target(rng)
     count = int(rng.integers(CLUTTER_COUNT[0], CLUTTER_COUNT[1] + 1))
-    for _ in range(WIDE_MAX_DRAWS):
+    for _ in range(MAX_DRAWS):
         obstacles: list[Obstacle] = []
-        for _ in range(WIDE_MAX_DRAWS):          # place them one by one, each clear of the rest
+        for _ in range(MAX_DRAWS):          # place them one by one, each clear of the rest
             candidate = _random_clutter_obstacle(rng, start, target)
             reach = candidate.bounding_radius_m + CLUTTER_D_MIN_M
             if any(np.linalg.norm(p - candidate.center_world) <= reach + CLUTTER_END_MARGIN_M
@@ -294,7 +295,7 @@ def clutter_scenario(seed: int) -> Scenario:
         if len(obstacles) == count and blocking:
             return Scenario(name=f"clutter-{seed}", seed=seed, start=start, target=target,
                             d_min=CLUTTER_D_MIN_M, obstacles=tuple(obstacles))
-    raise RuntimeError(f"clutter_scenario({seed}): no valid draw in {WIDE_MAX_DRAWS} tries")
+    raise RuntimeError(f"clutter_scenario({seed}): no valid draw in {MAX_DRAWS} tries")
 
 
 def moving_scenario(seed: int) -> Scenario:

@@ -190,7 +190,8 @@ def _loop(sim: Simulation, planner: Any, controller: Any, scenario: Scenario, co
         rec.x[i_rec] = x
         rec.d_ee[i_rec] = d_ee
         if is_arm:
-            rec.q[i_rec] = sim.joint_positions_rad()
+            q = sim.joint_positions_rad()
+            rec.q[i_rec] = q
             rec.qd[i_rec] = sim.joint_velocities_rad_s()
             proximities = sim.arm_proximities(proximity_radius)
             closest = min(proximities, key=lambda p: p.distance_m)
@@ -235,7 +236,7 @@ def _loop(sim: Simulation, planner: Any, controller: Any, scenario: Scenario, co
         else:
             rec.tangent[i_rec] = 0.0
         if is_arm:
-            inp = ControlInput(sim.joint_positions_rad(), sim.ee_jacobian_world(), out.v_des_world, dt)
+            inp = ControlInput(q, sim.ee_jacobian_world(), out.v_des_world, dt)
             if wants_proximity:
                 inp.proximities = proximities
                 inp.point_jacobians = sim.point_jacobians_at_world
