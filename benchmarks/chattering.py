@@ -15,7 +15,7 @@ import statistics
 from concurrent.futures import ProcessPoolExecutor
 
 from armbug import seed_scenario
-from armbug.sensing import FILTER_TIME_S
+from armbug.core.sensing import FILTER_TIME_S
 from armbug.trial import TrialConfig, run_trial_config
 
 SIGMAS_M = (0.005, 0.01)

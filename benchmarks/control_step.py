@@ -23,9 +23,9 @@ import numpy as np
 
 from armbug import seed_scenario
 from armbug.control import ControlInput, make_controller
-from armbug.ik import raise_arm_clearance, solve_position_ik
 from armbug.planners import make_planner
-from armbug.sim import ArmSimulation
+from armbug.robots import ArmSimulation
+from armbug.robots.ik import raise_arm_clearance, solve_position_ik
 from armbug.trial import run_trial
 
 

@@ -26,7 +26,7 @@ from concurrent.futures import ProcessPoolExecutor
 import numpy as np
 
 from armbug import run_trial, seed_scenario
-from armbug.metrics import STALL_SPEED_M_S
+from armbug.core.metrics import STALL_SPEED_M_S
 from armbug.planners.base import MAX_SPEED_M_S
 
 SIMS = ("point", "kinematic", "dynamic")

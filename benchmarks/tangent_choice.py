@@ -20,7 +20,7 @@ from dataclasses import replace
 import numpy as np
 
 from armbug import run_trial, seed_scenario
-from armbug.obstacles import PointObstacle
+from armbug.core.obstacles import PointObstacle
 
 TANGENTS = ("seed", "goal", "up")
 

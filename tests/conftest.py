@@ -11,8 +11,8 @@ import os
 import pytest
 from hypothesis import settings
 
-from armbug import robot
-from armbug.sim import ArmSimulation
+from armbug.core import iiwa
+from armbug.robots import ArmSimulation
 
 settings.register_profile("ci", derandomize=True, deadline=None)
 settings.register_profile("explore", derandomize=False, deadline=None)
@@ -32,5 +32,5 @@ def kin_sim():
 @pytest.fixture
 def home_sim(kin_sim):
     """The session arm reset to the home configuration."""
-    kin_sim.reset(robot.HOME_Q_RAD)
+    kin_sim.reset(iiwa.HOME_Q_RAD)
     return kin_sim

@@ -11,8 +11,8 @@ import numpy as np
 import pytest
 
 import armbug
-from armbug import robot
 from armbug.cli import main
+from armbug.core import iiwa
 
 RESULT_KEYS = {"status", "planner", "sim", "seed", "time", "path_length", "shortest_path", "path_ratio",
                "min_clearance_ee", "min_clearance_arm", "mode_switches", "max_joint_speed_ratio", "modes"}
@@ -92,10 +92,10 @@ def test_run_kinematic_records_joint_states(tmp_path, capsys):
         q, qd, x = npz["q"], npz["qd"], npz["x"]
     n = x.shape[0]
     assert q.shape == (n, 7) and qd.shape == (n, 7)
-    assert np.all(q >= robot.JOINT_LOWER_RAD) and np.all(q <= robot.JOINT_UPPER_RAD)
+    assert np.all(q >= iiwa.JOINT_LOWER_RAD) and np.all(q <= iiwa.JOINT_UPPER_RAD)
     result = json.loads((out_dir / "result.json").read_text())
     assert result["sim"] == "kinematic" and result["seed"] == 1
-    peak = float(np.max(np.abs(qd) / robot.JOINT_SPEED_LIMIT_RAD_S))
+    peak = float(np.max(np.abs(qd) / iiwa.JOINT_SPEED_LIMIT_RAD_S))
     assert result["max_joint_speed_ratio"] == pytest.approx(peak, rel=1e-9)
     assert peak <= 1.0
     assert result["min_clearance_arm"] is not None

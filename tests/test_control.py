@@ -7,18 +7,18 @@ import pytest
 from hypothesis import assume, event, given, settings
 from hypothesis import strategies as st
 
-from armbug import robot
 from armbug.control import ControlInput, make_controller
 from armbug.control.dls import DlsController, DlsParams, dls_solve
 from armbug.control.limits import POSITION_MARGIN_RAD, SPEED_LIMIT_SAFETY, position_damper_bounds
-from armbug.errors import InputError
+from armbug.core import iiwa
+from armbug.core.errors import InputError
 
 SETTINGS = settings(max_examples=60, deadline=None)
 DT = 1.0 / 240.0
 PARAMS = DlsParams()
 LAMBDA_MAX = PARAMS.damping_max
 W0 = PARAMS.manipulability_threshold
-LIMIT = robot.JOINT_SPEED_LIMIT_RAD_S
+LIMIT = iiwa.JOINT_SPEED_LIMIT_RAD_S
 
 seeds = st.integers(0, 2**32 - 1)
 
@@ -34,8 +34,8 @@ def implied_damping_sq(jac, v, qd):
 
 
 def q_strategy(shrink=0.95):
-    return st.tuples(*[st.floats(-shrink, shrink)] * robot.NUM_JOINTS).map(
-        lambda u: np.array(u) * robot.JOINT_UPPER_RAD)
+    return st.tuples(*[st.floats(-shrink, shrink)] * iiwa.NUM_JOINTS).map(
+        lambda u: np.array(u) * iiwa.JOINT_UPPER_RAD)
 
 
 # -- dls_solve ----------------------------------------------------------------------------------
@@ -161,21 +161,21 @@ def test_speed_scaling_keeps_the_direction(kin_sim, q, direction, fill):
        room=st.floats(0.0, 0.05), v=st.tuples(*[st.floats(-5, 5)] * 3), dt=st.sampled_from([DT, 0.05, 0.5]))
 def test_near_a_position_limit_one_step_stays_inside(kin_sim, q, joint, side, room, v, dt):
     q = q.copy()
-    limit = robot.JOINT_UPPER_RAD[joint] if side > 0 else robot.JOINT_LOWER_RAD[joint]
+    limit = iiwa.JOINT_UPPER_RAD[joint] if side > 0 else iiwa.JOINT_LOWER_RAD[joint]
     q[joint] = limit - side * (POSITION_MARGIN_RAD + room)   # `room` inside the margin
     kin_sim.reset(q)
     out = _compute(q, kin_sim.ee_jacobian_world(), np.array(v), dt)
     q_next = q + out.qd_rad_s * dt
-    inner_low = robot.JOINT_LOWER_RAD + POSITION_MARGIN_RAD
-    inner_high = robot.JOINT_UPPER_RAD - POSITION_MARGIN_RAD
+    inner_low = iiwa.JOINT_LOWER_RAD + POSITION_MARGIN_RAD
+    inner_high = iiwa.JOINT_UPPER_RAD - POSITION_MARGIN_RAD
     assert np.all(q_next >= inner_low - 1e-12)
     assert np.all(q_next <= inner_high + 1e-12)
     assert np.all(np.abs(out.qd_rad_s) <= LIMIT)
 
 
 def test_joint_beyond_the_margin_may_only_move_back():
-    q = robot.HOME_Q_RAD.copy()
-    q[3] = robot.JOINT_UPPER_RAD[3] - POSITION_MARGIN_RAD / 2       # already past the margin
+    q = iiwa.HOME_Q_RAD.copy()
+    q[3] = iiwa.JOINT_UPPER_RAD[3] - POSITION_MARGIN_RAD / 2       # already past the margin
     lower, upper = position_damper_bounds(q, DT)
     assert upper[3] == 0.0 and lower[3] < 0.0
     assert np.all(lower <= 0.0) and np.all(upper >= 0.0)

@@ -10,7 +10,7 @@ import pytest
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
-from armbug.geometry import (
+from armbug.core.geometry import (
     quat_xyzw_to_matrix,
     random_rotation,
     segment_ball_distance_m,

@@ -10,7 +10,7 @@ import pytest
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
-from armbug.obstacles import BoxObstacle, PointObstacle, SphereObstacle
+from armbug.core.obstacles import BoxObstacle, PointObstacle, SphereObstacle
 
 SETTINGS = settings(max_examples=60, deadline=None)
 FD_STEP_M = 1e-6

@@ -11,11 +11,11 @@ from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 import armbug
-from armbug import robot
-from armbug.errors import InputError
-from armbug.obstacles import PointObstacle
+from armbug.core import iiwa
+from armbug.core.errors import InputError
+from armbug.core.obstacles import PointObstacle
 from armbug.planners import Mode, make_planner
-from armbug.sim import POINT_BODY_RADIUS_M
+from armbug.robots import POINT_BODY_RADIUS_M
 
 SETTINGS = settings(max_examples=80, deadline=None)
 D_MIN = 0.2
@@ -388,7 +388,7 @@ def test_arm_boundary_following_reaches_within_limits(sim):
     assert m["min_clearance_ee"] >= sc.d_min - 3e-3
     assert m["min_clearance_arm"] is not None and m["min_clearance_arm"] > 0.0
     assert m["max_joint_speed_ratio"] <= 1.0
-    peak = np.max(np.abs(arm.trajectory.qd) / robot.JOINT_SPEED_LIMIT_RAD_S)
+    peak = np.max(np.abs(arm.trajectory.qd) / iiwa.JOINT_SPEED_LIMIT_RAD_S)
     assert m["max_joint_speed_ratio"] == pytest.approx(peak, rel=1e-12)
     assert m["path_length"] == pytest.approx(point.metrics["path_length"], rel=0.01)
     np.testing.assert_allclose(arm.trajectory.x[0], sc.start, atol=1e-4)     # IK accuracy

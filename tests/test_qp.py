@@ -5,12 +5,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from armbug import robot, run_trial, seed_scenario, wide_scenario
+from armbug import run_trial, seed_scenario, wide_scenario
 from armbug.control import ControlInput, make_controller
 from armbug.control.qp import QpController, QpParams
-from armbug.ik import raise_arm_clearance, solve_position_ik
-from armbug.obstacles import PointObstacle, SphereObstacle
-from armbug.sim import ArmSimulation
+from armbug.core import iiwa
+from armbug.core.obstacles import PointObstacle, SphereObstacle
+from armbug.robots import ArmSimulation
+from armbug.robots.ik import raise_arm_clearance, solve_position_ik
 
 FD_STEP_RAD = 1e-3
 
@@ -30,20 +31,20 @@ def test_constraint_rows_are_the_distance_gradient(obstacle):
     rng = np.random.default_rng(7)
     with ArmSimulation([obstacle], mode="kinematic") as sim:
         for _ in range(3):
-            q = robot.HOME_Q_RAD + rng.uniform(-0.4, 0.4, robot.NUM_JOINTS)
+            q = iiwa.HOME_Q_RAD + rng.uniform(-0.4, 0.4, iiwa.NUM_JOINTS)
             sim.reset(q)
             proximities = [p for p in sim.arm_proximities(5.0) if p.link_index >= 0]
             inp = ControlInput(q, sim.ee_jacobian_world(), np.zeros(3), sim.timestep_s, proximities,
                                sim.point_jacobians_at_world, [np.zeros(3)])
             g_rows, h = controller.constraint_rows(inp)
-            assert g_rows.shape == (len(proximities), robot.NUM_JOINTS) and h.shape == (len(proximities),)
+            assert g_rows.shape == (len(proximities), iiwa.NUM_JOINTS) and h.shape == (len(proximities),)
             checked = 0
             for row, prox in zip(g_rows, proximities):
                 if prox.distance_m < 0.03:
                     continue                  # the closest feature may switch within the FD step
-                grad = np.zeros(robot.NUM_JOINTS)
-                for j in range(robot.NUM_JOINTS):
-                    dq = np.zeros(robot.NUM_JOINTS)
+                grad = np.zeros(iiwa.NUM_JOINTS)
+                for j in range(iiwa.NUM_JOINTS):
+                    dq = np.zeros(iiwa.NUM_JOINTS)
                     dq[j] = FD_STEP_RAD
                     grad[j] = (_distance(sim, q + dq, prox.link_index, 0)
                                - _distance(sim, q - dq, prox.link_index, 0)) / (2 * FD_STEP_RAD)
@@ -58,14 +59,14 @@ def test_qp_step_respects_speed_limits_and_clearance_rate():
     controller = QpController()
     obstacle = PointObstacle(np.array([-0.3, 0.0, 0.55]))
     with ArmSimulation([obstacle], mode="kinematic") as sim:
-        sim.reset(robot.HOME_Q_RAD)
+        sim.reset(iiwa.HOME_Q_RAD)
         proximities = sim.arm_proximities(5.0)
-        inp = ControlInput(robot.HOME_Q_RAD, sim.ee_jacobian_world(), np.array([5.0, -5.0, 5.0]),
+        inp = ControlInput(iiwa.HOME_Q_RAD, sim.ee_jacobian_world(), np.array([5.0, -5.0, 5.0]),
                            sim.timestep_s, proximities, sim.point_jacobians_at_world, [np.zeros(3)])
         out = controller.compute(inp)
         g_rows, h = controller.constraint_rows(inp)
     assert not out.safe_stop
-    assert np.all(np.abs(out.qd_rad_s) <= robot.JOINT_SPEED_LIMIT_RAD_S + 1e-9)
+    assert np.all(np.abs(out.qd_rad_s) <= iiwa.JOINT_SPEED_LIMIT_RAD_S + 1e-9)
     if h.size:
         assert np.all(g_rows @ out.qd_rad_s - out.slack <= h + 1e-6)
     assert 0.0 <= out.slack <= controller.params.slack_max + 1e-9
@@ -75,13 +76,13 @@ def test_unconstrained_qp_matches_regularised_least_squares():
     """No obstacle nearby and a small v_des: the QP's answer is (J^T J + lambda I)^-1 J^T v."""
     controller = QpController()
     with ArmSimulation([PointObstacle(np.array([3.0, 3.0, 3.0]))], mode="kinematic") as sim:
-        sim.reset(robot.HOME_Q_RAD)
+        sim.reset(iiwa.HOME_Q_RAD)
         jac = sim.ee_jacobian_world()
         v = np.array([0.01, -0.02, 0.015])
-        out = controller.compute(ControlInput(robot.HOME_Q_RAD, jac, v, sim.timestep_s, sim.arm_proximities(5.0),
+        out = controller.compute(ControlInput(iiwa.HOME_Q_RAD, jac, v, sim.timestep_s, sim.arm_proximities(5.0),
                                               sim.point_jacobians_at_world, [np.zeros(3)]))
     lam = controller.params.regularisation
-    expected = np.linalg.solve(jac.T @ jac + lam * np.eye(robot.NUM_JOINTS), jac.T @ v)
+    expected = np.linalg.solve(jac.T @ jac + lam * np.eye(iiwa.NUM_JOINTS), jac.T @ v)
     np.testing.assert_allclose(out.qd_rad_s, expected, atol=1e-6)
 
 
@@ -89,12 +90,12 @@ def test_impossible_clearance_is_a_safe_stop_not_an_exception():
     """A link already deep inside d_s with the allowed slack too small: infeasible -> qd = 0."""
     controller = QpController(QpParams(arm_clearance=0.5, slack_max=0.0))
     with ArmSimulation([PointObstacle(np.array([-0.3, 0.0, 0.55]))], mode="kinematic") as sim:
-        sim.reset(robot.HOME_Q_RAD)
-        inp = ControlInput(robot.HOME_Q_RAD, sim.ee_jacobian_world(), np.array([0.1, 0.0, 0.0]),
+        sim.reset(iiwa.HOME_Q_RAD)
+        inp = ControlInput(iiwa.HOME_Q_RAD, sim.ee_jacobian_world(), np.array([0.1, 0.0, 0.0]),
                            sim.timestep_s, sim.arm_proximities(5.0), sim.point_jacobians_at_world, [np.zeros(3)])
         out = controller.compute(inp)
     assert out.safe_stop and "infeasible" in out.reason
-    np.testing.assert_array_equal(out.qd_rad_s, np.zeros(robot.NUM_JOINTS))
+    np.testing.assert_array_equal(out.qd_rad_s, np.zeros(iiwa.NUM_JOINTS))
     assert controller.safe_stops == 1
 
 
@@ -133,14 +134,14 @@ def test_raise_arm_clearance_keeps_the_ee_and_clears_the_links():
     with ArmSimulation(scenario.obstacles, mode="kinematic") as sim:
         q0 = solve_position_ik(sim, scenario.start, "start")
         sim.reset(q0)
-        before = min(p.distance_m for p in sim.arm_proximities(5.0) if 0 <= p.link_index < robot.EE_LINK_INDEX)
+        before = min(p.distance_m for p in sim.arm_proximities(5.0) if 0 <= p.link_index < iiwa.EE_LINK_INDEX)
         q1 = raise_arm_clearance(sim, q0, scenario.start, 0.11)
         sim.reset(q1)
-        after = min(p.distance_m for p in sim.arm_proximities(5.0) if 0 <= p.link_index < robot.EE_LINK_INDEX)
+        after = min(p.distance_m for p in sim.arm_proximities(5.0) if 0 <= p.link_index < iiwa.EE_LINK_INDEX)
         assert np.linalg.norm(sim.ee_position_world() - scenario.start) <= 1e-4
     assert before < 0.05
     assert after >= 0.1
-    assert np.all(q1 > robot.JOINT_LOWER_RAD) and np.all(q1 < robot.JOINT_UPPER_RAD)
+    assert np.all(q1 > iiwa.JOINT_LOWER_RAD) and np.all(q1 < iiwa.JOINT_UPPER_RAD)
 
 
 def test_qp_trials_are_deterministic():

@@ -9,7 +9,7 @@ import pytest
 
 import armbug
 from armbug import InputError, Scenario, seed_scenario, wide_scenario
-from armbug.obstacles import BoxObstacle, PointObstacle, SphereObstacle
+from armbug.core.obstacles import BoxObstacle, PointObstacle, SphereObstacle
 
 
 @pytest.mark.parametrize("seed", [0, 1, 2, 3, 17, 2**31])

@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 
 from armbug import run_trial, seed_scenario
-from armbug.obstacles import PointObstacle
-from armbug.sensing import FILTER_TIME_S, NoisySensor
+from armbug.core.obstacles import PointObstacle
+from armbug.core.sensing import FILTER_TIME_S, NoisySensor
 
 DT = 1.0 / 240.0
 

@@ -7,10 +7,10 @@ import pybullet as pb
 import pytest
 
 import armbug
-from armbug import robot
-from armbug.ik import IK_TOLERANCE_M, solve_position_ik
-from armbug.obstacles import PointObstacle
-from armbug.sim import ArmSimulation, PointSimulation
+from armbug.core import iiwa
+from armbug.core.obstacles import PointObstacle
+from armbug.robots import ArmSimulation, PointSimulation
+from armbug.robots.ik import IK_TOLERANCE_M, solve_position_ik
 
 FD_STEP_RAD = 1e-3        # PyBullet positions are float32: smaller steps only measure noise
 FD_TOL = 1e-4
@@ -18,13 +18,13 @@ FD_TOL = 1e-4
 
 def _random_qs(n, seed=0, shrink=0.8):
     rng = np.random.default_rng(seed)
-    return [rng.uniform(shrink * robot.JOINT_LOWER_RAD, shrink * robot.JOINT_UPPER_RAD) for _ in range(n)]
+    return [rng.uniform(shrink * iiwa.JOINT_LOWER_RAD, shrink * iiwa.JOINT_UPPER_RAD) for _ in range(n)]
 
 
 def _central_difference(f, q):
     cols = []
-    for i in range(robot.NUM_JOINTS):
-        dq = np.zeros(robot.NUM_JOINTS)
+    for i in range(iiwa.NUM_JOINTS):
+        dq = np.zeros(iiwa.NUM_JOINTS)
         dq[i] = FD_STEP_RAD
         cols.append((f(q + dq) - f(q - dq)) / (2 * FD_STEP_RAD))
     return np.stack(cols, axis=1)                                          # (3, 7)
@@ -48,7 +48,7 @@ def test_ee_jacobian_matches_finite_differences(kin_sim, q):
 
 def test_ee_is_link_6_frame_origin(home_sim):
     x = home_sim.ee_position_world()
-    np.testing.assert_allclose(x, _link_point_world(home_sim, robot.EE_LINK_INDEX, [0, 0, 0], robot.HOME_Q_RAD),
+    np.testing.assert_allclose(x, _link_point_world(home_sim, iiwa.EE_LINK_INDEX, [0, 0, 0], iiwa.HOME_Q_RAD),
                                atol=1e-12)
 
 
@@ -71,7 +71,7 @@ def test_ik_reaches_start_and_target(kin_sim, suite, seed):
     for point in (sc.start, sc.target):
         q = solve_position_ik(kin_sim, point)
         assert q.shape == (7,)
-        assert np.all(q >= robot.JOINT_LOWER_RAD) and np.all(q <= robot.JOINT_UPPER_RAD)
+        assert np.all(q >= iiwa.JOINT_LOWER_RAD) and np.all(q <= iiwa.JOINT_UPPER_RAD)
         residual = np.linalg.norm(kin_sim.forward_position_world(q) - point)
         assert residual <= 1e-4
 
@@ -103,7 +103,7 @@ def test_the_wide_corner_really_is_reachable(kin_sim):
         kin_sim.reset(q)
         q = q + np.linalg.pinv(kin_sim.ee_jacobian_world()) @ (point - kin_sim.ee_position_world())
     assert np.linalg.norm(kin_sim.forward_position_world(q) - point) < 1e-6
-    assert np.all(np.abs(q) < robot.JOINT_UPPER_RAD - 0.05)
+    assert np.all(np.abs(q) < iiwa.JOINT_UPPER_RAD - 0.05)
 
 
 # -- proximities --------------------------------------------------------------------------------
@@ -134,7 +134,7 @@ def test_proximity_far_obstacle_is_farther_than_near_one(home_sim):
 
 @pytest.mark.parametrize("link", range(7))
 def test_point_obstacle_at_a_link_origin_touches(home_sim, link):
-    origin = _link_point_world(home_sim, link, [0, 0, 0], robot.HOME_Q_RAD)
+    origin = _link_point_world(home_sim, link, [0, 0, 0], iiwa.HOME_Q_RAD)
     d, _ = _min_distance(origin)
     assert d <= 0.0
 
@@ -145,7 +145,7 @@ QD_CMD = np.array([0.1, -0.1, 0.1, 0.1, -0.1, 0.1, 0.1])
 
 
 def test_kinematic_step_is_exactly_q_plus_qd_dt(home_sim):
-    q = robot.HOME_Q_RAD.copy()
+    q = iiwa.HOME_Q_RAD.copy()
     for _ in range(5):
         home_sim.step(QD_CMD)
         q = q + QD_CMD * home_sim.timestep_s
@@ -173,7 +173,7 @@ def test_each_simulation_owns_its_client():
     try:
         assert a.client_id != b.client_id
         a.step(QD_CMD)
-        assert np.array_equal(b.joint_positions_rad(), robot.HOME_Q_RAD)
+        assert np.array_equal(b.joint_positions_rad(), iiwa.HOME_Q_RAD)
     finally:
         a.close()
         b.close()
@@ -200,10 +200,10 @@ def test_batched_point_jacobians_match_pybullets_per_link_jacobian(kin_sim):
     import pybullet as pb
 
     rng = np.random.default_rng(5)
-    q = robot.HOME_Q_RAD + rng.uniform(-0.5, 0.5, robot.NUM_JOINTS)
+    q = iiwa.HOME_Q_RAD + rng.uniform(-0.5, 0.5, iiwa.NUM_JOINTS)
     kin_sim.reset(q)
-    links = np.arange(robot.NUM_JOINTS)
-    offsets = rng.uniform(-0.1, 0.1, (robot.NUM_JOINTS, 3))              # in each link's frame
+    links = np.arange(iiwa.NUM_JOINTS)
+    offsets = rng.uniform(-0.1, 0.1, (iiwa.NUM_JOINTS, 3))              # in each link's frame
     points_world = []
     for link, off in zip(links, offsets):
         pos, orn = pb.getLinkState(kin_sim.robot_id, int(link), computeForwardKinematics=True,

@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 from armbug import Scenario, run_trial
-from armbug.obstacles import BoxObstacle, SphereObstacle
-from armbug.scenario import (
+from armbug.core.obstacles import BoxObstacle, SphereObstacle
+from armbug.core.scenario import (
     CLUTTER_COUNT,
     CLUTTER_D_MIN_M,
     MOVING_CROSSING_SPEED_M_S,
@@ -124,7 +124,7 @@ def test_clutter_point_robot_reaches_and_keeps_d_min(seed):
 def test_following_hands_over_to_an_obstacle_met_head_on():
     """Follow obstacle 0 until its boundary path runs into obstacle 1's d_min sphere: the
     planner switches to following obstacle 1, and never enters either d_min sphere."""
-    from armbug.obstacles import PointObstacle
+    from armbug.core.obstacles import PointObstacle
     from armbug.planners import Mode, make_planner
 
     d_min = 0.1

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from armbug.errors import InputError
+from armbug.core.errors import InputError
 from armbug.viz.explainer import explainer_paths, rotation_axis, tangent_from_rotation
 
 

@@ -13,9 +13,9 @@ pytest.importorskip("matplotlib")
 iio = pytest.importorskip("imageio.v3")
 
 import armbug  # noqa: E402
-from armbug.errors import InputError  # noqa: E402
+from armbug.core.errors import InputError  # noqa: E402
+from armbug.core.geometry import shortest_path_around_ball_m  # noqa: E402
 from armbug.experiments.bench import summarize, write_outputs  # noqa: E402
-from armbug.geometry import shortest_path_around_ball_m  # noqa: E402
 from armbug.viz.plots import (  # noqa: E402
     BENCH_FIGURES,
     TRIAL_FIGURES,

@@ -13,7 +13,7 @@ iio = pytest.importorskip("imageio.v3")
 pytest.importorskip("imageio_ffmpeg")
 
 import armbug  # noqa: E402
-from armbug.errors import InputError  # noqa: E402
+from armbug.core.errors import InputError  # noqa: E402
 from armbug.planners import Mode  # noqa: E402
 from armbug.viz.camera import (  # noqa: E402
     CAMERA_PRESETS,

@@ -11,7 +11,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any, NoReturn
 
-from .errors import InputError
+from .core.errors import InputError
 
 EXIT_OK, EXIT_INTERNAL, EXIT_BAD_INPUT = 0, 1, 2
 
@@ -58,9 +58,9 @@ def _param_value(text: str) -> Any:
 
 
 def _add_trial_options(p: argparse.ArgumentParser) -> None:
+    from .core.scenario import SUITES
     from .planners import PLANNERS
-    from .scenario import SUITES
-    from .sim import SIM_MODES
+    from .robots import SIM_MODES
 
     p.add_argument("--planner", choices=list(PLANNERS), default="boundary-following")
     p.add_argument("--seed", type=_non_negative_int, default=0, help="scenario and trial seed (default 0)")
@@ -106,7 +106,7 @@ def _planner_params(args: argparse.Namespace) -> dict[str, Any]:
 
 
 def _scenario(args: argparse.Namespace):
-    from .scenario import Scenario, make_scenario
+    from .core.scenario import Scenario, make_scenario
 
     if args.scenario:
         return Scenario.from_json(args.scenario)
@@ -140,9 +140,14 @@ def cmd_run(args: argparse.Namespace) -> int:
     scenario = _scenario(args)
     params = _planner_params(args)
     out_dir = _check_out_dir(args.out)
+    observers = []
+    if args.gui:
+        from .viz.debug import DebugDrawer
+
+        observers.append(DebugDrawer())
     result = run_trial(scenario, planner=args.planner, sim=args.sim, controller=args.controller,
                        planner_params=params, controller_params=_controller_params(args),
-                       noise=args.noise, seed=args.seed, gui=args.gui)
+                       noise=args.noise, seed=args.seed, gui=args.gui, observers=observers)
     result_dict = result.to_dict()
     result_dict["suite"] = None if args.scenario else args.suite
     if out_dir is not None:
@@ -156,7 +161,7 @@ def cmd_run(args: argparse.Namespace) -> int:
 
 
 def cmd_scenario(args: argparse.Namespace) -> int:
-    from .scenario import make_scenario
+    from .core.scenario import make_scenario
 
     print(make_scenario(args.suite, args.seed).to_json())
     return EXIT_OK
@@ -272,7 +277,7 @@ def cmd_report(args: argparse.Namespace) -> int:
         tmp.write_text(markdown)
         os.replace(tmp, args.md)
     if args.html:
-        from .scenario import make_scenario
+        from .core.scenario import make_scenario
         from .trial import run_trial
 
         report = _viz("report")
@@ -284,8 +289,8 @@ def cmd_report(args: argparse.Namespace) -> int:
 
 def _replay_specs(items: list[str]) -> list[tuple[str, str, int]]:
     """PLANNER:SUITE:SEED strings, validated (default: boundary-following on seed 0)."""
+    from .core.scenario import SUITES
     from .planners import planner_class
-    from .scenario import SUITES
 
     out = []
     for item in items or ["boundary-following:seed:0"]:
@@ -336,7 +341,7 @@ def cmd_plot(args: argparse.Namespace) -> int:
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="armbug", description="Reactive obstacle avoidance on a simulated KUKA iiwa.")
     from . import __version__
-    from .scenario import SUITES
+    from .core.scenario import SUITES
 
     parser.add_argument("--version", action="version", version=f"armbug {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
@@ -362,7 +367,7 @@ def build_parser() -> argparse.ArgumentParser:
                        help="instead of seed + wide: --trials trials of this suite")
     bench.add_argument("--workers", type=_positive_int, default=None, help="processes (default: all cores)")
     bench.add_argument("--out", metavar="DIR", help="write results.csv and summary.json here")
-    from .sim import SIM_MODES
+    from .robots import SIM_MODES
 
     bench.add_argument("--sim", choices=list(SIM_MODES), default="dynamic")
     _add_controller_options(bench)

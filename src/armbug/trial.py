@@ -2,69 +2,59 @@
 
 Stops on `reached` (|x - x_target| <= 5 mm), `timeout` (30 s simulated), `deadlock` (EE
 slower than 1 mm/s for more than 2 s away from the goal) or `collision` (any robot link
-touches an obstacle's PyBullet body -- a point obstacle stands in as a 2 mm ball -- and the
-same test for the point robot).
+touches an obstacle's simulated body -- a point obstacle stands in as a 2 mm ball -- and the
+same test for the point robot). What else watches the trial (the GUI's live drawing, a
+progress display) is a `TrialObserver` passed in: this module imports no viz.
 """
 
 from __future__ import annotations
 
 import math
-import time
-from collections.abc import Callable
-from dataclasses import dataclass, field
-from typing import Any
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import Any, Protocol
 
 import numpy as np
 
 from . import __version__
-from .control import ControlInput, make_controller
-from .errors import InputError
-from .ik import raise_arm_clearance, solve_position_ik
-from .metrics import trial_metrics
-from .planners import MODE_NAMES, PlannerOutput, make_planner
-from .scenario import Scenario
-from .sensing import FILTER_TIME_S, NoisySensor
-from .sim import POINT_BODY_RADIUS_M, SIM_MODES, ArmSimulation, PointSimulation, Simulation
-from .trajectory import Trajectory, TrajectoryRecorder
+from .control import ControlInput, Controller, make_controller
+from .core.config import (
+    DEADLOCK_SPEED_M_S,
+    DEADLOCK_TIME_S,
+    GOAL_TOLERANCE_M,
+    MAX_TIME_S,
+    STATUSES,
+    TrialConfig,
+)
+from .core.metrics import trial_metrics
+from .core.obstacles import Obstacle
+from .core.proximity import LinkProximity
+from .core.records import Trajectory, TrajectoryRecorder
+from .core.scenario import Scenario
+from .core.sensing import NoisySensor
+from .planners import MODE_NAMES, Planner, PlannerOutput, make_planner
+from .robots import ArmSimulation, PointSimulation, Simulation
+from .robots.ik import raise_arm_clearance, solve_position_ik
 
-GOAL_TOLERANCE_M = 0.005
-MAX_TIME_S = 30.0
-DEADLOCK_SPEED_M_S = 0.001
-DEADLOCK_TIME_S = 2.0
-STATUSES = ("reached", "timeout", "deadlock", "collision")
+__all__ = ["STATUSES", "StepObserver", "TrialConfig", "TrialObserver", "TrialResult", "run_trial",
+           "run_trial_config"]
 
 StepObserver = Callable[[float, np.ndarray, PlannerOutput], None]
+"""(simulated time [s], EE position (3,) [m], the planner's output) -> None, every step."""
 
 
-@dataclass(frozen=True)
-class TrialConfig:
-    """Everything besides the scenario that determines a trial."""
+class TrialObserver(Protocol):
+    """Watches a trial: `on_start` once the simulation exists, `on_step` every control step."""
 
-    planner: str = "boundary-following"
-    controller: str = "dls"
-    sim: str = "dynamic"
-    planner_params: dict[str, Any] = field(default_factory=dict)
-    controller_params: dict[str, Any] = field(default_factory=dict)
-    noise: float = 0.0            # sensing noise sigma [m] on EE and obstacle positions
-    max_time: float = MAX_TIME_S  # [s]
-    deadlock_time: float = DEADLOCK_TIME_S  # [s] of standstill that ends a trial; inf: never
-    sensing_filter: float = FILTER_TIME_S   # tau [s] of the noisy-sensing filter; 0: raw measurements
+    def on_start(self, sim: Simulation, scenario: Scenario) -> None: ...
 
-    def __post_init__(self) -> None:
-        if self.sim not in SIM_MODES:
-            raise InputError("sim", f"unknown sim {self.sim!r}; use one of {list(SIM_MODES)}")
-        if not (isinstance(self.noise, (int, float)) and math.isfinite(self.noise) and self.noise >= 0):
-            raise InputError("noise", f"must be a finite number >= 0 [m], got {self.noise!r}")
-        if not (math.isfinite(self.max_time) and self.max_time > 0):
-            raise InputError("max_time", f"must be a finite number > 0 [s], got {self.max_time!r}")
-        if not (math.isfinite(self.sensing_filter) and self.sensing_filter >= 0):
-            raise InputError("sensing_filter", f"must be a finite number >= 0 [s], got {self.sensing_filter!r}")
-        if not self.deadlock_time > 0:
-            raise InputError("deadlock_time", f"must be > 0 [s] (inf: never), got {self.deadlock_time!r}")
+    def on_step(self, time_s: float, x_world: np.ndarray, out: PlannerOutput) -> None: ...
 
 
 @dataclass
 class TrialResult:
+    """A finished trial: its status, metrics, record, and what produced them."""
+
     status: str
     metrics: dict[str, Any]
     trajectory: Trajectory
@@ -91,6 +81,7 @@ class TrialResult:
         return out
 
     def summary_line(self) -> str:
+        """One line for the terminal: status, time, path ratio, clearances, switches."""
         m = self.metrics
         ratio = "n/a" if m["path_ratio"] is None else f"{m['path_ratio']:.3f}"
         arm = "n/a" if m["min_clearance_arm"] is None else f"{m['min_clearance_arm']:.3f} m"
@@ -120,80 +111,115 @@ def run_trial(scenario: Scenario, planner: str = "boundary-following", sim: str 
               controller: str = "dls", planner_params: dict[str, Any] | None = None,
               controller_params: dict[str, Any] | None = None, noise: float = 0.0,
               max_time: float = MAX_TIME_S, deadlock_time: float = DEADLOCK_TIME_S,
-              seed: int | None = None, gui: bool = False, on_step: StepObserver | None = None) -> TrialResult:
-    """Run one trial. `seed` (default: the scenario's, else 0) seeds every random choice."""
+              seed: int | None = None, gui: bool = False, on_step: StepObserver | None = None,
+              observers: Sequence[TrialObserver] = ()) -> TrialResult:
+    """Run one trial. `seed` (default: the scenario's, else 0) seeds every random choice;
+    `max_time` and `deadlock_time` in [s], `noise` in [m]."""
     config = TrialConfig(planner=planner, controller=controller, sim=sim,
                          planner_params=dict(planner_params or {}),
                          controller_params=dict(controller_params or {}), noise=float(noise),
                          max_time=float(max_time), deadlock_time=float(deadlock_time))
-    return run_trial_config(scenario, config, seed=seed, gui=gui, on_step=on_step)
+    return run_trial_config(scenario, config, seed=seed, gui=gui, on_step=on_step, observers=observers)
 
 
 def run_trial_config(scenario: Scenario, config: TrialConfig, seed: int | None = None,
-                     gui: bool = False, on_step: StepObserver | None = None) -> TrialResult:
+                     gui: bool = False, on_step: StepObserver | None = None,
+                     observers: Sequence[TrialObserver] = ()) -> TrialResult:
     """`run_trial` with a prepared TrialConfig."""
     trial_seed = seed if seed is not None else (scenario.seed if scenario.seed is not None else 0)
     planner_rng, noise_rng = (np.random.default_rng(s) for s in np.random.SeedSequence(trial_seed).spawn(2))
-    plan = make_planner(config.planner, scenario.target, scenario.d_min, config.planner_params)
-    plan.reset(planner_rng)
     ctrl = make_controller(config.controller, config.controller_params)
     simulation, q_start, q_target = _make_sim(scenario, config, gui, ctrl.start_clearance_m())
-    drawer = None
-    if gui:
-        from .viz.debug import DebugDrawer
-        drawer = DebugDrawer(simulation, scenario)
+    plan = make_planner(config.planner, scenario.target, scenario.d_min, config.planner_params,
+                        robot_base_world=simulation.base_world)
+    plan.reset(planner_rng)
+    watchers: list[TrialObserver] = list(observers)
+    if on_step is not None:
+        watchers.append(_CallbackObserver(on_step))
     try:
-        status, traj, safe_stop_reason = _loop(simulation, plan, ctrl, scenario, config, noise_rng, drawer, on_step)
+        for watcher in watchers:
+            watcher.on_start(simulation, scenario)
+        sensor = (NoisySensor(config.noise, noise_rng, simulation.timestep_s, config.sensing_filter)
+                  if config.noise > 0.0 else None)
+        loop = _TrialLoop(simulation, plan, ctrl, scenario, config, sensor, watchers)
+        status, traj = loop.run()
     finally:
         simulation.close()
     metrics = trial_metrics(traj, scenario, GOAL_TOLERANCE_M, plan.params.max_speed)
-    metrics.update(_controller_metrics(ctrl, traj, safe_stop_reason))
+    metrics.update(_controller_metrics(ctrl, traj, loop.safe_stop_reason))
     return TrialResult(status=status, metrics=metrics, trajectory=traj, scenario=scenario,
                        config=config, seed=trial_seed, q_start=q_start, q_target=q_target)
 
 
-def _controller_metrics(ctrl: Any, traj: Trajectory, safe_stop_reason: str) -> dict[str, Any]:
+@dataclass
+class _CallbackObserver:
+    """A plain per-step callback as an observer."""
+
+    callback: StepObserver
+
+    def on_start(self, sim: Simulation, scenario: Scenario) -> None:
+        pass
+
+    def on_step(self, time_s: float, x_world: np.ndarray, out: PlannerOutput) -> None:
+        self.callback(time_s, x_world, out)
+
+
+def _controller_metrics(ctrl: Controller, traj: Trajectory, safe_stop_reason: str) -> dict[str, Any]:
     """What the controller had to do: safe stops (and the first one's reason), QP solve time."""
-    times = getattr(ctrl, "solve_times_s", None)
+    times = ctrl.solve_times_s
     return {"safe_stops": int(np.count_nonzero(traj.safe_stop)),
             "safe_stop_reason": safe_stop_reason or None,
             "qp_solve_us_median": float(np.median(times) * 1e6) if times else None}
 
 
-def _loop(sim: Simulation, planner: Any, controller: Any, scenario: Scenario, config: TrialConfig,
-          noise_rng: np.random.Generator, drawer: Any,
-          on_step: StepObserver | None) -> tuple[str, Trajectory, str]:
-    dt = sim.timestep_s
-    max_steps = int(math.ceil(config.max_time / dt)) + 1
-    rec = TrajectoryRecorder(max_steps, sim.num_joints, len(sim.obstacles))
-    wants_proximity = controller.needs_proximity
-    proximity_radius = controller.proximity_radius_m()
-    goal = scenario.target
-    is_arm = sim.num_joints > 0
-    sensor = NoisySensor(config.noise, noise_rng, dt, config.sensing_filter) if config.noise > 0.0 else None
-    # A touch is contact with the obstacle's PyBullet body: a point stands in as a 2 mm ball.
-    contact_m = [o.body_surface_offset_m(POINT_BODY_RADIUS_M) for o in sim.obstacles]
-    slow_time = 0.0
-    x_prev = None
-    status = "timeout"
-    safe_stop_reason = ""
-    wall_start = time.perf_counter()
-    for i in range(max_steps):
+class _TrialLoop:
+    """One trial's control loop: measure, check the stops, sense, plan, act, step."""
+
+    def __init__(self, sim: Simulation, planner: Planner, controller: Controller, scenario: Scenario,
+                 config: TrialConfig, sensor: NoisySensor | None, observers: Sequence[TrialObserver]) -> None:
+        self.sim, self.planner, self.controller = sim, planner, controller
+        self.scenario, self.config, self.sensor, self.observers = scenario, config, sensor, observers
+        self.dt = sim.timestep_s
+        self.max_steps = int(math.ceil(config.max_time / self.dt)) + 1
+        self.rec = TrajectoryRecorder(self.max_steps, sim.num_joints, len(sim.obstacles))
+        self.proximity_radius_m = controller.proximity_radius_m()
+        self.is_arm = sim.num_joints > 0
+        self.slow_time_s = 0.0
+        self.safe_stop_reason = ""
+
+    def run(self) -> tuple[str, Trajectory]:
+        """Step until a stop; the status and the record."""
+        x_prev: np.ndarray | None = None
+        status = "timeout"
+        for i in range(self.max_steps):
+            x, ee_clearances, proximities, touching = self._measure(i)
+            stop = self._stop(x, x_prev, touching)
+            if stop is not None:
+                status = stop
+                break
+            if i == self.max_steps - 1:
+                break
+            x_prev = x
+            self._act(x, ee_clearances, proximities)
+        return status, self.rec.finish()
+
+    def _measure(self, i: int) -> tuple[np.ndarray, list[tuple[float, np.ndarray]], list[LinkProximity], bool]:
+        """Record this step's state and clearances; whether any part of the robot touches."""
+        sim, rec = self.sim, self.rec
         x = sim.ee_position_world()
-        obstacles = sim.obstacles
-        ee_clearances = [o.distance_and_normal(x) for o in obstacles]
+        ee_clearances = [o.distance_and_normal(x) for o in sim.obstacles]
         d_ee_each = [d for d, _ in ee_clearances]
-        d_ee = min(d_ee_each)
         i_rec = rec.n
         rec.n += 1
         rec.t[i_rec] = sim.time_s
         rec.x[i_rec] = x
-        rec.d_ee[i_rec] = d_ee
-        if is_arm:
-            q = sim.joint_positions_rad()
-            rec.q[i_rec] = q
+        rec.d_ee[i_rec] = min(d_ee_each)
+        contact_m = sim.contact_distances_m
+        proximities: list[LinkProximity] = []
+        if self.is_arm:
+            rec.q[i_rec] = sim.joint_positions_rad()
             rec.qd[i_rec] = sim.joint_velocities_rad_s()
-            proximities = sim.arm_proximities(proximity_radius)
+            proximities = sim.arm_proximities(self.proximity_radius_m)
             closest = min(proximities, key=lambda p: p.distance_m)
             rec.d_arm[i_rec] = closest.distance_m
             rec.closest_link[i_rec] = closest.link_index
@@ -206,54 +232,53 @@ def _loop(sim: Simulation, planner: Any, controller: Any, scenario: Scenario, co
         if i > 0:
             rec.mode[i_rec] = rec.mode[i_rec - 1]
             rec.tangent[i_rec] = rec.tangent[i_rec - 1]
-        # -- stops ----------------------------------------------------------------------------
-        if float(np.linalg.norm(x - goal)) <= GOAL_TOLERANCE_M:
-            status = "reached"
-            break
+        return x, ee_clearances, proximities, touching
+
+    def _stop(self, x: np.ndarray, x_prev: np.ndarray | None, touching: bool) -> str | None:
+        """The status that ends the trial at x, or None to go on."""
+        if float(np.linalg.norm(x - self.scenario.target)) <= GOAL_TOLERANCE_M:
+            return "reached"
         if touching:
-            status = "collision"
-            break
+            return "collision"
         if x_prev is not None:
-            slow_time = slow_time + dt if np.linalg.norm(x - x_prev) < DEADLOCK_SPEED_M_S * dt else 0.0
-            if slow_time > config.deadlock_time:
-                status = "deadlock"
-                break
-        if i == max_steps - 1:
-            break
-        x_prev = x
-        # -- sense, plan, act -----------------------------------------------------------------
-        if sensor is not None:
-            x_sensed, sensed = sensor.sense(x, obstacles)
-        else:
-            x_sensed, sensed = x, obstacles
-        out = planner.plan(x_sensed, sensed)
-        if sensor is not None:
-            sensor.predict(out.v_des_world)
+            slow = np.linalg.norm(x - x_prev) < DEADLOCK_SPEED_M_S * self.dt
+            self.slow_time_s = self.slow_time_s + self.dt if slow else 0.0
+            if self.slow_time_s > self.config.deadlock_time:
+                return "deadlock"
+        return None
+
+    def _sense_and_plan(self, x: np.ndarray) -> PlannerOutput:
+        obstacles: Sequence[Obstacle] = self.sim.obstacles
+        if self.sensor is None:
+            return self.planner.plan(x, obstacles)
+        x_sensed, sensed = self.sensor.sense(x, obstacles)
+        out = self.planner.plan(x_sensed, sensed)
+        self.sensor.predict(out.v_des_world)
+        return out
+
+    def _act(self, x: np.ndarray, ee_clearances: list[tuple[float, np.ndarray]],
+             proximities: list[LinkProximity]) -> None:
+        """Plan at x, turn the plan into a command, tell the observers, step the simulation."""
+        sim, rec = self.sim, self.rec
+        i_rec = rec.n - 1
+        out = self._sense_and_plan(x)
         rec.mode[i_rec] = int(out.mode)
         rec.v_des[i_rec] = out.v_des_world
-        if out.tangent_world is not None:
-            rec.tangent[i_rec] = out.tangent_world
-        else:
-            rec.tangent[i_rec] = 0.0
-        if is_arm:
-            inp = ControlInput(q, sim.ee_jacobian_world(), out.v_des_world, dt)
-            if wants_proximity:
+        rec.tangent[i_rec] = out.tangent_world if out.tangent_world is not None else 0.0
+        cmd = out.v_des_world
+        if self.is_arm:
+            inp = ControlInput(rec.q[i_rec].copy(), sim.ee_jacobian_world(), out.v_des_world, self.dt)
+            if self.controller.needs_proximity:
                 inp.proximities = proximities
                 inp.point_jacobians = sim.point_jacobians_at_world
-                inp.obstacle_velocities = [o.velocity_world for o in obstacles]
+                inp.obstacle_velocities = [o.velocity_world for o in sim.obstacles]
                 inp.ee_clearances = ee_clearances
-                inp.d_min = scenario.d_min
-            control = controller.compute(inp)
+                inp.d_min = self.scenario.d_min
+            control = self.controller.compute(inp)
             cmd = control.qd_rad_s
             if control.safe_stop:
                 rec.safe_stop[i_rec] = True
-                safe_stop_reason = safe_stop_reason or control.reason
-        else:
-            cmd = out.v_des_world
-        if on_step is not None:
-            on_step(sim.time_s, x, out)
-        if drawer is not None:
-            drawer.update(sim.time_s, x, out)
-            drawer.pace(sim.time_s, wall_start)
+                self.safe_stop_reason = self.safe_stop_reason or control.reason
+        for observer in self.observers:
+            observer.on_step(sim.time_s, x, out)
         sim.step(cmd)
-    return status, rec.finish(), safe_stop_reason

@@ -5,7 +5,7 @@ from __future__ import annotations
 from dataclasses import fields
 from typing import Any
 
-from ..errors import InputError
+from ..core.errors import InputError
 from .base import ControlInput, Controller, ControlOutput
 from .dls import DlsController, DlsParams
 from .qp import QpController, QpParams

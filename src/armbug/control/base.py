@@ -9,7 +9,7 @@ from typing import ClassVar
 
 import numpy as np
 
-from ..sim import LinkProximity
+from ..core.proximity import LinkProximity
 
 
 @dataclass
@@ -46,6 +46,11 @@ class Controller(ABC):
 
     name: ClassVar[str]
     needs_proximity: ClassVar[bool] = False
+
+    @property
+    def solve_times_s(self) -> list[float]:
+        """Wall-clock time of each step's optimisation [s] (empty: the controller solves none)."""
+        return []
 
     def proximity_radius_m(self) -> float:
         """Link-obstacle pairs nearer than this [m] must be in ControlInput.proximities."""

@@ -14,8 +14,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .. import robot
-from ..errors import InputError
+from ..core import iiwa
+from ..core.errors import InputError
 from .base import ControlInput, Controller, ControlOutput
 from .limits import position_damper_bounds, scale_to_speed_limits
 
@@ -83,8 +83,8 @@ class DlsController(Controller):
         jac = inp.ee_jacobian                                      # (3, 7)
         lower, upper = position_damper_bounds(inp.q_rad, inp.timestep_s)
         qd = dls_solve(jac, inp.v_des_world, self.params)
-        locked = np.zeros(robot.NUM_JOINTS, dtype=bool)
-        for _ in range(robot.NUM_JOINTS):
+        locked = np.zeros(iiwa.NUM_JOINTS, dtype=bool)
+        for _ in range(iiwa.NUM_JOINTS):
             # Position limits: clamp the joints whose damper binds and re-solve the others.
             outside = ((qd < lower) | (qd > upper)) & ~locked
             if not outside.any():

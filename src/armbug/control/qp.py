@@ -27,8 +27,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .. import robot
-from ..errors import InputError
+from ..core import iiwa
+from ..core.errors import InputError
 from .base import ControlInput, Controller, ControlOutput
 from .limits import SPEED_LIMIT_SAFETY, position_damper_bounds
 
@@ -97,13 +97,17 @@ class QpController(Controller):
             raise InputError("qp.solver", f"{self.params.solver!r} is not installed; available: "
                                           f"{qpsolvers.available_solvers}")
         self._solve_qp = qpsolvers.solve_qp
-        self.solve_times_s: list[float] = []
+        self._solve_times_s: list[float] = []
         self.safe_stops = 0
-        n = robot.NUM_JOINTS
-        self._speed = robot.JOINT_SPEED_LIMIT_RAD_S * SPEED_LIMIT_SAFETY
+        n = iiwa.NUM_JOINTS
+        self._speed = iiwa.JOINT_SPEED_LIMIT_RAD_S * SPEED_LIMIT_SAFETY
         self._p_base = np.zeros((n + 1, n + 1))
         self._p_base[:n, :n] = self.params.regularisation * np.eye(n)
         self._p_base[n, n] = self.params.slack_weight
+
+    @property
+    def solve_times_s(self) -> list[float]:
+        return self._solve_times_s
 
     def proximity_radius_m(self) -> float:
         p = self.params
@@ -117,7 +121,7 @@ class QpController(Controller):
         p = self.params
         n = inp.q_rad.shape[0]
         blocks_g, blocks_h = [], []
-        ee_link, d_s_arm, d_s_ee = robot.EE_LINK_INDEX, p.arm_clearance, p.ee_link_clearance
+        ee_link, d_s_arm, d_s_ee = iiwa.EE_LINK_INDEX, p.arm_clearance, p.ee_link_clearance
         pairs = [(prox, d_s_ee if prox.link_index == ee_link else d_s_arm) for prox in inp.proximities
                  if prox.link_index >= 0 and prox.distance_m < p.influence_margin + (
                      d_s_ee if prox.link_index == ee_link else d_s_arm)]    # base fixed; far pairs free
@@ -169,7 +173,7 @@ class QpController(Controller):
             z, reason = None, f"QP solver error: {type(exc).__name__}: {exc}"
         else:
             reason = "QP infeasible: no joint velocity keeps every link clear"
-        self.solve_times_s.append(time.perf_counter() - start)
+        self._solve_times_s.append(time.perf_counter() - start)
         if z is None or not np.all(np.isfinite(z)):
             self.safe_stops += 1
             return ControlOutput(np.zeros(n), safe_stop=True, reason=reason)

@@ -17,7 +17,7 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
-from ..scenario import make_scenario
+from ..core.scenario import make_scenario
 from ..trial import STATUSES, TrialConfig, run_trial_config
 
 CSV_COLUMNS = ("planner", "controller", "sim", "suite", "seed", "status", "time", "path_length",

@@ -16,7 +16,7 @@ from pathlib import Path
 from typing import Any
 
 from .. import __version__
-from ..errors import InputError
+from ..core.errors import InputError
 from .spec import TrialSpec
 
 SCHEMA = """

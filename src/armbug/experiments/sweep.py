@@ -23,8 +23,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from ..errors import InputError
-from ..scenario import make_scenario
+from ..core.errors import InputError
+from ..core.scenario import make_scenario
 from ..trial import run_trial_config
 from .progress import TrialProgress
 from .spec import TrialSpec

@@ -31,10 +31,10 @@ from pathlib import Path
 from typing import Any
 
 from ..control import CONTROLLERS
-from ..errors import InputError
+from ..core.errors import InputError
+from ..core.scenario import SUITES
 from ..planners import PLANNERS, planner_class
-from ..scenario import SUITES
-from ..sim import SIM_MODES
+from ..robots import SIM_MODES
 from ..trial import MAX_TIME_S
 from .spec import TrialSpec
 

@@ -6,7 +6,7 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import InputError
+from ..core.errors import InputError
 from .base import MODE_NAMES, Mode, Planner, PlannerOutput, PlannerParams
 from .boundary_following import BoundaryFollowingPlanner
 from .go_to_goal import GoToGoalPlanner
@@ -23,11 +23,12 @@ def planner_class(name: str) -> type[Planner]:
     return PLANNERS[name]
 
 
-def make_planner(name: str, goal_world: np.ndarray, d_min: float,
-                 params: dict[str, Any] | None = None) -> Planner:
-    """A planner by name with parameters by name (validated)."""
+def make_planner(name: str, goal_world: np.ndarray, d_min: float, params: dict[str, Any] | None = None,
+                 robot_base_world: np.ndarray | None = None) -> Planner:
+    """A planner by name with parameters by name (validated); `robot_base_world` [m] is where
+    the robot stands (default: the world origin)."""
     cls = planner_class(name)
-    return cls(goal_world, d_min, cls.make_params(params or {}))
+    return cls(goal_world, d_min, cls.make_params(params or {}), robot_base_world=robot_base_world)
 
 
 __all__ = ["MODE_NAMES", "Mode", "PLANNERS", "Planner", "PlannerOutput", "PlannerParams",

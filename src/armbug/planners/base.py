@@ -11,8 +11,8 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from ..errors import InputError
-from ..obstacles import Obstacle
+from ..core.errors import InputError
+from ..core.obstacles import Obstacle
 
 MAX_SPEED_M_S = 0.3
 """Default Cartesian speed cap of the end effector [m/s]."""
@@ -74,10 +74,14 @@ class Planner(ABC):
     name: ClassVar[str]
     Params: ClassVar[type[PlannerParams]] = PlannerParams
 
-    def __init__(self, goal_world: np.ndarray, d_min: float, params: PlannerParams | None = None) -> None:
+    def __init__(self, goal_world: np.ndarray, d_min: float, params: PlannerParams | None = None,
+                 robot_base_world: np.ndarray | None = None) -> None:
         self.goal_world = np.asarray(goal_world, dtype=float).copy()
         self.d_min = float(d_min)
         self.params = self.Params() if params is None else params
+        self.robot_base_world = (np.zeros_like(self.goal_world) if robot_base_world is None
+                                 else np.asarray(robot_base_world, dtype=float).copy())
+        """Where the robot stands [m]: a planner may prefer detours away from its body."""
 
     def reset(self, rng: np.random.Generator) -> None:
         """Start a new trial; any random choice the planner makes comes from `rng`."""

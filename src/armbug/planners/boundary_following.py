@@ -44,10 +44,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .. import robot
-from ..errors import InputError
-from ..geometry import random_rotation
-from ..obstacles import Obstacle
+from ..core.errors import InputError
+from ..core.geometry import random_rotation
+from ..core.obstacles import Obstacle
 from .base import Mode, Planner, PlannerOutput, PlannerParams, attractive_velocity, cap_speed
 
 TANGENT_CHOICES = ("seed", "goal", "up")
@@ -59,9 +58,8 @@ UP_COLLINEAR_SIN = 0.05
 obstacle and robot; nearer, the vertical plane, so sensing noise cannot tilt the plane at random."""
 PARALLEL_EPS = 1e-9
 WORLD_UP = np.array([0.0, 0.0, 1.0])
-SHOULDER_WORLD_M = robot.SHOULDER_WORLD_M
 AWAY_WEIGHT = 0.5
-"""`up` tangent: weight of the horizontal shoulder-to-obstacle direction against +z."""
+"""`up` tangent: weight of the horizontal robot-base-to-obstacle direction against +z."""
 
 
 @dataclass(frozen=True)
@@ -97,9 +95,9 @@ class BoundaryFollowingPlanner(Planner):
     name = "boundary-following"
     Params = BoundaryFollowingParams
 
-    def __init__(self, goal_world: np.ndarray, d_min: float,
-                 params: BoundaryFollowingParams | None = None) -> None:
-        super().__init__(goal_world, d_min, params)
+    def __init__(self, goal_world: np.ndarray, d_min: float, params: BoundaryFollowingParams | None = None,
+                 robot_base_world: np.ndarray | None = None) -> None:
+        super().__init__(goal_world, d_min, params, robot_base_world)
         self.rotation = np.eye(3)
         self.reset(np.random.default_rng(0))
 
@@ -145,10 +143,10 @@ class BoundaryFollowingPlanner(Planner):
         helper = np.eye(3)[int(np.argmin(np.abs(n)))]
         return _unit(cross3(n, helper))[0]
 
-    @staticmethod
-    def _up_preference(obstacle: Obstacle) -> np.ndarray:
-        """+z plus AWAY_WEIGHT times the horizontal unit direction from the shoulder to the obstacle."""
-        away = obstacle.center_world - SHOULDER_WORLD_M
+    def _up_preference(self, obstacle: Obstacle) -> np.ndarray:
+        """+z plus AWAY_WEIGHT times the horizontal unit direction from the robot's base (the
+        iiwa's shoulder axis stands on it) to the obstacle."""
+        away = obstacle.center_world - self.robot_base_world
         away[2] = 0.0
         away_unit, norm = _unit(away)
         return WORLD_UP + AWAY_WEIGHT * away_unit if norm > PARALLEL_EPS else WORLD_UP

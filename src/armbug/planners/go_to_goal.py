@@ -6,7 +6,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from ..obstacles import Obstacle
+from ..core.obstacles import Obstacle
 from .base import Mode, Planner, PlannerOutput, attractive_velocity
 
 

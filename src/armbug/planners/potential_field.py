@@ -13,8 +13,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import InputError
-from ..obstacles import Obstacle
+from ..core.errors import InputError
+from ..core.obstacles import Obstacle
 from .base import Mode, Planner, PlannerOutput, PlannerParams, attractive_velocity, cap_speed
 
 INFLUENCE_MARGIN_M = 0.15
@@ -35,8 +35,9 @@ class PotentialFieldPlanner(Planner):
     name = "potential-field"
     Params = PotentialFieldParams
 
-    def __init__(self, goal_world: np.ndarray, d_min: float, params: PotentialFieldParams | None = None) -> None:
-        super().__init__(goal_world, d_min, params)
+    def __init__(self, goal_world: np.ndarray, d_min: float, params: PotentialFieldParams | None = None,
+                 robot_base_world: np.ndarray | None = None) -> None:
+        super().__init__(goal_world, d_min, params, robot_base_world)
         p = self.params
         self.rho_0 = p.influence_distance or d_min + INFLUENCE_MARGIN_M
         if self.rho_0 <= d_min:

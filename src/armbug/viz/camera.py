@@ -13,9 +13,9 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from .._pybullet import pb
-from ..errors import InputError
-from ..scenario import PLANE_X_M
+from ..core.errors import InputError
+from ..core.scenario import PLANE_X_M
+from ..robots._pybullet import pb
 
 Z_UP_AXIS = 2
 """PyBullet's `upAxisIndex` for a z-up world."""

@@ -8,10 +8,10 @@ import time
 
 import numpy as np
 
-from .._pybullet import pb
+from ..core.scenario import Scenario
 from ..planners import Mode, PlannerOutput
-from ..scenario import Scenario
-from ..sim import ArmSimulation, Simulation
+from ..robots import ArmSimulation, Simulation
+from ..robots._pybullet import pb
 
 TRAIL_RGB = (1.0, 0.0, 0.0)
 TANGENT_RGB = (0.0, 0.0, 1.0)
@@ -29,19 +29,31 @@ CAMERA_TARGET_WORLD = [-0.4, 0.0, 0.5]
 
 
 class DebugDrawer:
-    """Draws into the GUI of an ArmSimulation; a no-op for the point robot (no client)."""
+    """A trial observer that draws into the GUI of an ArmSimulation and paces the trial to real
+    time; a no-op for the point robot (no client)."""
 
-    def __init__(self, sim: Simulation, scenario: Scenario) -> None:
-        self._cid = sim.client_id if isinstance(sim, ArmSimulation) else -1
+    def __init__(self) -> None:
+        self._cid = -1
         self._step = 0
-        self._last_trail = None
+        self._last_trail: np.ndarray | None = None
         self._last_mode: Mode | None = None
-        if self._cid >= 0:
-            for obstacle in scenario.obstacles:
-                sim.add_marker_sphere(obstacle.center_world,
-                                      obstacle.curvature_radius_m + scenario.d_min)
-            pb.configureDebugVisualizer(pb.COV_ENABLE_GUI, 0, physicsClientId=self._cid)
-            pb.resetDebugVisualizerCamera(*CAMERA_DISTANCE_YAW_PITCH, CAMERA_TARGET_WORLD, physicsClientId=self._cid)
+        self._wall_start_s = time.perf_counter()
+
+    def on_start(self, sim: Simulation, scenario: Scenario) -> None:
+        """Draw the d_min spheres and aim the camera; the real-time clock starts here."""
+        self._wall_start_s = time.perf_counter()
+        if not isinstance(sim, ArmSimulation):
+            return
+        self._cid = sim.client_id
+        for obstacle in scenario.obstacles:
+            sim.add_marker_sphere(obstacle.center_world, obstacle.curvature_radius_m + scenario.d_min)
+        pb.configureDebugVisualizer(pb.COV_ENABLE_GUI, 0, physicsClientId=self._cid)
+        pb.resetDebugVisualizerCamera(*CAMERA_DISTANCE_YAW_PITCH, CAMERA_TARGET_WORLD, physicsClientId=self._cid)
+
+    def on_step(self, time_s: float, x_world: np.ndarray, out: PlannerOutput) -> None:
+        """Draw this step, then sleep so that the GUI shows the trial in real time."""
+        self.update(time_s, x_world, out)
+        self.pace(time_s, self._wall_start_s)
 
     def _line(self, a: np.ndarray, b: np.ndarray, rgb: tuple[float, float, float]) -> None:
         pb.addUserDebugLine(a.tolist(), b.tolist(), rgb, LINE_WIDTH, 0, physicsClientId=self._cid)
@@ -62,7 +74,8 @@ class DebugDrawer:
         self._last_mode = out.mode
         self._step += 1
 
-    def pace(self, t_sim_s: float, wall_start_s: float) -> None:
+    @staticmethod
+    def pace(t_sim_s: float, wall_start_s: float) -> None:
         """Sleep so that the GUI shows the trial in real time (the GUI path only)."""
         ahead = wall_start_s + t_sim_s - time.perf_counter()
         if ahead > 0.0:

@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import InputError
+from ..core.errors import InputError
 
 MP4_CODEC = "libx264"
 MP4_PIXEL_FORMAT = "yuv420p"

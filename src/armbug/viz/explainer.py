@@ -26,9 +26,9 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import InputError
-from ..geometry import random_rotation
-from ..scenario import D_MIN_M
+from ..core.errors import InputError
+from ..core.geometry import random_rotation
+from ..core.scenario import D_MIN_M
 from .encode import check_video_path, write_video
 
 DEFAULT_FRAMES = 72

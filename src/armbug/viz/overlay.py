@@ -16,7 +16,7 @@ import numpy as np
 from PIL import Image, ImageDraw, ImageFont
 
 from ..planners import Mode
-from ..sim import D_MIN_SPHERE_RGBA
+from ..robots.bodies import D_MIN_SPHERE_RGBA
 from .camera import CameraSpec, project_world_to_pixels, projected_radius_px
 from .debug import SWITCH_MARKER_M, SWITCH_RGB, TANGENT_EVERY_STEPS, TANGENT_LENGTH_M, TANGENT_RGB, TRAIL_RGB
 from .records import TrialRecord, obstacle_centers_at, switch_indices

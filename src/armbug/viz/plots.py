@@ -21,14 +21,14 @@ import numpy as np
 from matplotlib.figure import Figure
 from matplotlib.patches import Patch
 
-from .. import robot
-from ..errors import InputError
+from ..core import iiwa
+from ..core.errors import InputError
+from ..core.geometry import quat_xyzw_to_matrix
+from ..core.metrics import shortest_path_m
+from ..core.obstacles import BoxObstacle
+from ..core.scenario import Scenario, make_scenario
 from ..experiments.report import wilson_interval
-from ..geometry import quat_xyzw_to_matrix
-from ..metrics import shortest_path_m
-from ..obstacles import BoxObstacle
 from ..planners import PLANNERS, Mode
-from ..scenario import Scenario, make_scenario
 from ..trial import run_trial
 from . import records
 from .records import BenchData, BenchLike, TrialLike, TrialRecord, as_record, load_bench, switch_indices
@@ -239,12 +239,12 @@ def figure_joint_speeds(trial: TrialLike) -> Figure:
     if not record.has_arm:
         raise InputError("trial", "the point sim has no joints: no joint-speed plot")
     traj = record.trajectory
-    ratio = np.abs(traj.qd) / robot.JOINT_SPEED_LIMIT_RAD_S         # (T, 7)
+    ratio = np.abs(traj.qd) / iiwa.JOINT_SPEED_LIMIT_RAD_S         # (T, 7)
     fig = Figure(figsize=TRIAL_FIGSIZE_IN)
     ax = fig.add_subplot()
     for j in range(ratio.shape[1]):
         ax.plot(traj.t, ratio[:, j], linewidth=1.2,
-                label=f"joint {j + 1} ({robot.JOINT_SPEED_LIMIT_DEG_S[j]:g} deg/s)")
+                label=f"joint {j + 1} ({iiwa.JOINT_SPEED_LIMIT_DEG_S[j]:g} deg/s)")
     ax.axhline(1.0, color=LIMIT_COLOR, linestyle="--", linewidth=1.2, label="limit")
     ax.set_ylim(0.0, max(JOINT_SPEED_YMAX, float(np.max(ratio)) * 1.05))
     ax.set_xlabel("time [s]")

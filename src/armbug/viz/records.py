@@ -14,10 +14,10 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import InputError
+from ..core.errors import InputError
+from ..core.records import Trajectory
+from ..core.scenario import Scenario
 from ..planners import MODE_NAMES
-from ..scenario import Scenario
-from ..trajectory import Trajectory
 from ..trial import TrialResult
 
 RUN_FILES = ("scenario.json", "trajectory.npz", "result.json")

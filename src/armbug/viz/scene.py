@@ -12,10 +12,11 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from .. import robot
-from .._pybullet import pb
-from ..obstacles import Obstacle
-from ..sim import OBSTACLE_RGBA, POINT_BODY_RADIUS_M, ArmSimulation
+from ..core import iiwa
+from ..core.obstacles import Obstacle
+from ..robots import ArmSimulation
+from ..robots._pybullet import pb
+from ..robots.bodies import create_visual_shape
 from .camera import CameraSpec
 
 POINT_OBSTACLE_VISUAL_RADIUS_M = 0.012
@@ -55,8 +56,7 @@ class ReplayScene:
         return self._cid
 
     def _add_visual(self, obstacle: Obstacle) -> int:
-        visual = obstacle.create_visual_shape(pb, self._cid, max(POINT_BODY_RADIUS_M, POINT_OBSTACLE_VISUAL_RADIUS_M),
-                                              OBSTACLE_RGBA)
+        visual = create_visual_shape(pb, self._cid, obstacle, point_radius_m=POINT_OBSTACLE_VISUAL_RADIUS_M)
         return pb.createMultiBody(baseMass=0.0, baseCollisionShapeIndex=-1, baseVisualShapeIndex=visual,
                                   basePosition=obstacle.center_world.tolist(),
                                   baseOrientation=obstacle.orientation_xyzw.tolist(), physicsClientId=self._cid)
@@ -90,7 +90,7 @@ class ReplayScene:
         info = pb.getDynamicsInfo(body, BASE_LINK, physicsClientId=cid)
         inv_pos, inv_orn = pb.invertTransform(info[3], info[4])
         base, _ = pb.multiplyTransforms(com_pos, com_orn, inv_pos, inv_orn)
-        states = pb.getLinkStates(body, list(robot.JOINT_INDICES), computeForwardKinematics=True,
+        states = pb.getLinkStates(body, list(iiwa.JOINT_INDICES), computeForwardKinematics=True,
                                   physicsClientId=cid)
         return np.array([base, *[s[4] for s in states]])
 

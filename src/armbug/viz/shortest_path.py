@@ -11,7 +11,7 @@ import math
 
 import numpy as np
 
-from ..geometry import segment_ball_distance_m
+from ..core.geometry import segment_ball_distance_m
 
 ARC_POINTS = 64
 """Vertices on the arc of the polyline."""

@@ -21,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import InputError
+from ..core.errors import InputError
 from .camera import CameraSpec, project_world_to_pixels
 from .encode import MP4_PIXEL_FORMAT, YUV420_BLOCK_PX, check_video_path, write_video
 from .overlay import OverlayStyle, TrialOverlay

@@ -1,131 +1,37 @@
-"""Simulation back ends: the iiwa in PyBullet (dynamic or kinematic) and an ideal point robot.
+"""The KUKA iiwa in its own PyBullet client: `dynamic` (velocity motors) or `kinematic` (q += qdot dt).
 
 Every `ArmSimulation` owns its own PyBullet client (never the global default client) and
-passes `physicsClientId` to every call. The simulation knows nothing of planners.
+passes `physicsClientId` to every call. Obstacles are bodies that are sensed, not felt.
 """
 
 from __future__ import annotations
 
-from abc import ABC, abstractmethod
 from collections.abc import Sequence
-from dataclasses import dataclass
 
 import numpy as np
 import pybullet_data
 
-from . import robot
+from ..core import iiwa
+from ..core.errors import InputError
+from ..core.obstacles import Obstacle
+from ..core.proximity import LinkProximity
 from ._pybullet import pb
-from .errors import InputError
-from .obstacles import Obstacle
+from .base import Simulation
+from .bodies import D_MIN_SPHERE_RGBA, create_obstacle_body
 
-SIM_MODES = ("dynamic", "kinematic", "point")
-TIMESTEP_S = 1.0 / 240.0
-"""Physics and control period [s] (PyBullet's default, the seed's setting)."""
 GRAVITY_M_S2 = 9.81
-POINT_BODY_RADIUS_M = 0.002
-"""Radius of the tiny sphere standing in for a point obstacle in PyBullet [m]."""
 CLOSEST_POINTS_QUERY_M = 5.0
 """Search radius for getClosestPoints [m]: larger than the workspace, so every link answers."""
 PROXIMITY_MOTION_MARGIN_M = 0.05
 """Query radius beyond last step's closest distance [m]: more than any pair separates in one
 1/240 s step (< 1 cm), so the repeat over the whole workspace is rare."""
-OBSTACLE_RGBA = (0.9, 0.1, 0.1, 1.0)
-D_MIN_SPHERE_RGBA = (0.9, 0.3, 0.3, 0.25)
-
-
-@dataclass(frozen=True)
-class LinkProximity:
-    """Closest pair between one robot link and one obstacle, in the world frame [m]."""
-
-    link_index: int          # -1 is the base
-    obstacle_index: int
-    distance_m: float        # from the obstacle's surface (negative: penetration)
-    point_on_link_world: np.ndarray      # (3,)
-    point_on_obstacle_world: np.ndarray  # (3,)
-
-
-class Simulation(ABC):
-    """A robot whose end effector is driven by a command each `step`."""
-
-    mode: str
-    num_joints: int
-    timestep_s: float = TIMESTEP_S
-
-    def __init__(self, obstacles: Sequence[Obstacle]) -> None:
-        self.obstacles = [o.clone() for o in obstacles]
-        self.time_s = 0.0
-
-    @abstractmethod
-    def ee_position_world(self) -> np.ndarray:
-        """End-effector position in the world frame [m], shape (3,)."""
-
-    @abstractmethod
-    def ee_jacobian_world(self) -> np.ndarray:
-        """Linear velocity Jacobian of the end-effector point, world frame, (3, num_joints)."""
-
-    @abstractmethod
-    def joint_positions_rad(self) -> np.ndarray:
-        """Joint positions [rad], shape (num_joints,)."""
-
-    @abstractmethod
-    def joint_velocities_rad_s(self) -> np.ndarray:
-        """Joint velocities [rad/s], shape (num_joints,)."""
-
-    @abstractmethod
-    def step(self, command: np.ndarray) -> None:
-        """Advance one timestep: joint velocities [rad/s] for the arm, EE velocity [m/s] for the point."""
-
-    @abstractmethod
-    def arm_proximities(self, within_m: float = 0.0) -> list[LinkProximity]:
-        """Closest pairs between robot links and obstacles: all nearer than `within_m` [m] and
-        at least each obstacle's closest one (the point robot: none)."""
-
-    def close(self) -> None:
-        """Release the simulation's resources."""
-
-    def __enter__(self) -> Simulation:
-        return self
-
-    def __exit__(self, *exc: object) -> None:
-        self.close()
-
-
-class PointSimulation(Simulation):
-    """The end effector alone as an ideal point robot: x += v dt, no arm."""
-
-    mode = "point"
-    num_joints = 0
-
-    def __init__(self, obstacles: Sequence[Obstacle], start_world: np.ndarray) -> None:
-        super().__init__(obstacles)
-        self._x_world = np.array(start_world, dtype=float)
-
-    def ee_position_world(self) -> np.ndarray:
-        return self._x_world.copy()
-
-    def ee_jacobian_world(self) -> np.ndarray:
-        return np.eye(3)
-
-    def joint_positions_rad(self) -> np.ndarray:
-        return np.zeros(0)
-
-    def joint_velocities_rad_s(self) -> np.ndarray:
-        return np.zeros(0)
-
-    def step(self, command: np.ndarray) -> None:
-        self._x_world = self._x_world + np.asarray(command, dtype=float) * self.timestep_s
-        for obstacle in self.obstacles:
-            obstacle.advance(self.timestep_s)
-        self.time_s += self.timestep_s
-
-    def arm_proximities(self, within_m: float = 0.0) -> list[LinkProximity]:
-        return []
 
 
 class ArmSimulation(Simulation):
     """The iiwa in its own PyBullet client; `dynamic` (velocity motors) or `kinematic` (q += qdot dt)."""
 
-    num_joints = robot.NUM_JOINTS
+    num_joints = iiwa.NUM_JOINTS
+    spec = iiwa.IIWA14
 
     def __init__(self, obstacles: Sequence[Obstacle], mode: str = "dynamic", gui: bool = False,
                  q_init_rad: np.ndarray | None = None) -> None:
@@ -141,33 +47,25 @@ class ArmSimulation(Simulation):
         pb.setAdditionalSearchPath(pybullet_data.getDataPath(), physicsClientId=cid)
         pb.setTimeStep(self.timestep_s, physicsClientId=cid)
         pb.setGravity(0.0, 0.0, -GRAVITY_M_S2 if mode == "dynamic" else 0.0, physicsClientId=cid)
-        self.robot_id = pb.loadURDF(robot.URDF_PATH, [0.0, 0.0, 0.0], useFixedBase=True,
+        self.robot_id = pb.loadURDF(iiwa.URDF_PATH, [0.0, 0.0, 0.0], useFixedBase=True,
                                     physicsClientId=cid)
-        self._joint_indices = list(robot.JOINT_INDICES)
-        self._zeros = [0.0] * robot.NUM_JOINTS
-        self._forces = robot.JOINT_EFFORT_NM.tolist()
+        self._joint_indices = list(iiwa.JOINT_INDICES)
+        self._zeros = [0.0] * iiwa.NUM_JOINTS
+        self._forces = iiwa.JOINT_EFFORT_NM.tolist()
         # calculateJacobian's localPosition is in the link's URDF frame (checked against finite
         # differences of getLinkState's worldLinkFramePosition in the tests): the EE point is 0.
         self._ee_point_in_link = [0.0, 0.0, 0.0]
         self.obstacle_ids = [self._add_obstacle_body(o) for o in self.obstacles]
         self._query_radius_m = [CLOSEST_POINTS_QUERY_M] * len(self.obstacles)
-        self.reset(robot.HOME_Q_RAD if q_init_rad is None else q_init_rad)
+        self.reset(iiwa.HOME_Q_RAD if q_init_rad is None else q_init_rad)
 
     # -- set-up ---------------------------------------------------------------------------
     def _add_obstacle_body(self, obstacle: Obstacle) -> int:
         cid = self._cid
-        collision = obstacle.create_collision_shape(pb, cid, POINT_BODY_RADIUS_M)
-        visual = -1
-        if self.gui:
-            visual = obstacle.create_visual_shape(pb, cid, POINT_BODY_RADIUS_M, OBSTACLE_RGBA)
-        body = pb.createMultiBody(baseMass=0.0, baseCollisionShapeIndex=collision,
-                                  baseVisualShapeIndex=visual,
-                                  basePosition=obstacle.center_world.tolist(),
-                                  baseOrientation=obstacle.orientation_xyzw.tolist(),
-                                  physicsClientId=cid)
+        body = create_obstacle_body(pb, cid, obstacle, visual=self.gui)
         # Obstacles are sensed, not felt: no contact forces (getClosestPoints still answers),
         # so a touch is seen as a collision instead of being pushed apart by the solver.
-        for link in (-1, *robot.JOINT_INDICES):
+        for link in (-1, *iiwa.JOINT_INDICES):
             pb.setCollisionFilterPair(self.robot_id, body, link, -1, 0, physicsClientId=cid)
         return body
 
@@ -189,7 +87,7 @@ class ArmSimulation(Simulation):
     def reset(self, q_rad: np.ndarray, qd_rad_s: np.ndarray | None = None) -> None:
         """Teleport the arm to q [rad] with velocities qd [rad/s] (default zero)."""
         q = np.asarray(q_rad, dtype=float)
-        qd = np.zeros(robot.NUM_JOINTS) if qd_rad_s is None else np.asarray(qd_rad_s, dtype=float)
+        qd = np.zeros(iiwa.NUM_JOINTS) if qd_rad_s is None else np.asarray(qd_rad_s, dtype=float)
         pb.resetJointStatesMultiDof(self.robot_id, self._joint_indices,
                                     targetValues=[[v] for v in q],
                                     targetVelocities=[[v] for v in qd],
@@ -215,9 +113,9 @@ class ArmSimulation(Simulation):
         """EE position (3,) [m], linear (3, 7) and angular (3, 7) Jacobians at the current q,
         cached until the next reset or step. The angular Jacobian's columns are the joint axes."""
         if self._ee_cache is None:
-            state = pb.getLinkState(self.robot_id, robot.EE_LINK_INDEX, computeForwardKinematics=True,
+            state = pb.getLinkState(self.robot_id, iiwa.EE_LINK_INDEX, computeForwardKinematics=True,
                                     physicsClientId=self._cid)
-            linear, angular = pb.calculateJacobian(self.robot_id, robot.EE_LINK_INDEX, self._ee_point_in_link,
+            linear, angular = pb.calculateJacobian(self.robot_id, iiwa.EE_LINK_INDEX, self._ee_point_in_link,
                                                    self._q.tolist(), self._zeros, self._zeros,
                                                    physicsClientId=self._cid)
             self._ee_cache = (np.array(state[4]), np.array(linear), np.array(angular))
@@ -254,7 +152,7 @@ class ArmSimulation(Simulation):
         jac = jac_ee[None] + np.stack([a[:, 1] * r[:, 2] - a[:, 2] * r[:, 1],
                                        a[:, 2] * r[:, 0] - a[:, 0] * r[:, 2],
                                        a[:, 0] * r[:, 1] - a[:, 1] * r[:, 0]], axis=1)
-        moves = np.arange(robot.NUM_JOINTS)[None, :] <= np.asarray(link_indices)[:, None]   # (m, 7)
+        moves = np.arange(iiwa.NUM_JOINTS)[None, :] <= np.asarray(link_indices)[:, None]   # (m, 7)
         return jac * moves[:, None, :]
 
     def forward_position_world(self, q_rad: np.ndarray) -> np.ndarray:
@@ -272,8 +170,8 @@ class ArmSimulation(Simulation):
         nearer it is inside the radius, and a query that finds nothing is repeated over the
         whole workspace."""
         out: list[LinkProximity] = []
-        for k, (body, obstacle) in enumerate(zip(self.obstacle_ids, self.obstacles)):
-            offset_m = obstacle.body_surface_offset_m(POINT_BODY_RADIUS_M)
+        for k, body in enumerate(self.obstacle_ids):
+            offset_m = self.contact_distances_m[k]
             radius = max(self._query_radius_m[k], within_m - offset_m)
             found = pb.getClosestPoints(self.robot_id, body, radius, physicsClientId=self._cid)
             if not found and radius < CLOSEST_POINTS_QUERY_M:

@@ -1,6 +1,11 @@
-"""Facts about the simulated KUKA LBR iiwa 14 R820 (pybullet_data's kuka_iiwa/model.urdf)."""
+"""Facts about the simulated KUKA LBR iiwa 14 R820 (pybullet_data's kuka_iiwa/model.urdf).
+
+Pure numbers (no PyBullet): the controllers, metrics and simulations all read the joint
+limits from here, through the `RobotSpec` the simulation carries."""
 
 from __future__ import annotations
+
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -24,3 +29,25 @@ HOME_Q_RAD = np.array([0.0, -0.6, 0.0, 1.4, 0.0, -0.9, 0.0])
 
 SHOULDER_WORLD_M = np.array([0.0, 0.0, 0.36])
 """Joint 2's axis (the shoulder) in the world frame [m]: 0.1575 + 0.2025 above the base."""
+
+
+@dataclass(frozen=True, eq=False)
+class RobotSpec:
+    """A serial arm's joint limits and reference facts, all arrays of shape (num_joints,)."""
+
+    name: str
+    joint_lower_rad: np.ndarray
+    joint_upper_rad: np.ndarray
+    joint_speed_limit_rad_s: np.ndarray
+    home_q_rad: np.ndarray
+    ee_link_index: int
+
+    @property
+    def num_joints(self) -> int:
+        return int(self.joint_lower_rad.size)
+
+
+IIWA14 = RobotSpec(name="iiwa", joint_lower_rad=JOINT_LOWER_RAD, joint_upper_rad=JOINT_UPPER_RAD,
+                   joint_speed_limit_rad_s=JOINT_SPEED_LIMIT_RAD_S, home_q_rad=HOME_Q_RAD,
+                   ee_link_index=EE_LINK_INDEX)
+"""The simulated iiwa 14 R820."""

@@ -62,19 +62,6 @@ class Obstacle(ABC):
         s = np.linspace(0.0, 1.0, SEGMENT_SAMPLES)
         return min(self.surface_distance_m(a_world + si * (b_world - a_world)) for si in s)
 
-    @abstractmethod
-    def create_collision_shape(self, pb: Any, client_id: int, point_radius_m: float) -> int:
-        """A PyBullet collision shape for this obstacle in client `client_id`."""
-
-    @abstractmethod
-    def create_visual_shape(self, pb: Any, client_id: int, point_radius_m: float,
-                            rgba: tuple[float, ...]) -> int:
-        """A PyBullet visual shape for this obstacle in client `client_id`."""
-
-    def body_surface_offset_m(self, point_radius_m: float) -> float:
-        """What to add to PyBullet's distance to the body to get the distance to the surface [m]."""
-        return 0.0
-
     @property
     def moving(self) -> bool:
         return bool(np.any(self.velocity_world != 0.0))
@@ -117,18 +104,6 @@ class PointObstacle(Obstacle):
             return 0.0, np.array([0.0, 0.0, 1.0])
         return r, d / r
 
-    def create_collision_shape(self, pb: Any, client_id: int, point_radius_m: float) -> int:
-        return pb.createCollisionShape(pb.GEOM_SPHERE, radius=point_radius_m,
-                                       physicsClientId=client_id)
-
-    def create_visual_shape(self, pb: Any, client_id: int, point_radius_m: float,
-                            rgba: tuple[float, ...]) -> int:
-        return pb.createVisualShape(pb.GEOM_SPHERE, radius=max(point_radius_m, 0.01),
-                                    rgbaColor=rgba, physicsClientId=client_id)
-
-    def body_surface_offset_m(self, point_radius_m: float) -> float:
-        return point_radius_m
-
     def segment_clearance_m(self, a_world: np.ndarray, b_world: np.ndarray) -> float:
         return segment_ball_distance_m(a_world, b_world, self.center_world)
 
@@ -150,15 +125,6 @@ class SphereObstacle(Obstacle):
         if r == 0.0:
             return -self.radius_m, np.array([0.0, 0.0, 1.0])
         return r - self.radius_m, d / r
-
-    def create_collision_shape(self, pb: Any, client_id: int, point_radius_m: float) -> int:
-        return pb.createCollisionShape(pb.GEOM_SPHERE, radius=self.radius_m,
-                                       physicsClientId=client_id)
-
-    def create_visual_shape(self, pb: Any, client_id: int, point_radius_m: float,
-                            rgba: tuple[float, ...]) -> int:
-        return pb.createVisualShape(pb.GEOM_SPHERE, radius=self.radius_m, rgbaColor=rgba,
-                                    physicsClientId=client_id)
 
     def _shape_dict(self) -> dict[str, Any]:
         return {"radius": self.radius_m}
@@ -207,15 +173,6 @@ class BoxObstacle(Obstacle):
     def closest_point_world(self, x_world: np.ndarray) -> np.ndarray:
         d, n = self.distance_and_normal(x_world)
         return x_world - d * n
-
-    def create_collision_shape(self, pb: Any, client_id: int, point_radius_m: float) -> int:
-        return pb.createCollisionShape(pb.GEOM_BOX, halfExtents=self.half_extents_m.tolist(),
-                                       physicsClientId=client_id)
-
-    def create_visual_shape(self, pb: Any, client_id: int, point_radius_m: float,
-                            rgba: tuple[float, ...]) -> int:
-        return pb.createVisualShape(pb.GEOM_BOX, halfExtents=self.half_extents_m.tolist(),
-                                    rgbaColor=rgba, physicsClientId=client_id)
 
     def clone(self) -> BoxObstacle:
         return replace(self, center_world=self.center_world.copy(),

@@ -7,11 +7,11 @@ from typing import Any
 
 import numpy as np
 
-from . import robot
+from . import iiwa
 from .geometry import shortest_path_around_ball_m
 from .obstacles import PointObstacle, SphereObstacle
+from .records import Trajectory
 from .scenario import Scenario
-from .trajectory import Trajectory
 
 STALL_SPEED_M_S = 0.01
 """Below this EE speed [m/s] (away from the goal) the robot counts as stalled."""
@@ -56,9 +56,9 @@ def trial_metrics(traj: Trajectory, scenario: Scenario, goal_tolerance_m: float,
     shortest = shortest_path_m(scenario)
     has_arm = traj.q.shape[1] > 0
     arm_clearance = float(np.nanmin(traj.d_arm)) if has_arm else math.nan
-    speed_ratio = (float(np.max(np.abs(traj.qd) / robot.JOINT_SPEED_LIMIT_RAD_S)) if has_arm else math.nan)
+    speed_ratio = (float(np.max(np.abs(traj.qd) / iiwa.JOINT_SPEED_LIMIT_RAD_S)) if has_arm else math.nan)
     if has_arm:
-        room = np.minimum(traj.q - robot.JOINT_LOWER_RAD, robot.JOINT_UPPER_RAD - traj.q)
+        room = np.minimum(traj.q - iiwa.JOINT_LOWER_RAD, iiwa.JOINT_UPPER_RAD - traj.q)
         limit_margin = float(np.min(room))
     else:
         limit_margin = math.nan

@@ -10,10 +10,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from . import robot
+from ..core import iiwa
+from ..core.errors import UnreachableError
 from ._pybullet import pb
-from .errors import UnreachableError
-from .sim import ArmSimulation
+from .iiwa import ArmSimulation
 
 IK_TOLERANCE_M = 1e-4
 """Accepted position residual [m] (0.1 mm)."""
@@ -33,8 +33,8 @@ IK_LIMIT_MARGIN_RAD = 0.05
 
 def _refine(sim: ArmSimulation, x_target_world: np.ndarray, q_rad: np.ndarray,
             nullspace_gain: float = IK_NULLSPACE_GAIN) -> tuple[np.ndarray, float]:
-    lower = robot.JOINT_LOWER_RAD + IK_LIMIT_MARGIN_RAD
-    upper = robot.JOINT_UPPER_RAD - IK_LIMIT_MARGIN_RAD
+    lower = iiwa.JOINT_LOWER_RAD + IK_LIMIT_MARGIN_RAD
+    upper = iiwa.JOINT_UPPER_RAD - IK_LIMIT_MARGIN_RAD
     q = np.clip(q_rad, lower, upper)
     err = np.inf
     for _ in range(IK_MAX_ITERATIONS):
@@ -46,10 +46,10 @@ def _refine(sim: ArmSimulation, x_target_world: np.ndarray, q_rad: np.ndarray,
         jac = sim.ee_jacobian_world()                                   # (3, 7)
         jjt = jac @ jac.T + IK_DAMPING**2 * np.eye(3)
         jac_pinv = jac.T @ np.linalg.inv(jjt)                           # (7, 3)
-        nullspace = np.eye(robot.NUM_JOINTS) - jac_pinv @ jac
+        nullspace = np.eye(iiwa.NUM_JOINTS) - jac_pinv @ jac
         dq = jac_pinv @ e
         if err > IK_NULLSPACE_UNTIL_M:
-            dq += nullspace_gain * nullspace @ (robot.HOME_Q_RAD - q)
+            dq += nullspace_gain * nullspace @ (iiwa.HOME_Q_RAD - q)
         peak = float(np.max(np.abs(dq)))
         if peak > IK_MAX_STEP_RAD:
             dq *= IK_MAX_STEP_RAD / peak
@@ -64,7 +64,7 @@ CLEARANCE_ITERATIONS = 400
 
 
 def raise_arm_clearance(sim: ArmSimulation, q_rad: np.ndarray, x_target_world: np.ndarray,
-                        clearance_m: float, skip_links: tuple[int, ...] = (robot.EE_LINK_INDEX,)) -> np.ndarray:
+                        clearance_m: float, skip_links: tuple[int, ...] = (iiwa.EE_LINK_INDEX,)) -> np.ndarray:
     """Move q in the end-effector position's null space until every link (but `skip_links`)
     is at least clearance [m] from every obstacle, or for CLEARANCE_ITERATIONS; the EE stays put.
 
@@ -73,8 +73,8 @@ def raise_arm_clearance(sim: ArmSimulation, q_rad: np.ndarray, x_target_world: n
     correction that holds the EE position.
     """
     q = q_rad.copy()
-    lower = robot.JOINT_LOWER_RAD + IK_LIMIT_MARGIN_RAD
-    upper = robot.JOINT_UPPER_RAD - IK_LIMIT_MARGIN_RAD
+    lower = iiwa.JOINT_LOWER_RAD + IK_LIMIT_MARGIN_RAD
+    upper = iiwa.JOINT_UPPER_RAD - IK_LIMIT_MARGIN_RAD
     for _ in range(CLEARANCE_ITERATIONS):
         sim.reset(q)
         pairs = [p for p in sim.arm_proximities(clearance_m)
@@ -93,7 +93,7 @@ def raise_arm_clearance(sim: ArmSimulation, q_rad: np.ndarray, x_target_world: n
         grad = np.einsum("m,mi,mij->j", shortfall, normals, jacs)
         jac = sim.ee_jacobian_world()
         jac_pinv = np.linalg.pinv(jac)                                   # (7, 3)
-        nullspace = np.eye(robot.NUM_JOINTS) - jac_pinv @ jac
+        nullspace = np.eye(iiwa.NUM_JOINTS) - jac_pinv @ jac
         step = nullspace @ grad
         norm = float(np.linalg.norm(step))
         if norm < 1e-9:
@@ -110,13 +110,13 @@ def solve_position_ik(sim: ArmSimulation, x_target_world: np.ndarray, field: str
     Leaves the simulated arm at the answer. Raises UnreachableError naming `field`.
     """
     x_target_world = np.asarray(x_target_world, dtype=float)
-    q, residual = _refine(sim, x_target_world, robot.HOME_Q_RAD.copy())
+    q, residual = _refine(sim, x_target_world, iiwa.HOME_Q_RAD.copy())
     if residual > IK_TOLERANCE_M:
         q_pb = np.array(pb.calculateInverseKinematics(
-            sim.robot_id, robot.EE_LINK_INDEX, x_target_world.tolist(),
-            lowerLimits=robot.JOINT_LOWER_RAD.tolist(), upperLimits=robot.JOINT_UPPER_RAD.tolist(),
-            jointRanges=(robot.JOINT_UPPER_RAD - robot.JOINT_LOWER_RAD).tolist(),
-            restPoses=robot.HOME_Q_RAD.tolist(), maxNumIterations=200,
+            sim.robot_id, iiwa.EE_LINK_INDEX, x_target_world.tolist(),
+            lowerLimits=iiwa.JOINT_LOWER_RAD.tolist(), upperLimits=iiwa.JOINT_UPPER_RAD.tolist(),
+            jointRanges=(iiwa.JOINT_UPPER_RAD - iiwa.JOINT_LOWER_RAD).tolist(),
+            restPoses=iiwa.HOME_Q_RAD.tolist(), maxNumIterations=200,
             physicsClientId=sim.client_id))
         q, residual = _refine(sim, x_target_world, q_pb)
     if residual > IK_TOLERANCE_M:

@@ -1,0 +1,43 @@
+"""The end effector alone as an ideal holonomic point robot: x += v dt, no arm."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from ..core.obstacles import Obstacle
+from ..core.proximity import LinkProximity
+from .base import Simulation
+
+
+class PointSimulation(Simulation):
+    """The end effector alone as an ideal point robot: x += v dt, no arm."""
+
+    mode = "point"
+    num_joints = 0
+
+    def __init__(self, obstacles: Sequence[Obstacle], start_world: np.ndarray) -> None:
+        super().__init__(obstacles)
+        self._x_world = np.array(start_world, dtype=float)
+
+    def ee_position_world(self) -> np.ndarray:
+        return self._x_world.copy()
+
+    def ee_jacobian_world(self) -> np.ndarray:
+        return np.eye(self._x_world.size)
+
+    def joint_positions_rad(self) -> np.ndarray:
+        return np.zeros(0)
+
+    def joint_velocities_rad_s(self) -> np.ndarray:
+        return np.zeros(0)
+
+    def step(self, command: np.ndarray) -> None:
+        self._x_world = self._x_world + np.asarray(command, dtype=float) * self.timestep_s
+        for obstacle in self.obstacles:
+            obstacle.advance(self.timestep_s)
+        self.time_s += self.timestep_s
+
+    def arm_proximities(self, within_m: float = 0.0) -> list[LinkProximity]:
+        return []
