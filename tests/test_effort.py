@@ -1,0 +1,62 @@
+"""Effort integrals against values computed by hand on synthetic trajectories."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+from armbug.core import effort
+
+
+def test_torque_effort_and_energy_by_hand() -> None:
+    t = np.array([0.0, 0.5, 1.5, 2.0])                     # dt = 0.5, 1.0, 0.5 (last row adds nothing)
+    tau = np.array([[1.0, 2.0], [3.0, 0.0], [0.0, -1.0], [100.0, 100.0]])
+    qd = np.array([[2.0, -1.0], [1.0, 5.0], [-2.0, 3.0], [9.0, 9.0]])
+    # |tau|^2 = 5, 9, 1 -> 5*0.5 + 9*1 + 1*0.5 = 12
+    assert effort.effort_torque(t, tau) == pytest.approx(12.0)
+    # |tau_i qd_i| sums = 2+2, 3+0, 0+3 -> 4*0.5 + 3*1 + 3*0.5 = 6.5 J
+    assert effort.energy(t, tau, qd) == pytest.approx(6.5)
+    g = np.array([[1.0, 2.0], [1.0, 0.0], [0.0, 0.0], [0.0, 0.0]])
+    # |tau - g|^2 = 0, 4, 1 -> 0 + 4 + 0.5
+    assert effort.effort_dynamic(t, tau, g) == pytest.approx(4.5)
+
+
+def test_accel_effort_of_a_constant_acceleration() -> None:
+    dt, a = 0.01, 2.0
+    t = np.arange(101) * dt                                   # 1 s
+    qd = np.stack([a * t, -0.5 * a * t], axis=1)             # qdd = (2, -1) rad/s^2
+    assert effort.effort_accel(t, qd) == pytest.approx((4.0 + 1.0) * 1.0)
+
+
+def test_jerk_of_a_cubic_is_its_constant_third_derivative() -> None:
+    dt = 1.0 / 240.0
+    t = np.arange(241) * dt
+    x = np.stack([t**3, np.zeros_like(t), 0.5 * t**3], axis=1)   # x''' = (6, 0, 3) m/s^3
+    # 238 third differences, each |x'''|^2 = 45, times dt
+    assert effort.jerk_ee(t, x) == pytest.approx(45.0 * 238 * dt, rel=1e-6)
+    assert effort.jerk_ee(t, 2.0 * t[:, None] * np.ones((1, 3))) == pytest.approx(0.0, abs=1e-9)
+
+
+def test_jerk_refuses_uneven_steps() -> None:
+    with pytest.raises(ValueError, match="uniformly"):
+        effort.jerk_ee(np.array([0.0, 0.1, 0.3, 0.4, 0.5]), np.zeros((5, 3)))
+
+
+def test_max_torque_ratio() -> None:
+    tau = np.array([[10.0, -20.0], [-30.0, 5.0]])
+    assert effort.max_torque_ratio(tau, np.array([40.0, 10.0])) == pytest.approx(2.0)
+    assert math.isnan(effort.max_torque_ratio(np.zeros((0, 2)), np.array([1.0, 1.0])))
+
+
+@given(st.floats(0.1, 10.0), st.integers(5, 50))
+def test_integrals_scale_as_their_units_say(scale: float, steps: int) -> None:
+    """Torque effort is quadratic in tau, energy linear in tau and in qd."""
+    rng = np.random.default_rng(steps)
+    t = np.cumsum(rng.uniform(0.001, 0.01, steps))
+    tau, qd = rng.normal(size=(steps, 7)), rng.normal(size=(steps, 7))
+    assert effort.effort_torque(t, scale * tau) == pytest.approx(scale**2 * effort.effort_torque(t, tau))
+    assert effort.energy(t, scale * tau, qd) == pytest.approx(scale * effort.energy(t, tau, qd))
