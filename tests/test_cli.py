@@ -89,7 +89,7 @@ def test_run_kinematic_records_joint_states(tmp_path, capsys):
     assert run_cli(["run", "--sim", "kinematic", "--seed", 1, "--out", out_dir]) == 0
     capsys.readouterr()
     with np.load(out_dir / "trajectory.npz") as npz:
-        q, qd, x = npz["q"], npz["qd"], npz["x"]
+        q, qd, x, d_arm = npz["q"], npz["qd"], npz["x"], npz["d_arm"]
     n = x.shape[0]
     assert q.shape == (n, 7) and qd.shape == (n, 7)
     assert np.all(q >= robot.JOINT_LOWER_RAD) and np.all(q <= robot.JOINT_UPPER_RAD)
@@ -98,7 +98,9 @@ def test_run_kinematic_records_joint_states(tmp_path, capsys):
     peak = float(np.max(np.abs(qd) / robot.JOINT_SPEED_LIMIT_RAD_S))
     assert result["max_joint_speed_ratio"] == pytest.approx(peak, rel=1e-9)
     assert peak <= 1.0
-    assert result["min_clearance_arm"] is not None
+    assert result["min_clearance_arm"] == pytest.approx(float(np.nanmin(d_arm)), rel=1e-12)
+    # The EE point lies inside link 6, so the whole arm is never farther from the obstacle than it.
+    assert 0.0 < result["min_clearance_arm"] <= result["min_clearance_ee"]
 
 
 # -- bad input ----------------------------------------------------------------------------------
@@ -142,7 +144,7 @@ def test_bad_input_exits_2_with_one_line_and_writes_nothing(tmp_path, capsys, ca
     assert named in lines[0]
     assert "Traceback" not in captured.err
     assert captured.out == ""
-    assert not out_dir.exists() or not any(out_dir.iterdir())
+    assert not out_dir.exists()                 # checked before any work: not even an empty folder
 
 
 def test_bad_input_in_a_subprocess(tmp_path):
@@ -195,11 +197,23 @@ def test_bench_unknown_planner_is_bad_input(tmp_path, capsys):
     assert not out_dir.exists()
 
 
-def test_viz_debug_module_imports():
-    """`run --gui` imports armbug.viz.debug."""
-    import importlib
+@pytest.mark.slow
+def test_viz_debug_module_imports(tmp_path, capsys):
+    """`run --gui` imports armbug.viz.debug and drives its drawer every step: the trial is the same
+    as without it, paced at real time. (The point sim has no GUI window, so this runs headless.)"""
+    import time
 
-    importlib.import_module("armbug.viz.debug")
+    assert run_cli(["run", "--sim", "point", "--seed", 0, "--out", tmp_path / "plain"]) == 0
+    start = time.perf_counter()
+    assert run_cli(["run", "--sim", "point", "--seed", 0, "--gui", "--out", tmp_path / "gui"]) == 0
+    wall_s = time.perf_counter() - start
+    capsys.readouterr()
+    plain = json.loads((tmp_path / "plain" / "result.json").read_text())
+    gui = json.loads((tmp_path / "gui" / "result.json").read_text())
+    assert gui == plain and gui["status"] == "reached"
+    with np.load(tmp_path / "plain" / "trajectory.npz") as a, np.load(tmp_path / "gui" / "trajectory.npz") as b:
+        np.testing.assert_array_equal(a["x"], b["x"])
+    assert wall_s >= 0.95 * gui["time"]          # DebugDrawer.pace kept to the simulated clock
 
 
 def test_run_with_the_qp_controller(tmp_path, capsys):
@@ -215,13 +229,16 @@ def test_run_with_the_qp_controller(tmp_path, capsys):
     assert traj["d_arm_obstacles"].shape == (traj["t"].shape[0], 1)
 
 
-@pytest.mark.parametrize("argv", [["--arm-clearance", "0.1"], ["--controller", "qp", "--arm-clearance", "-1"],
-                                  ["--controller", "mpc"], ["--suite", "maze"]])
-def test_bad_controller_options_exit_2(tmp_path, capsys, argv):
+@pytest.mark.parametrize("argv, named", [(["--arm-clearance", "0.1"], "--arm-clearance"),
+                                         (["--controller", "qp", "--arm-clearance", "-1"], "--arm-clearance"),
+                                         (["--controller", "mpc"], "--controller"), (["--suite", "maze"], "--suite")])
+def test_bad_controller_options_exit_2(tmp_path, capsys, argv, named):
     out_dir = tmp_path / "never"
     assert run_cli(["run", "--sim", "kinematic", "--out", out_dir, *argv]) == 2
-    err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and "error" in err[0]
+    captured = capsys.readouterr()
+    err = captured.err.strip().splitlines()
+    assert len(err) == 1 and "error" in err[0] and named in err[0], captured.err
+    assert captured.out == ""
     assert not out_dir.exists()
 
 
@@ -232,6 +249,13 @@ def test_bench_on_another_suite(tmp_path, capsys):
     with (out_dir / "results.csv").open(newline="") as fh:
         rows = list(csv.DictReader(fh))
     assert [(r["suite"], r["seed"]) for r in rows] == [("clutter", "0"), ("clutter", "1")]
+    # The rows are the clutter trials themselves, not other trials labelled "clutter".
+    for row in rows:
+        direct = armbug.run_trial(armbug.make_scenario("clutter", int(row["seed"])), planner="boundary-following",
+                                  sim="point")
+        assert row["status"] == direct.status == "reached"
+        assert float(row["path_length"]) == pytest.approx(direct.metrics["path_length"], rel=1e-9)
+        assert float(row["min_clearance_ee"]) == pytest.approx(direct.metrics["min_clearance_ee"], rel=1e-9)
 
 
 def test_out_that_is_a_file_is_bad_input_before_any_work(tmp_path, capsys):

@@ -67,8 +67,9 @@ def test_dls_damping_follows_the_manipulability(seed, scale):
     expected = jac.T @ np.linalg.solve(jac @ jac.T + lam2 * np.eye(3), v)
     got = dls_solve(jac, v, PARAMS)
     np.testing.assert_allclose(got, expected, rtol=1e-7, atol=1e-10)
-    if w < 0.9 * W0:
-        assert implied_damping_sq(jac, v, got) == pytest.approx(lam2, rel=1e-6)
+    assert w < 0.9 * W0                                       # scale <= 0.12: always in the damped band
+    assert lam2 > 0.0
+    assert implied_damping_sq(jac, v, got) == pytest.approx(lam2, rel=1e-6)
 
 
 def test_dls_damping_grows_as_manipulability_falls():
@@ -81,7 +82,7 @@ def test_dls_damping_grows_as_manipulability_falls():
         jac = scale * base
         damping.append(implied_damping_sq(jac, v, dls_solve(jac, v, PARAMS)))
     assert damping[0] == pytest.approx(0.0, abs=1e-12)       # above w0: no damping
-    assert all(b > a for a, b in zip(damping[1:], damping[2:]))
+    assert all(b > a for a, b in zip(damping, damping[1:]))  # just below w0 (0.16^3) it already damps
     assert damping[-1] < LAMBDA_MAX**2
 
 

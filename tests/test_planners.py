@@ -386,7 +386,8 @@ def test_arm_boundary_following_reaches_within_limits(sim):
     assert arm.status == "reached"
     m = arm.metrics
     assert m["min_clearance_ee"] >= sc.d_min - 3e-3
-    assert m["min_clearance_arm"] is not None and m["min_clearance_arm"] > 0.0
+    assert m["min_clearance_arm"] == pytest.approx(float(np.nanmin(arm.trajectory.d_arm)), rel=1e-12)
+    assert 0.0 < m["min_clearance_arm"] <= m["min_clearance_ee"]    # the EE point lies inside link 6
     assert m["max_joint_speed_ratio"] <= 1.0
     peak = np.max(np.abs(arm.trajectory.qd) / robot.JOINT_SPEED_LIMIT_RAD_S)
     assert m["max_joint_speed_ratio"] == pytest.approx(peak, rel=1e-12)
@@ -412,6 +413,7 @@ def test_same_seed_gives_bit_identical_trajectories(sim, noise):
     first = armbug.run_trial(sc, **kwargs)
     second = armbug.run_trial(sc, **kwargs)
     assert len(first.trajectory) > 100
+    assert np.count_nonzero(first.trajectory.mode == int(Mode.FOLLOW_BOUNDARY)) > 100   # covers following
     assert _same(first, second)
     if sim == "kinematic":
         assert first.trajectory.q.shape == (len(first.trajectory), 7)

@@ -65,9 +65,13 @@ def test_qp_step_respects_speed_limits_and_clearance_rate():
         out = controller.compute(inp)
         g_rows, h = controller.constraint_rows(inp)
     assert not out.safe_stop
-    assert np.all(np.abs(out.qd_rad_s) <= robot.JOINT_SPEED_LIMIT_RAD_S + 1e-9)
-    if h.size:
-        assert np.all(g_rows @ out.qd_rad_s - out.slack <= h + 1e-6)
+    speed_ratio = np.abs(out.qd_rad_s) / robot.JOINT_SPEED_LIMIT_RAD_S
+    assert np.all(speed_ratio <= 1.0 + 1e-9)
+    assert speed_ratio.max() >= 0.9                    # a huge v_des drives some joint to its limit
+    assert h.size > 0                                  # links within the influence margin: constrained
+    margin = g_rows @ out.qd_rad_s - out.slack - h
+    assert np.all(margin <= 1e-6)
+    assert margin.max() >= -1e-6                       # some clearance row is active: it shaped qd
     assert 0.0 <= out.slack <= controller.params.slack_max + 1e-9
 
 

@@ -40,10 +40,15 @@ def test_commanded_motion_is_predicted_not_lagged():
 
 
 def test_raw_measurements_when_the_filter_is_off():
-    sensor = NoisySensor(0.01, np.random.default_rng(2), DT, filter_time_s=0.0)
-    a, _ = sensor.sense(np.zeros(3), [])
-    b, _ = sensor.sense(np.zeros(3), [])
-    assert np.linalg.norm(a - b) > 1e-4                       # independent each step
+    sigma = 0.01
+    sensor = NoisySensor(sigma, np.random.default_rng(2), DT, filter_time_s=0.0)
+    xs = np.array([sensor.sense(np.zeros(3), [])[0] for _ in range(4000)])
+    # The full sigma (the 50 ms filter would cut it to ~0.2 sigma) and no step-to-step correlation
+    # (the filter's would be 1 - alpha ~ 0.92).
+    np.testing.assert_allclose(np.std(xs, axis=0), sigma, rtol=0.1)
+    np.testing.assert_allclose(np.mean(xs, axis=0), 0.0, atol=5 * sigma / np.sqrt(len(xs)))
+    for axis in range(3):
+        assert abs(np.corrcoef(xs[:-1, axis], xs[1:, axis])[0, 1]) < 0.1
 
 
 def test_boundary_following_copes_with_10_mm_noise():
@@ -51,5 +56,5 @@ def test_boundary_following_copes_with_10_mm_noise():
     for seed in (0, 1, 2):
         result = run_trial(seed_scenario(seed), sim="kinematic", noise=0.01)
         assert result.status == "reached"
-        assert result.metrics["mode_switches"] <= 3
+        assert result.metrics["mode_switches"] == 2          # one following episode: no chatter
         assert result.metrics["min_clearance_ee"] >= 0.19

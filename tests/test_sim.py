@@ -87,11 +87,8 @@ def test_ik_corner_of_the_wide_region_is_reachable(kin_sim):
     """[-0.4, 0.45, 0.85] is a corner of the `wide` suite's region; plain Newton steps reach it
     (next test), so the IK must too (its null-space pull once left a ~0.1 mm residual floor)."""
     point = np.array([-0.4, 0.45, 0.85])
-    try:
-        q = solve_position_ik(kin_sim, point)
-    except armbug.UnreachableError:
-        q = None
-    assert q is not None, "reachable point rejected"
+    q = solve_position_ik(kin_sim, point)            # UnreachableError here is the failure
+    assert np.all(q >= robot.JOINT_LOWER_RAD) and np.all(q <= robot.JOINT_UPPER_RAD)
     assert np.linalg.norm(kin_sim.forward_position_world(q) - point) <= IK_TOLERANCE_M
 
 
@@ -119,9 +116,9 @@ def test_proximities_cover_every_link_and_match_their_witness_points():
     assert sorted(p.link_index for p in prox) == list(range(-1, 7))
     for p in prox:
         assert p.obstacle_index == 0
-        if p.distance_m > 0.01:
-            # distance from the point obstacle to the link's witness point
-            assert np.linalg.norm(p.point_on_link_world - [0.5, 0.0, 0.5]) == pytest.approx(p.distance_m, abs=1e-4)
+        assert p.distance_m > 0.4                     # clear of every link: the witness point is well defined
+        # distance from the point obstacle to the link's witness point
+        assert np.linalg.norm(p.point_on_link_world - [0.5, 0.0, 0.5]) == pytest.approx(p.distance_m, abs=1e-4)
 
 
 def test_proximity_far_obstacle_is_farther_than_near_one(home_sim):
@@ -135,8 +132,11 @@ def test_proximity_far_obstacle_is_farther_than_near_one(home_sim):
 @pytest.mark.parametrize("link", range(7))
 def test_point_obstacle_at_a_link_origin_touches(home_sim, link):
     origin = _link_point_world(home_sim, link, [0, 0, 0], robot.HOME_Q_RAD)
-    d, _ = _min_distance(origin)
+    d, prox = _min_distance(origin)
     assert d <= 0.0
+    # ... and it is that link (not only a neighbour sharing the joint) that reports the touch
+    (own,) = [p for p in prox if p.link_index == link]
+    assert own.distance_m <= 0.0
 
 
 # -- stepping -----------------------------------------------------------------------------------

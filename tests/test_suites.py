@@ -91,7 +91,7 @@ def test_boundary_following_goes_round_spheres_and_boxes(make, tangent):
     result = run_trial(sc, sim="point", planner_params={"tangent": tangent})
     assert result.status == "reached"
     assert result.metrics["min_clearance_ee"] >= sc.d_min - 0.005
-    assert result.metrics["mode_switches"] >= 1
+    assert result.metrics["mode_switches"] == 2                       # one following episode, then the goal
     # the path is no shorter than the straight line and not absurdly long
     straight = np.linalg.norm(sc.target - sc.start)
     assert straight - 0.006 <= result.metrics["path_length"] <= 1.6 * straight

@@ -141,26 +141,33 @@ def test_a_trial_that_raises_is_an_error_and_the_sweep_goes_on(tmp_path):
     assert summary.errors == len(errors) == len([s for s in specs if s.seed == 2])
 
 
+@pytest.mark.slow
 def test_a_killed_worker_loses_only_its_own_trial(tmp_path):
     specs = _specs()
     with ResultsStore(tmp_path / "s.sqlite") as store:
-        run_sweep(specs, store, workers=2, trial_fn=killing_trial, progress=False)
+        summary = run_sweep(specs, store, workers=2, trial_fn=killing_trial, progress=False)
         rows = list(store.rows())
     assert sorted(r["key"] for r in rows) == sorted(s.key for s in specs)
+    killed = [r for r in rows if r["seed"] == 1]
+    assert len(killed) == len([s for s in specs if s.seed == 1]) > 0
+    for r in killed:
+        assert r["status"] == "error" and "died" in r["error"] and r["attempts"] == 2
     for r in rows:
-        if r["seed"] == 1:
-            assert r["status"] == "error" and "died" in r["error"] and r["attempts"] == 2
-        else:
-            assert r["status"] in ("reached", "timeout")
+        if r["seed"] != 1:                            # the others ran and kept their own results
+            assert r["status"] == ("reached" if r["seed"] % 2 == 0 else "timeout")
+    assert summary.errors == len(killed)
 
 
+@pytest.mark.slow
 def test_per_trial_wall_clock_timeout(tmp_path):
     specs = [s for s in _specs() if s.seed in (2, 3)]
     start = time.perf_counter()
     with ResultsStore(tmp_path / "s.sqlite") as store:
         run_sweep(specs, store, workers=2, timeout_s=0.5, trial_fn=sleeping_trial, progress=False)
         rows = list(store.rows())
-    assert time.perf_counter() - start < 20
+    assert time.perf_counter() - start < 20          # the 30 s sleepers were cut off
+    assert sorted(r["key"] for r in rows) == sorted(s.key for s in specs)
+    assert {r["seed"] for r in rows} == {2, 3}
     for r in rows:
         assert (r["status"] == "error" and "timeout" in r["error"]) if r["seed"] == 3 else r["status"] == "reached"
 
@@ -199,6 +206,7 @@ def _count(store_path):
         return 0
 
 
+@pytest.mark.slow
 def test_sigkill_mid_sweep_then_resume_gives_every_trial_exactly_once(tmp_path):
     config = tmp_path / "sweep.toml"
     config.write_text(SWEEP_SCRIPT)

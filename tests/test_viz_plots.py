@@ -67,13 +67,32 @@ def test_shortest_path_polyline_matches_the_length_formula(seed):
     radius = rng.uniform(0.1, 0.3)
     a = center + rng.normal(size=3) * 0.5
     b = center + rng.normal(size=3) * 0.5
-    poly = shortest_path_polyline(a, b, center, radius, arc_points=2000)
-    expected = shortest_path_around_ball_m(a, b, center, radius)
-    assert polyline_length_m(poly) == pytest.approx(expected, rel=1e-5)
-    if len(poly) > 2:                                            # blocked: no vertex inside the ball
-        assert np.all(np.linalg.norm(poly - center, axis=1) >= radius * (1 - 1e-9))
-    if np.linalg.norm(a - center) >= radius:
+    # The random pair misses the ball for these seeds; add one it blocks: b on the far side of the
+    # ball from a, 17 deg off the line through the centre, within 3 r (so the segment passes within
+    # 3 r sin(17 deg) < r of the centre).
+    u = (a - center) / np.linalg.norm(a - center)
+    w = np.cross(u, rng.normal(size=3))
+    far = -u + math.tan(math.radians(17.0)) * w / np.linalg.norm(w)
+    b_far = center + rng.uniform(1.2, 3.0) * radius * far / np.linalg.norm(far)
+    blocked_seen = []
+    for end in (b, b_far):
+        assert np.linalg.norm(a - center) > radius and np.linalg.norm(end - center) > radius
+        ab = end - a
+        s = np.clip(-float((a - center) @ ab) / float(ab @ ab), 0.0, 1.0)
+        blocked = bool(np.linalg.norm(a + s * ab - center) < radius)    # independent of armbug.geometry
+        blocked_seen.append(blocked)
+        poly = shortest_path_polyline(a, end, center, radius, arc_points=2000)
+        expected = shortest_path_around_ball_m(a, end, center, radius)
+        assert polyline_length_m(poly) == pytest.approx(expected, rel=1e-5)
         np.testing.assert_allclose(poly[0], a)
+        np.testing.assert_allclose(poly[-1], end)
+        if blocked:                                  # tangent, arc, tangent: no vertex inside the ball
+            assert len(poly) > 2
+            assert np.all(np.linalg.norm(poly - center, axis=1) >= radius * (1 - 1e-9))
+            assert expected > np.linalg.norm(ab) + 1e-6
+        else:
+            assert len(poly) == 2
+    assert blocked_seen[1]
 
 
 def test_shortest_path_round_the_seed_obstacle():
@@ -201,12 +220,15 @@ def test_plot_path_rejects_other_folders(tmp_path):
 
 
 def test_matplotlib_state_untouched(results, tmp_path):
-    """The plots use Figure objects only: no pyplot figures are left open."""
-    import sys
+    """The plots use Figure objects only: no pyplot figure left open, no backend switch, no rcParams
+    change."""
+    import matplotlib
+    import matplotlib.pyplot as plt
 
-    plot_run(results["go-to-goal"], tmp_path)
-    if "matplotlib.pyplot" in sys.modules:
-        import matplotlib.pyplot as plt
-
-        assert plt.get_fignums() == []
-    assert math.isfinite(results["go-to-goal"].metrics["min_clearance_ee"])
+    figures, backend = plt.get_fignums(), matplotlib.get_backend()
+    rc = {k: repr(v) for k, v in matplotlib.rcParams.items()}
+    paths = plot_run(results["go-to-goal"], tmp_path)
+    assert len(paths) == 2 * len(TRIAL_FIGURES)
+    assert plt.get_fignums() == figures
+    assert matplotlib.get_backend() == backend
+    assert {k: repr(v) for k, v in matplotlib.rcParams.items()} == rc

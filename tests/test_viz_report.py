@@ -80,6 +80,9 @@ def test_page_is_self_contained(report):
     assert len(images) == 3 and all(a["src"].startswith("data:image/png;base64,") for a in images)
     assert text.count('class="replay"') == len(replays)
     assert "<table" in text and "boundary-following" in text and "Wilson" in text
+    # The checks above pass vacuously on a page with no script: the replays need plotly.js inline.
+    assert sum(1 for tag, _ in parser.tags if tag == "script") >= 1
+    assert "* plotly.js v" in text and text.count("Plotly.newPlot") >= len(replays)
 
 
 def test_replay_data_is_the_arm_skeleton(report):
@@ -121,6 +124,7 @@ def _trail_pixels(image: np.ndarray) -> int:
     return int(np.count_nonzero(np.all(np.abs(image.astype(int) - target) <= TRAIL_TOLERANCE, axis=2)))
 
 
+@pytest.mark.slow
 def test_page_opens_in_headless_chromium_and_the_replay_draws(report):
     path, replays = report
     from selenium.webdriver.common.by import By

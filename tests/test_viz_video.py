@@ -141,7 +141,9 @@ def test_mp4_decodes_with_expected_frames_and_size(mp4, bf_result):
     _not_blank(frames[-1])
     meta = iio.immeta(mp4.path, plugin="FFMPEG")
     assert meta["fps"] == pytest.approx(FPS)
-    assert "h264" in meta.get("codec", "h264")
+    assert meta["codec"] == "h264"                       # a missing key is a failure, not a pass
+    assert meta["pix_fmt"].startswith("yuv420p")         # what browsers and players decode
+    assert tuple(meta["size"]) == (WIDTH, HEIGHT)
 
 
 def _read_all(path):
@@ -267,4 +269,6 @@ def test_caption_names_planner_mode_and_time(bf_result):
     assert f"{bf_result.trajectory.t[-1]:5.2f} s" in text
     i = int(np.flatnonzero(bf_result.trajectory.mode == int(Mode.FOLLOW_BOUNDARY))[0])
     assert "FOLLOW_BOUNDARY" in caption_text(record, i)
+    assert "FOLLOW_BOUNDARY" not in caption_text(record, i - 1)       # the caption switches with the mode
     assert math.isfinite(record.duration_s)
+    assert record.duration_s == pytest.approx(bf_result.trajectory.t[-1], rel=1e-12)
