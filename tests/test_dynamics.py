@@ -75,3 +75,15 @@ def test_coriolis_is_quadratic_in_velocity(dynamics: ArmDynamics) -> None:
 def test_urdf_damping_is_read(dynamics: ArmDynamics) -> None:
     np.testing.assert_array_equal(dynamics.joint_damping_n_m_s, np.full(iiwa.NUM_JOINTS, 0.5))
     np.testing.assert_allclose(dynamics.damping_torque(np.ones(iiwa.NUM_JOINTS)), -0.5)
+
+
+def test_forward_dynamics_inverts_inverse_dynamics(dynamics: ArmDynamics) -> None:
+    for q, qd, qdd in _random_states(10, 4):
+        tau = dynamics.inverse_dynamics(q, qd, qdd)
+        np.testing.assert_allclose(dynamics.forward_dynamics(q, qd, tau), qdd, rtol=1e-8, atol=1e-8)
+
+
+def test_ee_position_matches_pybullet(kin_sim, dynamics: ArmDynamics) -> None:
+    for q, _, _ in _random_states(10, 5):
+        kin_sim.reset(q)
+        np.testing.assert_allclose(dynamics.ee_position_world(q), kin_sim.ee_position_world(), atol=1e-6)

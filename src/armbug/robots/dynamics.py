@@ -26,6 +26,8 @@ FloatArray = npt.NDArray[np.float64]
 
 GRAVITY_M_S2 = 9.81
 """Gravity along -z [m/s^2], as in the dynamic simulation."""
+EE_FRAME_NAME = "lbr_iiwa_link_7"
+"""The URDF link whose frame origin is the end-effector point (PyBullet's link index 6)."""
 
 
 def urdf_file_path() -> str:
@@ -47,7 +49,7 @@ class ArmDynamics:
         self.data: Any = self.model.createData()
         self.num_joints = int(self.model.nv)
         self.joint_damping_n_m_s = np.array(self.model.damping, dtype=float)   # (n,) [N m s/rad]
-        self._zeros = np.zeros(self.num_joints)
+        self._ee_frame = int(self.model.getFrameId(EE_FRAME_NAME))
 
     def mass_matrix(self, q_rad: FloatArray) -> FloatArray:
         """Joint-space inertia M(q), (n, n) [kg m^2], symmetric."""
@@ -75,3 +77,12 @@ class ArmDynamics:
         """The URDF's viscous joint damping, -b qd, (n,) [N m]: what a torque command must add
         (b qd) to cancel it when the simulation applies it."""
         return np.asarray(-self.joint_damping_n_m_s * qd_rad_s, dtype=float)
+
+    def forward_dynamics(self, q_rad: FloatArray, qd_rad_s: FloatArray, tau_n_m: FloatArray) -> FloatArray:
+        """qdd = M^-1 (tau - C qd - g), (n,) [rad/s^2] (ABA)."""
+        return np.array(self._pin.aba(self.model, self.data, q_rad, qd_rad_s, tau_n_m))
+
+    def ee_position_world(self, q_rad: FloatArray) -> FloatArray:
+        """The end-effector point at q, world frame [m], (3,) (the base is at the origin)."""
+        self._pin.framesForwardKinematics(self.model, self.data, q_rad)
+        return np.array(self.data.oMf[self._ee_frame].translation)
