@@ -10,9 +10,12 @@ the trials run here (seed 0 of the seed suite).
 from __future__ import annotations
 
 import sys
+from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 import armbug
+from armbug.planners import PLANNERS
 from armbug.viz.camera import camera_preset
 from armbug.viz.explainer import make_explainer
 from armbug.viz.plots import plot_planner_clearances, plot_run
@@ -29,7 +32,15 @@ HOLD_S = 1.0
 """The GIF rests this long [s] on the final frame before it loops."""
 
 
+def run_planners(scenario: armbug.Scenario, sim: str = SIM, planners: Sequence[str] = tuple(PLANNERS),
+                 **trial_kwargs: Any) -> dict[str, armbug.TrialResult]:
+    """One trial per planner on `scenario` (same seed), by planner name: what the planners'
+    clearance plot is drawn from (viz draws records; it never runs a trial)."""
+    return {p: armbug.run_trial(scenario, planner=p, sim=sim, **trial_kwargs) for p in planners}
+
+
 def main(out_dir: Path) -> None:
+    """Write every README picture into `out_dir`."""
     out_dir.mkdir(parents=True, exist_ok=True)
     scenario = armbug.seed_scenario(SEED)
     bf = armbug.run_trial(scenario, planner="boundary-following", sim=SIM)
@@ -37,7 +48,7 @@ def main(out_dir: Path) -> None:
     gif = render_trial_video(bf, out_dir / "boundary_following.gif", camera=camera_preset(GIF_CAMERA),
                              gif_scale=GIF_SCALE, hold_s=HOLD_S)
     print(f"{gif.path}: {gif.frames} frames {gif.width_px}x{gif.height_px}, {gif.path.stat().st_size / 1e6:.2f} MB")
-    for path in plot_planner_clearances(scenario, out_dir, sim=SIM):
+    for path in plot_planner_clearances(run_planners(scenario, SIM), out_dir):
         print(path)
     for path in plot_run(bf, out_dir, prefix="bf_"):
         print(path)

@@ -119,13 +119,22 @@ def test_point_sim_has_no_joint_speed_plot(tmp_path):
 
 
 def test_three_planners_clearances(results, tmp_path):
-    paths = plot_planner_clearances(armbug.seed_scenario(0), tmp_path, records=results)
+    paths = plot_planner_clearances(results, tmp_path)
     _check_outputs(paths, ["planner_clearances"])
 
 
-def test_three_planners_clearances_runs_the_trials(tmp_path):
-    paths = plot_planner_clearances(armbug.seed_scenario(1), tmp_path, sim="point", stem="pc")
-    _check_outputs(paths, ["pc"])
+def test_three_planners_clearances_of_point_trials_and_records(tmp_path):
+    """The trials are run here (viz never runs one) and handed in as results or TrialRecords."""
+    scenario = armbug.seed_scenario(1)
+    results = {p: armbug.run_trial(scenario, planner=p, sim="point") for p in ("go-to-goal", "boundary-following")}
+    records = {p: TrialRecord.from_result(r) for p, r in results.items()}
+    _check_outputs(plot_planner_clearances(results, tmp_path, stem="pc"), ["pc"])
+    _check_outputs(plot_planner_clearances(records, tmp_path / "rec", stem="pc"), ["pc"])
+
+
+def test_planner_clearances_need_records(tmp_path):
+    with pytest.raises(InputError, match="records"):
+        plot_planner_clearances({}, tmp_path)
 
 
 # -- bench plots ---------------------------------------------------------------------------------------

@@ -1,24 +1,26 @@
-"""What the pictures are made from: one trial (a TrialResult or an `armbug run --out` folder), and
-many trials (an `armbug bench --out` folder with results.csv and summary.json, or a sweep's
-results store). No heavy imports here."""
+"""What the pictures are made from: one trial (anything shaped like a finished trial's result --
+see `TrialResultLike` -- or an `armbug run --out` folder), and many trials (an `armbug bench --out`
+folder with results.csv and summary.json, or a sweep's results store). No heavy imports here, and
+no import of the trial loop: viz reads records, it never runs a trial."""
 
 from __future__ import annotations
 
 import csv
 import json
 import math
-from collections.abc import Iterable
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
+from ..core.config import TrialConfig
 from ..core.errors import InputError
 from ..core.records import Trajectory
 from ..core.scenario import Scenario
 from ..planners import MODE_NAMES
-from ..trial import TrialResult
 
 RUN_FILES = ("scenario.json", "trajectory.npz", "result.json")
 BENCH_FILES = ("results.csv",)
@@ -26,6 +28,33 @@ NUMERIC_COLUMNS = ("seed", "time", "path_length", "shortest_path", "path_ratio",
                    "min_clearance_ee", "min_clearance_arm", "mode_switches", "max_joint_speed_ratio",
                    "min_joint_limit_margin", "longest_stall", "final_error", "wall_time")
 INT_COLUMNS = ("seed", "mode_switches")
+
+
+@runtime_checkable
+class TrialResultLike(Protocol):
+    """What viz needs of a finished trial's result (`armbug.trial.TrialResult` is one): the
+    scenario, the recorded trajectory, the ending and metrics, and the configuration that names
+    the planner and the sim. Structural, so viz never imports the trial loop."""
+
+    @property
+    def status(self) -> str:
+        """reached | timeout | deadlock | collision."""
+
+    @property
+    def metrics(self) -> Mapping[str, Any]:
+        """result.json's metrics (SI units: [m], [s], ratios)."""
+
+    @property
+    def trajectory(self) -> Trajectory:
+        """The recorded trajectory (world frame, SI units)."""
+
+    @property
+    def scenario(self) -> Scenario:
+        """The scenario the trial ran on."""
+
+    @property
+    def config(self) -> TrialConfig:
+        """The trial's options; viz reads `planner` and `sim`."""
 
 
 @dataclass
@@ -43,7 +72,7 @@ class TrialRecord:
     @property
     def has_arm(self) -> bool:
         """False for the point sim (q has shape (T, 0))."""
-        return self.trajectory.q.shape[1] > 0
+        return bool(self.trajectory.q.shape[1] > 0)
 
     @property
     def duration_s(self) -> float:
@@ -56,10 +85,12 @@ class TrialRecord:
         return f"{self.scenario.name} {self.planner} [{self.sim}]: {self.status}"
 
     def mode_name(self, code: int) -> str:
+        """The name of mode `code` (its number as text when unknown)."""
         return self.mode_names.get(int(code), str(int(code)))
 
     @classmethod
-    def from_result(cls, result: TrialResult) -> TrialRecord:
+    def from_result(cls, result: TrialResultLike) -> TrialRecord:
+        """The record of a finished trial's result (e.g. `armbug.run_trial(...)`'s)."""
         return cls(scenario=result.scenario, trajectory=result.trajectory, planner=result.config.planner,
                    sim=result.config.sim, status=result.status, metrics=dict(result.metrics))
 
@@ -79,32 +110,33 @@ class TrialRecord:
                    metrics=result, mode_names=modes)
 
 
-TrialLike = TrialResult | TrialRecord | str | Path
+TrialLike = TrialResultLike | TrialRecord | str | Path
+"""One trial: a result (TrialResultLike), a TrialRecord or an `armbug run --out` folder."""
 
 
 def as_record(trial: TrialLike) -> TrialRecord:
-    """A TrialRecord from a TrialResult, a TrialRecord or an `armbug run --out` folder."""
+    """A TrialRecord from a trial result, a TrialRecord or an `armbug run --out` folder."""
     if isinstance(trial, TrialRecord):
         return trial
-    if isinstance(trial, TrialResult):
-        return TrialRecord.from_result(trial)
     if isinstance(trial, (str, Path)):
         return TrialRecord.from_run_dir(trial)
-    raise InputError("trial", f"expected a TrialResult, TrialRecord or run folder, got {type(trial).__name__}")
+    if isinstance(trial, TrialResultLike):
+        return TrialRecord.from_result(trial)
+    raise InputError("trial", f"expected a trial result, TrialRecord or run folder, got {type(trial).__name__}")
 
 
-def obstacle_centers_at(record: TrialRecord, t_s: float) -> list[np.ndarray]:
+def obstacle_centers_at(record: TrialRecord, t_s: float) -> list[NDArray[np.float64]]:
     """Every obstacle's centre [m] at time t [s] (moving obstacles move at constant velocity from
     the scenario's centre at t = 0, as the simulation moves them)."""
     return [o.center_world + o.velocity_world * t_s for o in record.scenario.obstacles]
 
 
-def switch_indices(mode: np.ndarray) -> np.ndarray:
+def switch_indices(mode: ArrayLike) -> NDArray[np.intp]:
     """Sample indices where the mode differs from the previous sample's, shape (S,)."""
-    return np.flatnonzero(np.diff(np.asarray(mode, dtype=int))) + 1
+    return np.flatnonzero(np.diff(np.asarray(mode, dtype=np.int64))) + 1
 
 
-def frame_sample_indices(t_s: np.ndarray, fps: float, hold_s: float = 0.0) -> np.ndarray:
+def frame_sample_indices(t_s: ArrayLike, fps: float, hold_s: float = 0.0) -> NDArray[np.intp]:
     """Trajectory row shown by each video frame, shape (N,): for a trajectory lasting D [s],
     N = round(D * fps) + 1 frames, frame k showing the sample nearest to min(k / fps, D) and the
     last frame the last sample, then round(hold_s * fps) repeats of the last sample."""
@@ -112,18 +144,18 @@ def frame_sample_indices(t_s: np.ndarray, fps: float, hold_s: float = 0.0) -> np
         raise InputError("fps", f"must be a finite number > 0 [1/s], got {fps}")
     if not (np.isfinite(hold_s) and hold_s >= 0):
         raise InputError("hold_s", f"must be a finite number >= 0 [s], got {hold_s}")
-    t_s = np.asarray(t_s, dtype=float)
-    if t_s.size == 0:
+    t = np.asarray(t_s, dtype=np.float64)       # (T,) [s]
+    if t.size == 0:
         raise InputError("trajectory", "has no samples")
-    duration = float(t_s[-1] - t_s[0])
+    duration = float(t[-1] - t[0])
     count = int(round(duration * fps)) + 1
-    times = np.minimum(t_s[0] + np.arange(count) / fps, t_s[-1])
-    times[-1] = t_s[-1]
-    after = np.clip(np.searchsorted(t_s, times), 0, len(t_s) - 1)    # first sample at or after
-    before = np.clip(after - 1, 0, len(t_s) - 1)
-    nearest = np.where(np.abs(t_s[before] - times) <= np.abs(t_s[after] - times), before, after)
+    times = np.minimum(t[0] + np.arange(count) / fps, t[-1])
+    times[-1] = t[-1]
+    after = np.clip(np.searchsorted(t, times), 0, len(t) - 1)    # first sample at or after
+    before = np.clip(after - 1, 0, len(t) - 1)
+    nearest = np.where(np.abs(t[before] - times) <= np.abs(t[after] - times), before, after)
     hold = np.full(int(round(hold_s * fps)), nearest[-1])
-    return np.concatenate([nearest, hold]).astype(int)
+    return np.concatenate([nearest, hold]).astype(np.intp)
 
 
 # -- bench folders --------------------------------------------------------------------------------

@@ -1,0 +1,63 @@
+"""What every matplotlib figure of armbug shares: the output formats and resolution, the planners'
+and modes' colours, and writing a figure to files or PNG bytes.
+
+Only matplotlib's object API is used (`matplotlib.figure.Figure`, rendered by the Agg/SVG
+canvases): no pyplot, no global backend switch, so the plots leave a user's matplotlib alone.
+"""
+
+from __future__ import annotations
+
+import io
+from collections.abc import Sequence
+from pathlib import Path
+
+from matplotlib.figure import Figure
+
+from ..core.errors import InputError
+from ..planners import PLANNERS, Mode
+
+FORMATS = ("png", "svg")
+DPI = 110
+"""PNG resolution [dots per inch]; figure sizes are in inches."""
+TRIAL_FIGSIZE_IN = (7.0, 4.0)
+"""Width and height of a time-series figure [in]."""
+PLANNER_COLORS = {"go-to-goal": "#7f7f7f", "potential-field": "#ff7f0e", "boundary-following": "#1f77b4"}
+FALLBACK_COLORS = ("#2ca02c", "#9467bd", "#8c564b", "#e377c2", "#17becf", "#bcbd22")
+MODE_COLORS = {int(Mode.GO_TO_GOAL): "#d62728", int(Mode.FOLLOW_BOUNDARY): "#1f77b4"}
+"""The video's colours: red trail (going to the goal), blue tangents (following the boundary)."""
+SWITCH_COLOR = "#2ca02c"
+PLANNER_ORDER = tuple(PLANNERS)
+"""Planners in the order the figures show them."""
+
+
+def planner_color(planner: str, index: int = 0) -> str:
+    """`planner`'s colour; for a planner without one, the fallback colour number `index`."""
+    return PLANNER_COLORS.get(planner, FALLBACK_COLORS[index % len(FALLBACK_COLORS)])
+
+
+def planner_index(planner: str) -> int:
+    """`planner`'s rank in PLANNER_ORDER (unknown planners after all known ones)."""
+    return PLANNER_ORDER.index(planner) if planner in PLANNER_ORDER else len(PLANNER_ORDER)
+
+
+def save_figure(fig: Figure, out_dir: str | Path, stem: str, formats: Sequence[str] = FORMATS) -> list[Path]:
+    """`fig` as out_dir/stem.<format> for each format (PNG at DPI, SVG without a date); the paths
+    written. InputError for a format not in FORMATS."""
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    paths = []
+    for fmt in formats:
+        if fmt not in FORMATS:
+            raise InputError("formats", f"unknown format {fmt!r}; use {list(FORMATS)}")
+        path = out_dir / f"{stem}.{fmt}"
+        metadata = {"Date": None} if fmt == "svg" else None
+        fig.savefig(path, format=fmt, dpi=DPI, bbox_inches="tight", metadata=metadata)
+        paths.append(path)
+    return paths
+
+
+def figure_png_bytes(fig: Figure) -> bytes:
+    """The figure as PNG bytes at DPI (for embedding in the HTML report)."""
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=DPI, bbox_inches="tight")
+    return buf.getvalue()
