@@ -18,18 +18,24 @@ its tangent plane, the normal n, the direction R n and the tangent followed.
 
 from __future__ import annotations
 
+import io
 import math
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING
 
 import numpy as np
+from numpy.typing import NDArray
 
 from ..core.errors import InputError
 from ..core.geometry import random_rotation
 from ..core.scenario import D_MIN_M
 from .encode import check_video_path, write_video
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
+    from mpl_toolkits.mplot3d.axes3d import Axes3D
 
 DEFAULT_FRAMES = 72
 DEFAULT_FPS = 12.0
@@ -51,6 +57,9 @@ ARROW_SCALE = 0.5
 """Arrow length [sphere radii]."""
 AXIS_LIMIT_SCALE = 1.3
 SPHERE_MESH_POINTS = 21
+"""Meridians and parallels of the sphere's wireframe."""
+DISK_POINTS = 73
+"""Vertices round the fixed plane's disk (one every 5 deg)."""
 AZIMUTH_START_DEG = -60.0
 AZIMUTH_SWEEP_DEG = 0.0
 """The view turns this much over the animation [deg] (0: a still view, which also keeps the GIF small)."""
@@ -127,72 +136,118 @@ def explainer_paths(seed: int = 0, total_arc_rad: float = TOTAL_ARC_RAD, samples
                           plane_normal=_unit(np.cross(n0, t0)))
 
 
-def _arrow(ax: Any, origin: np.ndarray, vector: np.ndarray, color: str, label: str | None = None) -> None:
+def _arrow(ax: Axes3D, origin: NDArray[np.float64], vector: NDArray[np.float64], color: str,
+           label: str | None = None) -> None:
+    """An arrow `vector` [m] from `origin` [m]."""
     ax.quiver(*origin, *vector, color=color, linewidth=2.0, arrow_length_ratio=0.2, label=label)
 
 
-def _frames(paths: ExplainerPaths, radius_m: float, width_px: int, height_px: int) -> Iterator[np.ndarray]:
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-    from mpl_toolkits.mplot3d.art3d import Poly3DCollection
+@dataclass
+class _StaticGeometry:
+    """What every frame draws the same, in metres: the sphere's mesh, the fixed plane's disk and
+    the point of R's axis on the sphere where the spiral ends."""
 
-    fig = Figure(figsize=(width_px / DPI, height_px / DPI), dpi=DPI)
-    canvas = FigureCanvasAgg(fig)
+    sphere: tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]   # (M, M) x, y, z
+    disk: NDArray[np.float64]          # (DISK_POINTS, 3)
+    sink: NDArray[np.float64]          # (3,)
+
+
+def _static_geometry(paths: ExplainerPaths, radius_m: float) -> _StaticGeometry:
+    """The sphere of `radius_m` [m], the fixed plane's disk and the sink of the spiral."""
     r = radius_m
     u = np.linspace(0.0, 2.0 * math.pi, SPHERE_MESH_POINTS)
     v = np.linspace(0.0, math.pi, SPHERE_MESH_POINTS)
-    sphere = [r * np.outer(np.cos(u), np.sin(v)), r * np.outer(np.sin(u), np.sin(v)),
-              r * np.outer(np.ones_like(u), np.cos(v))]
-    p = paths.plane_normal
+    sphere = (r * np.outer(np.cos(u), np.sin(v)), r * np.outer(np.sin(u), np.sin(v)),
+              r * np.outer(np.ones_like(u), np.cos(v)))
     e1 = paths.great_circle[0]
-    e2 = np.cross(p, e1)
-    ang = np.linspace(0.0, 2.0 * math.pi, 73)
+    e2 = np.cross(paths.plane_normal, e1)
+    ang = np.linspace(0.0, 2.0 * math.pi, DISK_POINTS)
     disk = PLANE_DISK_SCALE * r * (np.cos(ang)[:, None] * e1 + np.sin(ang)[:, None] * e2)
     sink = rotation_axis(paths.rotation)
     if float(sink @ paths.spiral[-1]) < 0.0:
         sink = -sink
-    count = len(paths.s_rad)
-    for k in range(count):
-        fig.clear()
-        ax = fig.add_axes((0.0, 0.0, 1.0, TITLE_TOP), projection="3d")
-        ax.plot_wireframe(*sphere, color="gray", alpha=0.25, linewidth=0.5)
-        ax.scatter([0.0], [0.0], [0.0], color="#8b0000", s=25)
-        ax.add_collection3d(Poly3DCollection([disk], facecolor=GREAT_CIRCLE_COLOR, alpha=0.08,
-                                             edgecolor=GREAT_CIRCLE_COLOR, linewidth=0.5))
-        gc = r * paths.great_circle[: k + 1]
-        sp = r * paths.spiral[: k + 1]
-        ax.plot(*gc.T, color=GREAT_CIRCLE_COLOR, linewidth=2.5, label="plane fixed at entry: great circle")
-        ax.plot(*sp.T, color=SPIRAL_COLOR, linewidth=2.5, label="tangent recomputed each step: spiral")
-        n = paths.great_circle[k]
-        x = r * n
-        t_fixed = np.cross(p, n)                           # motion along the fixed plane
-        a, b = t_fixed, np.cross(n, t_fixed)               # the tangent plane at x
-        half = TANGENT_PATCH_SCALE * r
-        patch = [x + half * (sa * a + sb * b) for sa, sb in ((-1, -1), (1, -1), (1, 1), (-1, 1))]
-        ax.add_collection3d(Poly3DCollection([patch], facecolor=PATCH_COLOR, alpha=0.25, edgecolor=PATCH_COLOR))
-        _arrow(ax, x, ARROW_SCALE * r * n, NORMAL_COLOR, "normal n")
-        _arrow(ax, x, ARROW_SCALE * r * (paths.rotation @ n), RN_COLOR, "R n (fixed random rotation)")
-        _arrow(ax, x, ARROW_SCALE * r * t_fixed, GREAT_CIRCLE_COLOR, None)
-        ns = paths.spiral[k]
-        cross = np.cross(ns, paths.rotation @ ns)
-        if np.linalg.norm(cross) > PARALLEL_EPS:
-            _arrow(ax, r * ns, ARROW_SCALE * r * _unit(cross), SPIRAL_COLOR, "t = n x R n, recomputed")
-        ax.scatter(*(r * sink), color=RN_COLOR, marker="*", s=120, depthshade=False,
-                   label="axis of R: where the spiral ends")
-        ax.scatter(*x, color=GREAT_CIRCLE_COLOR, s=30, depthshade=False)
-        ax.scatter(*(r * ns), color=SPIRAL_COLOR, s=30, depthshade=False)
-        lim = AXIS_LIMIT_SCALE * r
-        ax.set_xlim(-lim, lim)
-        ax.set_ylim(-lim, lim)
-        ax.set_zlim(-lim, lim)
-        ax.set_box_aspect((1.0, 1.0, 1.0), zoom=VIEW_ZOOM)
-        ax.set_axis_off()
-        ax.view_init(elev=ELEVATION_DEG, azim=AZIMUTH_START_DEG + AZIMUTH_SWEEP_DEG * k / max(count - 1, 1))
-        ax.legend(loc="lower left", fontsize="x-small", framealpha=0.8)
-        fig.suptitle(f"Boundary following on the d_min = {r:g} m sphere (green: tangent plane)\n"
-                     f"arc s = {math.degrees(paths.s_rad[k]):5.1f} deg", fontsize="small")
-        canvas.draw()
-        yield np.asarray(canvas.buffer_rgba())[:, :, :3].copy()
+    return _StaticGeometry(sphere=sphere, disk=disk, sink=r * sink)
+
+
+def _draw_static(ax: Axes3D, static: _StaticGeometry) -> None:
+    """The sphere, the obstacle at its centre and the fixed plane."""
+    from mpl_toolkits.mplot3d.art3d import Poly3DCollection
+
+    ax.plot_wireframe(*static.sphere, color="gray", alpha=0.25, linewidth=0.5)
+    ax.scatter([0.0], [0.0], [0.0], color="#8b0000", s=25)
+    ax.add_collection3d(Poly3DCollection([static.disk], facecolor=GREAT_CIRCLE_COLOR, alpha=0.08,
+                                         edgecolor=GREAT_CIRCLE_COLOR, linewidth=0.5))
+
+
+def _draw_great_circle_point(ax: Axes3D, paths: ExplainerPaths, k: int, r: float) -> None:
+    """At the great circle's sample k on the sphere of radius r [m]: the tangent plane, n, R n and
+    the tangent followed along the fixed plane."""
+    from mpl_toolkits.mplot3d.art3d import Poly3DCollection
+
+    n = paths.great_circle[k]
+    x = r * n
+    t_fixed = np.cross(paths.plane_normal, n)          # motion along the fixed plane
+    a, b = t_fixed, np.cross(n, t_fixed)               # the tangent plane at x
+    half = TANGENT_PATCH_SCALE * r
+    patch = [x + half * (sa * a + sb * b) for sa, sb in ((-1, -1), (1, -1), (1, 1), (-1, 1))]
+    ax.add_collection3d(Poly3DCollection([patch], facecolor=PATCH_COLOR, alpha=0.25, edgecolor=PATCH_COLOR))
+    _arrow(ax, x, ARROW_SCALE * r * n, NORMAL_COLOR, "normal n")
+    _arrow(ax, x, ARROW_SCALE * r * (paths.rotation @ n), RN_COLOR, "R n (fixed random rotation)")
+    _arrow(ax, x, ARROW_SCALE * r * t_fixed, GREAT_CIRCLE_COLOR, None)
+    ax.scatter(*x, color=GREAT_CIRCLE_COLOR, s=30, depthshade=False)
+
+
+def _draw_spiral_point(ax: Axes3D, paths: ExplainerPaths, k: int, r: float) -> None:
+    """At the spiral's sample k on the sphere of radius r [m]: the recomputed tangent n x R n."""
+    ns = paths.spiral[k]
+    cross = np.cross(ns, paths.rotation @ ns)
+    if np.linalg.norm(cross) > PARALLEL_EPS:
+        _arrow(ax, r * ns, ARROW_SCALE * r * _unit(cross), SPIRAL_COLOR, "t = n x R n, recomputed")
+    ax.scatter(*(r * ns), color=SPIRAL_COLOR, s=30, depthshade=False)
+
+
+def _set_view(ax: Axes3D, r: float, k: int, count: int) -> None:
+    """Equal limits round the sphere of radius r [m], no axes, the view of frame k of count."""
+    lim = AXIS_LIMIT_SCALE * r
+    ax.set_xlim(-lim, lim)
+    ax.set_ylim(-lim, lim)
+    ax.set_zlim(-lim, lim)
+    ax.set_box_aspect((1.0, 1.0, 1.0), zoom=VIEW_ZOOM)
+    ax.set_axis_off()
+    ax.view_init(elev=ELEVATION_DEG, azim=AZIMUTH_START_DEG + AZIMUTH_SWEEP_DEG * k / max(count - 1, 1))
+
+
+def _draw_frame(fig: Figure, paths: ExplainerPaths, static: _StaticGeometry, k: int, r: float) -> None:
+    """Frame k on a cleared figure: both paths so far and the vectors at their current points."""
+    fig.clear()
+    ax: Axes3D = fig.add_axes((0.0, 0.0, 1.0, TITLE_TOP), projection="3d")
+    _draw_static(ax, static)
+    ax.plot(*(r * paths.great_circle[: k + 1]).T, color=GREAT_CIRCLE_COLOR, linewidth=2.5,
+            label="plane fixed at entry: great circle")
+    ax.plot(*(r * paths.spiral[: k + 1]).T, color=SPIRAL_COLOR, linewidth=2.5,
+            label="tangent recomputed each step: spiral")
+    _draw_great_circle_point(ax, paths, k, r)
+    _draw_spiral_point(ax, paths, k, r)
+    ax.scatter(*static.sink, color=RN_COLOR, marker="*", s=120, depthshade=False,
+               label="axis of R: where the spiral ends")
+    _set_view(ax, r, k, len(paths.s_rad))
+    ax.legend(loc="lower left", fontsize="x-small", framealpha=0.8)
+    fig.suptitle(f"Boundary following on the d_min = {r:g} m sphere (green: tangent plane)\n"
+                 f"arc s = {math.degrees(paths.s_rad[k]):5.1f} deg", fontsize="small")
+
+
+def _frames(paths: ExplainerPaths, radius_m: float, width_px: int, height_px: int) -> Iterator[NDArray[np.uint8]]:
+    """Each sample of `paths` drawn on the sphere of `radius_m` [m], (height_px, width_px, 3) RGB."""
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(width_px / DPI, height_px / DPI), dpi=DPI)
+    static = _static_geometry(paths, radius_m)
+    for k in range(len(paths.s_rad)):
+        _draw_frame(fig, paths, static, k, radius_m)
+        buf = io.BytesIO()
+        fig.savefig(buf, format="rgba", dpi=DPI)          # raw RGBA, exactly the figure's pixels
+        rgba = np.frombuffer(buf.getvalue(), dtype=np.uint8)
+        yield rgba.reshape(height_px, width_px, 4)[:, :, :3].copy()
 
 
 def explainer_frames(seed: int = 0, frames: int = DEFAULT_FRAMES, width_px: int = DEFAULT_WIDTH_PX,
