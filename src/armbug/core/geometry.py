@@ -5,10 +5,11 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numpy.typing import NDArray
 
 
-def segment_ball_distance_m(a_world: np.ndarray, b_world: np.ndarray,
-                            center_world: np.ndarray) -> float:
+def segment_ball_distance_m(a_world: NDArray[np.float64], b_world: NDArray[np.float64],
+                            center_world: NDArray[np.float64]) -> float:
     """Distance [m] from a ball centre to the segment a-b."""
     ab = b_world - a_world
     denom = float(ab @ ab)
@@ -16,8 +17,8 @@ def segment_ball_distance_m(a_world: np.ndarray, b_world: np.ndarray,
     return float(np.linalg.norm(a_world + s * ab - center_world))
 
 
-def shortest_path_around_ball_m(a_world: np.ndarray, b_world: np.ndarray,
-                                center_world: np.ndarray, radius_m: float) -> float:
+def shortest_path_around_ball_m(a_world: NDArray[np.float64], b_world: NDArray[np.float64],
+                                center_world: NDArray[np.float64], radius_m: float) -> float:
     """Length [m] of the shortest path from a to b that stays outside the open ball (c, r).
 
     |ab| when the segment misses the ball, else the two tangent segments plus the arc between
@@ -37,7 +38,7 @@ def shortest_path_around_ball_m(a_world: np.ndarray, b_world: np.ndarray,
             + radius_m * max(arc, 0.0))
 
 
-def quat_xyzw_to_matrix(quat_xyzw: np.ndarray) -> np.ndarray:
+def quat_xyzw_to_matrix(quat_xyzw: NDArray[np.float64]) -> NDArray[np.float64]:
     """Rotation matrix (3, 3) of a unit quaternion [x, y, z, w]."""
     x, y, z, w = quat_xyzw
     return np.array([
@@ -47,7 +48,7 @@ def quat_xyzw_to_matrix(quat_xyzw: np.ndarray) -> np.ndarray:
     ])
 
 
-def random_quaternion_xyzw(rng: np.random.Generator) -> np.ndarray:
+def random_quaternion_xyzw(rng: np.random.Generator) -> NDArray[np.float64]:
     """A unit quaternion [x, y, z, w] drawn uniformly (Shoemake's method)."""
     u1, u2, u3 = rng.random(3)
     s1, s2 = math.sqrt(1.0 - u1), math.sqrt(u1)
@@ -55,12 +56,12 @@ def random_quaternion_xyzw(rng: np.random.Generator) -> np.ndarray:
                      s2 * math.sin(2 * math.pi * u3), s2 * math.cos(2 * math.pi * u3)])
 
 
-def random_rotation(rng: np.random.Generator) -> np.ndarray:
+def random_rotation(rng: np.random.Generator) -> NDArray[np.float64]:
     """A rotation matrix (3, 3) drawn uniformly from SO(3)."""
     return quat_xyzw_to_matrix(random_quaternion_xyzw(rng))
 
 
-def random_unit_perpendicular(axis: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+def random_unit_perpendicular(axis: NDArray[np.float64], rng: np.random.Generator) -> NDArray[np.float64]:
     """A unit vector perpendicular to the unit vector `axis`, uniform in angle."""
     helper = np.eye(3)[int(np.argmin(np.abs(axis)))]
     e1 = np.cross(axis, helper)

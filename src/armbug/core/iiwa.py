@@ -8,6 +8,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import NDArray
 
 URDF_PATH = "kuka_iiwa/model.urdf"
 NUM_JOINTS = 7
@@ -36,10 +37,10 @@ class RobotSpec:
     """A serial arm's joint limits and reference facts, all arrays of shape (num_joints,)."""
 
     name: str
-    joint_lower_rad: np.ndarray
-    joint_upper_rad: np.ndarray
-    joint_speed_limit_rad_s: np.ndarray
-    home_q_rad: np.ndarray
+    joint_lower_rad: NDArray[np.float64]
+    joint_upper_rad: NDArray[np.float64]
+    joint_speed_limit_rad_s: NDArray[np.float64]
+    home_q_rad: NDArray[np.float64]
     ee_link_index: int
 
     @property

@@ -6,6 +6,7 @@ import math
 from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 
 from . import iiwa
 from .geometry import shortest_path_around_ball_m
@@ -29,7 +30,7 @@ def shortest_path_m(scenario: Scenario) -> float | None:
     return shortest_path_around_ball_m(scenario.start, scenario.target, obstacle.center_world, radius)
 
 
-def longest_stall_s(traj: Trajectory, goal_world: np.ndarray, goal_tolerance_m: float) -> float:
+def longest_stall_s(traj: Trajectory, goal_world: NDArray[np.float64], goal_tolerance_m: float) -> float:
     """Longest stretch [s] with EE speed below STALL_SPEED_M_S while away from the goal."""
     if len(traj) < 2:
         return 0.0

@@ -12,6 +12,7 @@ from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 
 from .geometry import quat_xyzw_to_matrix, segment_ball_distance_m
 
@@ -25,25 +26,25 @@ IDENTITY_XYZW = np.array([0.0, 0.0, 0.0, 1.0])
 class Obstacle(ABC):
     """An obstacle in the world frame; `center_world` [m], `velocity_world` [m/s]."""
 
-    center_world: np.ndarray
-    velocity_world: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    center_world: NDArray[np.float64]
+    velocity_world: NDArray[np.float64] = field(default_factory=lambda: np.zeros(3))
 
     type_name = "abstract"
 
     @abstractmethod
-    def closest_point_world(self, x_world: np.ndarray) -> np.ndarray:
+    def closest_point_world(self, x_world: NDArray[np.float64]) -> NDArray[np.float64]:
         """Closest surface point to x [m], shape (3,)."""
 
-    def surface_distance_m(self, x_world: np.ndarray) -> float:
+    def surface_distance_m(self, x_world: NDArray[np.float64]) -> float:
         """Signed distance from x to the surface [m] (negative inside)."""
         return float(self.distance_and_normal(x_world)[0])
 
     @abstractmethod
-    def distance_and_normal(self, x_world: np.ndarray) -> tuple[float, np.ndarray]:
+    def distance_and_normal(self, x_world: NDArray[np.float64]) -> tuple[float, NDArray[np.float64]]:
         """Signed surface distance [m] and unit outward normal (obstacle -> x), shape (3,)."""
 
     @property
-    def orientation_xyzw(self) -> np.ndarray:
+    def orientation_xyzw(self) -> NDArray[np.float64]:
         return IDENTITY_XYZW
 
     @property
@@ -57,7 +58,7 @@ class Obstacle(ABC):
         """Radius of a ball round the centre that holds the whole obstacle [m]."""
         return self.curvature_radius_m
 
-    def segment_clearance_m(self, a_world: np.ndarray, b_world: np.ndarray) -> float:
+    def segment_clearance_m(self, a_world: NDArray[np.float64], b_world: NDArray[np.float64]) -> float:
         """Smallest surface distance along the segment a-b [m] (sampled; shapes override)."""
         s = np.linspace(0.0, 1.0, SEGMENT_SAMPLES)
         return min(self.surface_distance_m(a_world + si * (b_world - a_world)) for si in s)
@@ -94,17 +95,17 @@ class PointObstacle(Obstacle):
 
     type_name = "point"
 
-    def closest_point_world(self, x_world: np.ndarray) -> np.ndarray:
-        return self.center_world.copy()
+    def closest_point_world(self, x_world: NDArray[np.float64]) -> NDArray[np.float64]:
+        return np.copy(self.center_world)
 
-    def distance_and_normal(self, x_world: np.ndarray) -> tuple[float, np.ndarray]:
+    def distance_and_normal(self, x_world: NDArray[np.float64]) -> tuple[float, NDArray[np.float64]]:
         d = x_world - self.center_world
         r = math.sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2])
         if r == 0.0:
             return 0.0, np.array([0.0, 0.0, 1.0])
         return r, d / r
 
-    def segment_clearance_m(self, a_world: np.ndarray, b_world: np.ndarray) -> float:
+    def segment_clearance_m(self, a_world: NDArray[np.float64], b_world: NDArray[np.float64]) -> float:
         return segment_ball_distance_m(a_world, b_world, self.center_world)
 
 
@@ -115,11 +116,11 @@ class SphereObstacle(Obstacle):
     radius_m: float = 0.05
     type_name = "sphere"
 
-    def closest_point_world(self, x_world: np.ndarray) -> np.ndarray:
+    def closest_point_world(self, x_world: NDArray[np.float64]) -> NDArray[np.float64]:
         _, n = self.distance_and_normal(x_world)
         return self.center_world + self.radius_m * n
 
-    def distance_and_normal(self, x_world: np.ndarray) -> tuple[float, np.ndarray]:
+    def distance_and_normal(self, x_world: NDArray[np.float64]) -> tuple[float, NDArray[np.float64]]:
         d = x_world - self.center_world
         r = math.sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2])
         if r == 0.0:
@@ -133,7 +134,7 @@ class SphereObstacle(Obstacle):
     def curvature_radius_m(self) -> float:
         return self.radius_m
 
-    def segment_clearance_m(self, a_world: np.ndarray, b_world: np.ndarray) -> float:
+    def segment_clearance_m(self, a_world: NDArray[np.float64], b_world: NDArray[np.float64]) -> float:
         return segment_ball_distance_m(a_world, b_world, self.center_world) - self.radius_m
 
 
@@ -141,22 +142,22 @@ class SphereObstacle(Obstacle):
 class BoxObstacle(Obstacle):
     """An oriented box: `half_extents_m` (3,) [m] in its own frame, rotated by `quat_xyzw`."""
 
-    half_extents_m: np.ndarray = field(default_factory=lambda: np.full(3, 0.05))
-    quat_xyzw: np.ndarray = field(default_factory=lambda: IDENTITY_XYZW.copy())
+    half_extents_m: NDArray[np.float64] = field(default_factory=lambda: np.full(3, 0.05))
+    quat_xyzw: NDArray[np.float64] = field(default_factory=lambda: IDENTITY_XYZW.copy())
     type_name = "box"
 
     def __post_init__(self) -> None:
         self._rotation_box_to_world = quat_xyzw_to_matrix(self.quat_xyzw)  # (3, 3)
 
     @property
-    def orientation_xyzw(self) -> np.ndarray:
+    def orientation_xyzw(self) -> NDArray[np.float64]:
         return self.quat_xyzw
 
     @property
     def bounding_radius_m(self) -> float:
         return float(np.linalg.norm(self.half_extents_m))
 
-    def distance_and_normal(self, x_world: np.ndarray) -> tuple[float, np.ndarray]:
+    def distance_and_normal(self, x_world: NDArray[np.float64]) -> tuple[float, NDArray[np.float64]]:
         rot = self._rotation_box_to_world
         p_box = rot.T @ (x_world - self.center_world)
         h = self.half_extents_m
@@ -170,7 +171,7 @@ class BoxObstacle(Obstacle):
         n_box[axis] = 1.0 if p_box[axis] >= 0.0 else -1.0
         return float(excess[axis]), rot @ n_box
 
-    def closest_point_world(self, x_world: np.ndarray) -> np.ndarray:
+    def closest_point_world(self, x_world: NDArray[np.float64]) -> NDArray[np.float64]:
         d, n = self.distance_and_normal(x_world)
         return x_world - d * n
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import NDArray
 
 
 @dataclass(frozen=True)
@@ -14,5 +15,5 @@ class LinkProximity:
     link_index: int          # -1 is the base
     obstacle_index: int
     distance_m: float        # from the obstacle's surface (negative: penetration)
-    point_on_link_world: np.ndarray      # (3,)
-    point_on_obstacle_world: np.ndarray  # (3,)
+    point_on_link_world: NDArray[np.float64]      # (3,)
+    point_on_obstacle_world: NDArray[np.float64]  # (3,)

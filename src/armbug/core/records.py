@@ -6,24 +6,25 @@ from dataclasses import dataclass, fields
 from pathlib import Path
 
 import numpy as np
+from numpy.typing import NDArray
 
 
 @dataclass
 class Trajectory:
     """One row per control step, T rows; world frame, SI units."""
 
-    t: np.ndarray          # (T,) time [s]
-    q: np.ndarray          # (T, n) joint positions [rad] in URDF joint order; n = 0 for the point sim
-    qd: np.ndarray         # (T, n) joint velocities [rad/s]
-    x: np.ndarray          # (T, 3) end-effector position [m]
-    mode: np.ndarray       # (T,) planner mode codes (names in result.json's `modes`)
-    v_des: np.ndarray      # (T, 3) commanded EE velocity [m/s]
-    tangent: np.ndarray    # (T, 3) followed tangent direction (zeros outside FOLLOW_BOUNDARY)
-    d_ee: np.ndarray       # (T,) EE clearance from the nearest obstacle surface [m]
-    d_arm: np.ndarray      # (T,) whole-arm clearance [m] (NaN for the point sim)
-    d_arm_obstacles: np.ndarray  # (T, K) whole-arm clearance from each of the K obstacles [m]
-    closest_link: np.ndarray     # (T,) link index closest to any obstacle (-2: no arm)
-    safe_stop: np.ndarray        # (T,) True where the controller commanded a safe stop
+    t: NDArray[np.float64]          # (T,) time [s]
+    q: NDArray[np.float64]          # (T, n) joint positions [rad] in URDF joint order; n = 0 for the point sim
+    qd: NDArray[np.float64]         # (T, n) joint velocities [rad/s]
+    x: NDArray[np.float64]          # (T, 3) end-effector position [m]
+    mode: NDArray[np.int8]       # (T,) planner mode codes (names in result.json's `modes`)
+    v_des: NDArray[np.float64]      # (T, 3) commanded EE velocity [m/s]
+    tangent: NDArray[np.float64]    # (T, 3) followed tangent direction (zeros outside FOLLOW_BOUNDARY)
+    d_ee: NDArray[np.float64]       # (T,) EE clearance from the nearest obstacle surface [m]
+    d_arm: NDArray[np.float64]      # (T,) whole-arm clearance [m] (NaN for the point sim)
+    d_arm_obstacles: NDArray[np.float64]  # (T, K) whole-arm clearance from each of the K obstacles [m]
+    closest_link: NDArray[np.int16]     # (T,) link index closest to any obstacle (-2: no arm)
+    safe_stop: NDArray[np.bool_]        # (T,) True where the controller commanded a safe stop
 
     def __len__(self) -> int:
         return int(self.t.shape[0])

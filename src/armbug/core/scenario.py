@@ -16,6 +16,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 
 from .errors import InputError
 from .geometry import random_quaternion_xyzw, random_unit_perpendicular
@@ -71,8 +72,8 @@ class Scenario:
 
     name: str
     seed: int | None
-    start: np.ndarray
-    target: np.ndarray
+    start: NDArray[np.float64]
+    target: NDArray[np.float64]
     d_min: float
     obstacles: tuple[Obstacle, ...]
 
@@ -155,7 +156,7 @@ def _positive_float(value: Any, field: str) -> float:
     return out
 
 
-def _vector3(value: Any, field: str, bound: float = MAX_COORDINATE_M) -> np.ndarray:
+def _vector3(value: Any, field: str, bound: float = MAX_COORDINATE_M) -> NDArray[np.float64]:
     if not isinstance(value, (list, tuple)) or len(value) != 3:
         raise InputError(field, "must be a list of 3 numbers [x, y, z]")
     out = np.array([_finite_float(v, f"{field}[{i}]") for i, v in enumerate(value)])
@@ -203,7 +204,8 @@ def _obstacle_from_dict(data: Any, field: str) -> Obstacle:
     return BoxObstacle(center, velocity, half_extents_m=half, quat_xyzw=quat)
 
 
-def _midpoint_scenario(name: str, seed: int, start: np.ndarray, target: np.ndarray) -> Scenario:
+def _midpoint_scenario(name: str, seed: int, start: NDArray[np.float64],
+                       target: NDArray[np.float64]) -> Scenario:
     return Scenario(name=name, seed=seed, start=start, target=target, d_min=D_MIN_M,
                     obstacles=(PointObstacle(0.5 * (target - start) + start),))
 
@@ -224,8 +226,8 @@ def seed_scenario(seed: int) -> Scenario:
                               np.array([PLANE_X_M, ty, tz]))
 
 
-def _in_seed_bounds(p: np.ndarray, y_range: tuple[float, float], z_range: tuple[float, float]) -> bool:
-    return y_range[0] <= p[1] <= y_range[1] and z_range[0] <= p[2] <= z_range[1]
+def _in_seed_bounds(p: NDArray[np.float64], y_range: tuple[float, float], z_range: tuple[float, float]) -> bool:
+    return bool(y_range[0] <= p[1] <= y_range[1] and z_range[0] <= p[2] <= z_range[1])
 
 
 def wide_scenario(seed: int) -> Scenario:
@@ -246,14 +248,15 @@ def wide_scenario(seed: int) -> Scenario:
     raise RuntimeError(f"wide_scenario({seed}): no valid draw in {MAX_DRAWS} tries")
 
 
-def _seed_start_target(rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+def _seed_start_target(rng: np.random.Generator) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Start and target drawn as in the seed suite (same boxes, same order)."""
     sy, sz = rng.uniform(*SEED_START_Y_M), rng.uniform(*SEED_START_Z_M)
     ty, tz = rng.uniform(*SEED_TARGET_Y_M), rng.uniform(*SEED_TARGET_Z_M)
     return np.array([PLANE_X_M, sy, sz]), np.array([PLANE_X_M, ty, tz])
 
 
-def _random_clutter_obstacle(rng: np.random.Generator, start: np.ndarray, target: np.ndarray) -> Obstacle:
+def _random_clutter_obstacle(rng: np.random.Generator, start: NDArray[np.float64],
+                             target: NDArray[np.float64]) -> Obstacle:
     axis = (target - start) / np.linalg.norm(target - start)
     along = rng.uniform(*CLUTTER_ALONG)
     side = random_unit_perpendicular(axis, rng)

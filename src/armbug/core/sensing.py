@@ -10,7 +10,10 @@ averaged the same way. tau = `filter_time_s` (0: the raw measurements).
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
+from numpy.typing import NDArray
 
 from .obstacles import Obstacle
 
@@ -27,10 +30,11 @@ class NoisySensor:
         self.rng = rng
         self.timestep_s = timestep_s
         self.alpha = 1.0 if filter_time_s <= 0.0 else min(1.0, timestep_s / filter_time_s)
-        self._x_est: np.ndarray | None = None
+        self._x_est: NDArray[np.float64] | None = None
         self._obstacles_est: list[Obstacle] = []
 
-    def sense(self, x_world: np.ndarray, obstacles: list[Obstacle]) -> tuple[np.ndarray, list[Obstacle]]:
+    def sense(self, x_world: NDArray[np.float64],
+              obstacles: Sequence[Obstacle]) -> tuple[NDArray[np.float64], list[Obstacle]]:
         """The estimated EE position [m] and obstacles after this step's measurements."""
         x_meas = x_world + self.rng.normal(0.0, self.sigma_m, 3)
         centres = [o.center_world + self.rng.normal(0.0, self.sigma_m, 3) for o in obstacles]
@@ -45,7 +49,7 @@ class NoisySensor:
                 est.center_world = est.center_world + self.alpha * (c - est.center_world)
         return self._x_est.copy(), self._obstacles_est
 
-    def predict(self, v_cmd_world: np.ndarray) -> None:
+    def predict(self, v_cmd_world: NDArray[np.float64]) -> None:
         """Move the EE estimate by the commanded velocity [m/s] over one step."""
         if self._x_est is not None:
             self._x_est = self._x_est + v_cmd_world * self.timestep_s

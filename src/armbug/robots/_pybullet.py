@@ -3,27 +3,29 @@ input gives exactly one line there. Every armbug module imports pybullet from he
 
 from __future__ import annotations
 
+import importlib
 import os
 import sys
+from types import ModuleType
 
 
-def _import_quietly():  # type: ignore[no-untyped-def]
+def _import_quietly() -> ModuleType:
+    """The pybullet module, imported with file descriptor 2 pointed at /dev/null meanwhile."""
     try:
         sys.stderr.flush()
         saved_fd = os.dup(2)
     except (OSError, ValueError, AttributeError):   # no usable fd 2 (embedded interpreters)
-        import pybullet
-
-        return pybullet
+        return importlib.import_module("pybullet")
     devnull_fd = os.open(os.devnull, os.O_WRONLY)
     os.dup2(devnull_fd, 2)
     try:
-        import pybullet
+        module = importlib.import_module("pybullet")
     finally:
         os.dup2(saved_fd, 2)
         os.close(saved_fd)
         os.close(devnull_fd)
-    return pybullet
+    return module
 
 
 pb = _import_quietly()
+"""The pybullet module (untyped: every attribute is Any; wrap results in typed numpy/int/float)."""

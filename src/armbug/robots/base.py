@@ -11,6 +11,7 @@ from abc import ABC, abstractmethod
 from collections.abc import Sequence
 
 import numpy as np
+from numpy.typing import NDArray
 
 from ..core.iiwa import RobotSpec
 from ..core.obstacles import Obstacle, PointObstacle
@@ -36,7 +37,7 @@ class Simulation(ABC):
     timestep_s: float = TIMESTEP_S
     spec: RobotSpec | None = None
     """The robot's joint limits and facts (None: no joints)."""
-    base_world: np.ndarray = np.zeros(3)
+    base_world: NDArray[np.float64] = np.zeros(3)
     """Where the robot stands in the world frame [m] (planners may steer away from it)."""
 
     def __init__(self, obstacles: Sequence[Obstacle]) -> None:
@@ -45,23 +46,23 @@ class Simulation(ABC):
         self.time_s = 0.0
 
     @abstractmethod
-    def ee_position_world(self) -> np.ndarray:
+    def ee_position_world(self) -> NDArray[np.float64]:
         """End-effector position in the world frame [m], shape (3,)."""
 
     @abstractmethod
-    def ee_jacobian_world(self) -> np.ndarray:
+    def ee_jacobian_world(self) -> NDArray[np.float64]:
         """Linear velocity Jacobian of the end-effector point, world frame, (3, num_joints)."""
 
     @abstractmethod
-    def joint_positions_rad(self) -> np.ndarray:
+    def joint_positions_rad(self) -> NDArray[np.float64]:
         """Joint positions [rad], shape (num_joints,)."""
 
     @abstractmethod
-    def joint_velocities_rad_s(self) -> np.ndarray:
+    def joint_velocities_rad_s(self) -> NDArray[np.float64]:
         """Joint velocities [rad/s], shape (num_joints,)."""
 
     @abstractmethod
-    def step(self, command: np.ndarray) -> None:
+    def step(self, command: NDArray[np.float64]) -> None:
         """Advance one timestep: joint velocities [rad/s] for the arm, EE velocity [m/s] for the point."""
 
     @abstractmethod
@@ -69,7 +70,8 @@ class Simulation(ABC):
         """Closest pairs between robot links and obstacles: all nearer than `within_m` [m] and
         at least each obstacle's closest one (the point robot: none)."""
 
-    def point_jacobians_at_world(self, link_indices: np.ndarray, points_world: np.ndarray) -> np.ndarray:
+    def point_jacobians_at_world(self, link_indices: NDArray[np.intp],
+                                 points_world: NDArray[np.float64]) -> NDArray[np.float64]:
         """Linear Jacobians (m, 3, num_joints) of m points (m, 3) [m], each fixed to its link."""
         raise NotImplementedError(f"{type(self).__name__} has no links")
 

@@ -9,6 +9,7 @@ somewhere else.
 from __future__ import annotations
 
 import numpy as np
+from numpy.typing import NDArray
 
 from ..core import iiwa
 from ..core.errors import UnreachableError
@@ -31,8 +32,8 @@ IK_LIMIT_MARGIN_RAD = 0.05
 """Solutions keep this far inside the joint position limits [rad]."""
 
 
-def _refine(sim: ArmSimulation, x_target_world: np.ndarray, q_rad: np.ndarray,
-            nullspace_gain: float = IK_NULLSPACE_GAIN) -> tuple[np.ndarray, float]:
+def _refine(sim: ArmSimulation, x_target_world: NDArray[np.float64], q_rad: NDArray[np.float64],
+            nullspace_gain: float = IK_NULLSPACE_GAIN) -> tuple[NDArray[np.float64], float]:
     lower = iiwa.JOINT_LOWER_RAD + IK_LIMIT_MARGIN_RAD
     upper = iiwa.JOINT_UPPER_RAD - IK_LIMIT_MARGIN_RAD
     q = np.clip(q_rad, lower, upper)
@@ -63,8 +64,8 @@ CLEARANCE_STEP_RAD = 0.02
 CLEARANCE_ITERATIONS = 400
 
 
-def raise_arm_clearance(sim: ArmSimulation, q_rad: np.ndarray, x_target_world: np.ndarray,
-                        clearance_m: float, skip_links: tuple[int, ...] = (iiwa.EE_LINK_INDEX,)) -> np.ndarray:
+def raise_arm_clearance(sim: ArmSimulation, q_rad: NDArray[np.float64], x_target_world: NDArray[np.float64],
+                        clearance_m: float, skip_links: tuple[int, ...] = (iiwa.EE_LINK_INDEX,)) -> NDArray[np.float64]:
     """Move q in the end-effector position's null space until every link (but `skip_links`)
     is at least clearance [m] from every obstacle, or for CLEARANCE_ITERATIONS; the EE stays put.
 
@@ -104,7 +105,8 @@ def raise_arm_clearance(sim: ArmSimulation, q_rad: np.ndarray, x_target_world: n
     return q
 
 
-def solve_position_ik(sim: ArmSimulation, x_target_world: np.ndarray, field: str = "target") -> np.ndarray:
+def solve_position_ik(sim: ArmSimulation, x_target_world: NDArray[np.float64],
+                      field: str = "target") -> NDArray[np.float64]:
     """Joint positions [rad] (7,) putting the end effector at x_target [m] within 0.1 mm.
 
     Leaves the simulated arm at the answer. Raises UnreachableError naming `field`.

@@ -5,6 +5,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import numpy as np
+from numpy.typing import NDArray
 
 from ..core.obstacles import Obstacle
 from ..core.proximity import LinkProximity
@@ -17,23 +18,23 @@ class PointSimulation(Simulation):
     mode = "point"
     num_joints = 0
 
-    def __init__(self, obstacles: Sequence[Obstacle], start_world: np.ndarray) -> None:
+    def __init__(self, obstacles: Sequence[Obstacle], start_world: NDArray[np.float64]) -> None:
         super().__init__(obstacles)
-        self._x_world = np.array(start_world, dtype=float)
+        self._x_world = np.array(start_world, dtype=np.float64)     # (3,) [m]
 
-    def ee_position_world(self) -> np.ndarray:
-        return self._x_world.copy()
+    def ee_position_world(self) -> NDArray[np.float64]:
+        return np.copy(self._x_world)
 
-    def ee_jacobian_world(self) -> np.ndarray:
+    def ee_jacobian_world(self) -> NDArray[np.float64]:
         return np.eye(self._x_world.size)
 
-    def joint_positions_rad(self) -> np.ndarray:
+    def joint_positions_rad(self) -> NDArray[np.float64]:
         return np.zeros(0)
 
-    def joint_velocities_rad_s(self) -> np.ndarray:
+    def joint_velocities_rad_s(self) -> NDArray[np.float64]:
         return np.zeros(0)
 
-    def step(self, command: np.ndarray) -> None:
+    def step(self, command: NDArray[np.float64]) -> None:
         self._x_world = self._x_world + np.asarray(command, dtype=float) * self.timestep_s
         for obstacle in self.obstacles:
             obstacle.advance(self.timestep_s)

@@ -12,6 +12,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field, replace
 
 import numpy as np
+from numpy.typing import NDArray
 
 from ..core.errors import InputError
 from ..core.scenario import PLANE_X_M
@@ -73,20 +74,20 @@ class CameraSpec:
         """The 16 floats (column-major) for getCameraImage's `projectionMatrix`."""
         return list(pb.computeProjectionMatrixFOV(self.fov_deg, width_px / height_px, self.near_m, self.far_m))
 
-    def view_matrix(self) -> np.ndarray:
+    def view_matrix(self) -> NDArray[np.float64]:
         """World -> camera (4, 4)."""
         return np.reshape(self.view_matrix_list(), (4, 4), order="F")
 
-    def projection_matrix(self, width_px: int, height_px: int) -> np.ndarray:
+    def projection_matrix(self, width_px: int, height_px: int) -> NDArray[np.float64]:
         """Camera -> clip space (4, 4)."""
         return np.reshape(self.projection_matrix_list(width_px, height_px), (4, 4), order="F")
 
-    def eye_world(self) -> np.ndarray:
+    def eye_world(self) -> NDArray[np.float64]:
         """Camera position [m], shape (3,)."""
         view = self.view_matrix()
-        return -view[:3, :3].T @ view[:3, 3]
+        return np.asarray(-view[:3, :3].T @ view[:3, 3], dtype=np.float64)
 
-    def right_up_world(self) -> tuple[np.ndarray, np.ndarray]:
+    def right_up_world(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """The image's right and up directions in the world frame (unit, (3,) each)."""
         view = self.view_matrix()
         return view[0, :3].copy(), view[1, :3].copy()
@@ -110,8 +111,8 @@ def camera_preset(name: str) -> CameraSpec:
     return CAMERA_PRESETS[name]
 
 
-def project_world_to_pixels(points_world: np.ndarray, camera: CameraSpec, width_px: int,
-                            height_px: int) -> np.ndarray:
+def project_world_to_pixels(points_world: NDArray[np.float64], camera: CameraSpec, width_px: int,
+                            height_px: int) -> NDArray[np.float64]:
     """Pixel coordinates (N, 2) [px] of world points (N, 3) [m]: column u from the left, row v from
     the top, pixel centres at integer + 0.5 (so `int(u)`, `int(v)` index the image array as
     `image[int(v), int(u)]`). Points behind the camera give NaN."""
@@ -129,7 +130,7 @@ def project_world_to_pixels(points_world: np.ndarray, camera: CameraSpec, width_
     return out
 
 
-def projected_radius_px(center_world: np.ndarray, radius_m: float, camera: CameraSpec, width_px: int,
+def projected_radius_px(center_world: NDArray[np.float64], radius_m: float, camera: CameraSpec, width_px: int,
                         height_px: int) -> tuple[float, float]:
     """Half-axes (horizontal, vertical) [px] of a ball's image, from the projection of its centre
     offset by the radius along the image's right and up directions (exact on the optical axis,

@@ -7,6 +7,7 @@ from __future__ import annotations
 import time
 
 import numpy as np
+from numpy.typing import NDArray
 
 from ..core.scenario import Scenario
 from ..planners import Mode, PlannerOutput
@@ -35,7 +36,7 @@ class DebugDrawer:
     def __init__(self) -> None:
         self._cid = -1
         self._step = 0
-        self._last_trail: np.ndarray | None = None
+        self._last_trail: NDArray[np.float64] | None = None
         self._last_mode: Mode | None = None
         self._wall_start_s = time.perf_counter()
 
@@ -50,15 +51,15 @@ class DebugDrawer:
         pb.configureDebugVisualizer(pb.COV_ENABLE_GUI, 0, physicsClientId=self._cid)
         pb.resetDebugVisualizerCamera(*CAMERA_DISTANCE_YAW_PITCH, CAMERA_TARGET_WORLD, physicsClientId=self._cid)
 
-    def on_step(self, time_s: float, x_world: np.ndarray, out: PlannerOutput) -> None:
+    def on_step(self, time_s: float, x_world: NDArray[np.float64], out: PlannerOutput) -> None:
         """Draw this step, then sleep so that the GUI shows the trial in real time."""
         self.update(time_s, x_world, out)
         self.pace(time_s, self._wall_start_s)
 
-    def _line(self, a: np.ndarray, b: np.ndarray, rgb: tuple[float, float, float]) -> None:
+    def _line(self, a: NDArray[np.float64], b: NDArray[np.float64], rgb: tuple[float, float, float]) -> None:
         pb.addUserDebugLine(a.tolist(), b.tolist(), rgb, LINE_WIDTH, 0, physicsClientId=self._cid)
 
-    def update(self, t_s: float, x_world: np.ndarray, out: PlannerOutput) -> None:
+    def update(self, t_s: float, x_world: NDArray[np.float64], out: PlannerOutput) -> None:
         """Draw what the planner did this step at x [m]."""
         if self._cid < 0:
             return

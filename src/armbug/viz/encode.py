@@ -12,6 +12,7 @@ from collections.abc import Iterable
 from pathlib import Path
 
 import numpy as np
+from numpy.typing import NDArray
 
 from ..core.errors import InputError
 
@@ -38,7 +39,7 @@ def _tmp_path(path: Path) -> Path:
     return path.with_name(f".{path.stem}.tmp{path.suffix}")
 
 
-def write_video(path: str | Path, frames: Iterable[np.ndarray], fps: float) -> int:
+def write_video(path: str | Path, frames: Iterable[NDArray[np.uint8]], fps: float) -> int:
     """Write (H, W, 3) uint8 frames at `fps` [1/s] to `path` (.mp4 streams; .gif collects the
     frames first); returns the number of frames written."""
     path = check_video_path(path)
@@ -55,7 +56,7 @@ def write_video(path: str | Path, frames: Iterable[np.ndarray], fps: float) -> i
     return count
 
 
-def _write_mp4(path: Path, frames: Iterable[np.ndarray], fps: float) -> int:
+def _write_mp4(path: Path, frames: Iterable[NDArray[np.uint8]], fps: float) -> int:
     import imageio.v2 as imageio_v2
 
     count = 0
@@ -74,7 +75,7 @@ def _write_mp4(path: Path, frames: Iterable[np.ndarray], fps: float) -> int:
     return count
 
 
-def _write_gif(path: Path, frames: Iterable[np.ndarray], fps: float) -> int:
+def _write_gif(path: Path, frames: Iterable[NDArray[np.uint8]], fps: float) -> int:
     import imageio.v3 as iio
 
     stack = np.stack(list(frames))

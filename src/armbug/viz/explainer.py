@@ -76,23 +76,24 @@ PATCH_COLOR = "#2ca02c"
 PARALLEL_EPS = 1e-9
 
 
-def _unit(v: np.ndarray) -> np.ndarray:
+def _unit(v: NDArray[np.float64]) -> NDArray[np.float64]:
     norm = float(np.linalg.norm(v))
     if norm < PARALLEL_EPS:
         raise InputError("explainer", "degenerate direction (R n parallel to n at the entry point)")
     return v / norm
 
 
-def tangent_from_rotation(n: np.ndarray, rotation: np.ndarray) -> np.ndarray:
+def tangent_from_rotation(n: NDArray[np.float64], rotation: NDArray[np.float64]) -> NDArray[np.float64]:
     """t = normalize(n x R n), tangent to the sphere at unit normal n, shape (3,)."""
     return _unit(np.cross(n, rotation @ n))
 
 
-def rotation_axis(rotation: np.ndarray) -> np.ndarray:
+def rotation_axis(rotation: NDArray[np.float64]) -> NDArray[np.float64]:
     """Unit axis (3,) of a rotation matrix (any unit vector for the identity)."""
-    w = np.array([rotation[2, 1] - rotation[1, 2], rotation[0, 2] - rotation[2, 0], rotation[1, 0] - rotation[0, 1]])
+    w = np.array([rotation[2, 1] - rotation[1, 2], rotation[0, 2] - rotation[2, 0], rotation[1, 0] - rotation[0, 1]],
+                 dtype=np.float64)
     if np.linalg.norm(w) > PARALLEL_EPS:
-        return w / np.linalg.norm(w)
+        return w / float(np.linalg.norm(w))
     values, vectors = np.linalg.eigh(rotation + rotation.T)     # angle 0 or pi: the eigenvalue-2 vector
     return vectors[:, int(np.argmax(values))]
 
@@ -101,11 +102,11 @@ def rotation_axis(rotation: np.ndarray) -> np.ndarray:
 class ExplainerPaths:
     """Unit normals (N, 3) along both paths at equal arc lengths s [rad] (N,)."""
 
-    s_rad: np.ndarray
-    great_circle: np.ndarray
-    spiral: np.ndarray
-    rotation: np.ndarray
-    plane_normal: np.ndarray        # (3,) normal of the plane fixed at entry
+    s_rad: NDArray[np.float64]
+    great_circle: NDArray[np.float64]
+    spiral: NDArray[np.float64]
+    rotation: NDArray[np.float64]
+    plane_normal: NDArray[np.float64]        # (3,) normal of the plane fixed at entry
 
 
 def explainer_paths(seed: int = 0, total_arc_rad: float = TOTAL_ARC_RAD, samples: int = DEFAULT_FRAMES,
@@ -251,7 +252,7 @@ def _frames(paths: ExplainerPaths, radius_m: float, width_px: int, height_px: in
 
 
 def explainer_frames(seed: int = 0, frames: int = DEFAULT_FRAMES, width_px: int = DEFAULT_WIDTH_PX,
-                     height_px: int = DEFAULT_HEIGHT_PX, radius_m: float = D_MIN_M) -> Iterator[np.ndarray]:
+                     height_px: int = DEFAULT_HEIGHT_PX, radius_m: float = D_MIN_M) -> Iterator[NDArray[np.uint8]]:
     """The explainer's frames, (height, width, 3) uint8 each."""
     paths = explainer_paths(seed, samples=frames)
     return _frames(paths, radius_m, width_px, height_px)

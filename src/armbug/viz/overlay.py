@@ -13,6 +13,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import NDArray
 from PIL import Image, ImageDraw, ImageFont
 
 from ..planners import Mode
@@ -108,7 +109,7 @@ class TrialOverlay:
         return out
 
     # -- drawing --------------------------------------------------------------------------------------
-    def draw(self, frame_rgb: np.ndarray, index: int, caption: str | None = None) -> np.ndarray:
+    def draw(self, frame_rgb: NDArray[np.uint8], index: int, caption: str | None = None) -> NDArray[np.uint8]:
         """`frame_rgb` (H, W, 3) uint8 with the drawing of samples 0..index; a new array."""
         style = self.style
         image = Image.fromarray(frame_rgb).convert("RGBA")
@@ -150,7 +151,7 @@ class TrialOverlay:
             self._caption(image, caption)
         return np.asarray(image.convert("RGB"))
 
-    def _ring(self, draw: ImageDraw.ImageDraw, center: np.ndarray, radius: int, rgb: tuple[int, int, int],
+    def _ring(self, draw: ImageDraw.ImageDraw, center: NDArray[np.float64], radius: int, rgb: tuple[int, int, int],
               width: int) -> None:
         u, v = float(center[0]), float(center[1])
         draw.ellipse((u - radius, v - radius, u + radius, v + radius), outline=rgb, width=width)
@@ -184,5 +185,6 @@ class TrialOverlay:
         """(left, top, right, bottom) [px] the caption covers (tests keep out of it)."""
         margin = self.px(CAPTION_MARGIN_PX)
         probe = ImageDraw.Draw(Image.new("RGB", (self.width_px, self.height_px)))
-        left, top, right, bottom = probe.multiline_textbbox((margin, margin), text, font=self._font)
+        left, top, right, bottom = (round(v) for v in probe.multiline_textbbox((margin, margin), text,
+                                                                                font=self._font))
         return (left - margin, top - margin, right + margin, bottom + margin)

@@ -73,7 +73,7 @@ def _box_edges(ax: Axes3D, box: BoxObstacle) -> None:
                 ax.plot(*corners[[i, j]].T, color=BOX_EDGE_COLOR, linewidth=1.0)
 
 
-def _mode_segments(ax: Axes3D, x: NDArray[np.float64], mode: NDArray[np.integer], record: TrialRecord) -> None:
+def _mode_segments(ax: Axes3D, x: NDArray[np.float64], mode: NDArray[np.int8], record: TrialRecord) -> None:
     """The path x (T, 3) [m] in one segment per stretch of constant mode, coloured by mode."""
     cuts = np.concatenate([[0], switch_indices(mode), [len(mode)]])
     labelled: set[int] = set()
@@ -138,7 +138,7 @@ def figure_path3d(trial: TrialLike) -> Figure:
     return fig
 
 
-def _shade_following(ax: Axes, t: NDArray[np.float64], mode: NDArray[np.integer]) -> None:
+def _shade_following(ax: Axes, t: NDArray[np.float64], mode: NDArray[np.int8]) -> None:
     """Shade the time spans [s] spent in FOLLOW_BOUNDARY."""
     following = mode == int(Mode.FOLLOW_BOUNDARY)
     if not following.any():

@@ -15,6 +15,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 
 from ..planners import Mode
 from .records import TrialLike, TrialRecord, as_record, frame_sample_indices, obstacle_centers_at, switch_indices
@@ -48,10 +49,10 @@ SLIDER_FONT_PX = 9
 class ReplayData:
     """What the replay shows, sampled at REPLAY_FPS: F frames, L link frames."""
 
-    times_s: np.ndarray          # (F,)
-    sample_index: np.ndarray     # (F,) trajectory rows shown
-    links_world: np.ndarray      # (F, L, 3) base + link frames [m]; L = 0 for the point sim
-    obstacle_centers: np.ndarray  # (F, K, 3) [m]
+    times_s: NDArray[np.float64]          # (F,)
+    sample_index: NDArray[np.intp]     # (F,) trajectory rows shown
+    links_world: NDArray[np.float64]      # (F, L, 3) base + link frames [m]; L = 0 for the point sim
+    obstacle_centers: NDArray[np.float64]  # (F, K, 3) [m]
 
 
 def replay_data(trial: TrialLike, fps: float = REPLAY_FPS) -> ReplayData:
@@ -70,7 +71,7 @@ def replay_data(trial: TrialLike, fps: float = REPLAY_FPS) -> ReplayData:
     return ReplayData(traj.t[idx], idx, np.array(links), centers)
 
 
-def _sphere_surface(go: Any, center: np.ndarray, radius: float, name: str, show_legend: bool) -> Any:
+def _sphere_surface(go: Any, center: NDArray[np.float64], radius: float, name: str, show_legend: bool) -> Any:
     u = np.linspace(0.0, 2.0 * math.pi, SPHERE_MESH_POINTS)
     v = np.linspace(0.0, math.pi, SPHERE_MESH_POINTS)
     return go.Surface(x=center[0] + radius * np.outer(np.cos(u), np.sin(v)),
@@ -81,12 +82,12 @@ def _sphere_surface(go: Any, center: np.ndarray, radius: float, name: str, show_
                       opacity=SPHERE_OPACITY, name=name, showlegend=show_legend, hoverinfo="skip")
 
 
-def _xyz(points: np.ndarray) -> dict[str, list[float]]:
+def _xyz(points: NDArray[np.float64]) -> dict[str, list[float]]:
     pts = np.asarray(points, dtype=float).reshape(-1, 3)
     return {"x": pts[:, 0].tolist(), "y": pts[:, 1].tolist(), "z": pts[:, 2].tolist()}
 
 
-def _trail(record: TrialRecord, upto: int) -> np.ndarray:
+def _trail(record: TrialRecord, upto: int) -> NDArray[np.float64]:
     pts = record.trajectory.x[: upto + 1]
     stride = max(1, int(math.ceil(len(pts) / MAX_TRAIL_POINTS)))
     return np.vstack([pts[::stride], pts[-1:]])
@@ -119,7 +120,7 @@ def _scene_range(record: TrialRecord, data: ReplayData) -> dict[str, Any]:
         pts += [c + r, c - r]
     allp = np.vstack([p for p in pts if len(p)])
     lo, hi = allp.min(axis=0) - SCENE_MARGIN_M, allp.max(axis=0) + SCENE_MARGIN_M
-    axes = {}
+    axes: dict[str, Any] = {}
     for k, name in enumerate("xyz"):
         axes[f"{name}axis"] = {"range": [float(lo[k]), float(hi[k])], "title": f"{name} [m]"}
     span = hi - lo

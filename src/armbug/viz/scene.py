@@ -11,6 +11,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import numpy as np
+from numpy.typing import NDArray
 
 from ..core import iiwa
 from ..core.obstacles import Obstacle
@@ -57,9 +58,9 @@ class ReplayScene:
 
     def _add_visual(self, obstacle: Obstacle) -> int:
         visual = create_visual_shape(pb, self._cid, obstacle, point_radius_m=POINT_OBSTACLE_VISUAL_RADIUS_M)
-        return pb.createMultiBody(baseMass=0.0, baseCollisionShapeIndex=-1, baseVisualShapeIndex=visual,
-                                  basePosition=obstacle.center_world.tolist(),
-                                  baseOrientation=obstacle.orientation_xyzw.tolist(), physicsClientId=self._cid)
+        return int(pb.createMultiBody(baseMass=0.0, baseCollisionShapeIndex=-1, baseVisualShapeIndex=visual,
+                                      basePosition=obstacle.center_world.tolist(),
+                                      baseOrientation=obstacle.orientation_xyzw.tolist(), physicsClientId=self._cid))
 
     def _add_floor(self) -> None:
         half = [FLOOR_HALF_EXTENT_M, FLOOR_HALF_EXTENT_M, FLOOR_THICKNESS_M]
@@ -69,7 +70,8 @@ class ReplayScene:
                            basePosition=[0.0, 0.0, -FLOOR_THICKNESS_M], physicsClientId=self._cid)
 
     # -- posing ---------------------------------------------------------------------------------
-    def set_state(self, q_rad: np.ndarray | None, obstacle_centers_world: Sequence[np.ndarray] | None = None) -> None:
+    def set_state(self, q_rad: NDArray[np.float64] | None,
+                  obstacle_centers_world: Sequence[NDArray[np.float64]] | None = None) -> None:
         """Teleport the arm to q [rad] (ignored without an arm) and the obstacles to their centres [m]."""
         if self._sim is not None and q_rad is not None and len(q_rad):
             self._sim.reset(np.asarray(q_rad, dtype=float))
@@ -78,7 +80,7 @@ class ReplayScene:
                 pb.resetBasePositionAndOrientation(body, np.asarray(center).tolist(),
                                                    obstacle.orientation_xyzw.tolist(), physicsClientId=self._cid)
 
-    def link_frames_world(self) -> np.ndarray:
+    def link_frames_world(self) -> NDArray[np.float64]:
         """World positions [m] of the base and of links 0..6's URDF frames, shape (8, 3); the
         last row is the end-effector point. Empty (0, 3) without an arm."""
         if self._sim is None:
@@ -95,22 +97,22 @@ class ReplayScene:
         return np.array([base, *[s[4] for s in states]])
 
     # -- rendering ------------------------------------------------------------------------------
-    def render_rgb(self, camera: CameraSpec, width_px: int, height_px: int) -> np.ndarray:
+    def render_rgb(self, camera: CameraSpec, width_px: int, height_px: int) -> NDArray[np.uint8]:
         """The scene through `camera`: (height, width, 3) uint8, row 0 at the top."""
         _, _, rgba, _, _ = pb.getCameraImage(width_px, height_px, camera.view_matrix_list(),
                                              camera.projection_matrix_list(width_px, height_px),
                                              renderer=pb.ER_TINY_RENDERER, flags=pb.ER_NO_SEGMENTATION_MASK,
                                              physicsClientId=self._cid)
-        return np.reshape(np.asarray(rgba, dtype=np.uint8), (height_px, width_px, 4))[:, :, :3].copy()
+        return np.copy(np.reshape(np.asarray(rgba, dtype=np.uint8), (height_px, width_px, 4))[:, :, :3])
 
-    def render_segmentation(self, camera: CameraSpec, width_px: int, height_px: int) -> np.ndarray:
+    def render_segmentation(self, camera: CameraSpec, width_px: int, height_px: int) -> NDArray[np.int32]:
         """PyBullet's segmentation mask (height, width) int: body id + (link index + 1) << 24, -1 empty."""
         _, _, _, _, seg = pb.getCameraImage(width_px, height_px, camera.view_matrix_list(),
                                             camera.projection_matrix_list(width_px, height_px),
                                             renderer=pb.ER_TINY_RENDERER,
                                             flags=pb.ER_SEGMENTATION_MASK_OBJECT_AND_LINKINDEX,
                                             physicsClientId=self._cid)
-        return np.reshape(np.asarray(seg), (height_px, width_px))
+        return np.reshape(np.asarray(seg, dtype=np.int32), (height_px, width_px))
 
     @property
     def robot_id(self) -> int | None:

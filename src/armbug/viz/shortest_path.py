@@ -10,6 +10,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numpy.typing import NDArray
 
 from ..core.geometry import segment_ball_distance_m
 
@@ -21,7 +22,8 @@ WORLD_UP = np.array([0.0, 0.0, 1.0])
 the world's up direction (the detour over the top, like the planner's default) is returned."""
 
 
-def _plane_basis(a_vec: np.ndarray, b_vec: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def _plane_basis(a_vec: NDArray[np.float64],
+                 b_vec: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Orthonormal e1 (along a) and e2 (in the plane of a and b, towards b), each (3,)."""
     e1 = a_vec / np.linalg.norm(a_vec)
     e2 = b_vec - (b_vec @ e1) * e1
@@ -33,8 +35,9 @@ def _plane_basis(a_vec: np.ndarray, b_vec: np.ndarray) -> tuple[np.ndarray, np.n
     return e1, e2 / np.linalg.norm(e2)
 
 
-def shortest_path_polyline(a_world: np.ndarray, b_world: np.ndarray, center_world: np.ndarray,
-                           radius_m: float, arc_points: int = ARC_POINTS) -> np.ndarray:
+def shortest_path_polyline(a_world: NDArray[np.float64], b_world: NDArray[np.float64],
+                           center_world: NDArray[np.float64],
+                           radius_m: float, arc_points: int = ARC_POINTS) -> NDArray[np.float64]:
     """Vertices (N, 3) [m] of the shortest path from a to b outside the ball (c, r): [a, b] when
     the straight segment misses the ball, else a, then `arc_points` vertices along the arc from the
     tangent point T_a to T_b (both included), then b: arc_points + 2 vertices. Ends inside the
@@ -61,6 +64,6 @@ def shortest_path_polyline(a_world: np.ndarray, b_world: np.ndarray, center_worl
                       b_on if b_len > float(np.linalg.norm(b_vec)) else b])
 
 
-def polyline_length_m(points: np.ndarray) -> float:
+def polyline_length_m(points: NDArray[np.float64]) -> float:
     """Sum of segment lengths [m] of a polyline (N, 3)."""
     return float(np.sum(np.linalg.norm(np.diff(np.asarray(points, dtype=float), axis=0), axis=1)))

@@ -20,6 +20,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+from numpy.typing import NDArray
 
 from ..core.errors import InputError
 from .camera import CameraSpec, project_world_to_pixels
@@ -49,8 +50,8 @@ class VideoInfo:
     fps: float
     trial_duration_s: float
     wall_time_s: float
-    sample_index: np.ndarray = field(repr=False)     # (frames,) trajectory row shown by each frame
-    ee_pixels_px: np.ndarray = field(repr=False)     # (frames, 2) projected EE (u, v) per frame [px]
+    sample_index: NDArray[np.intp] = field(repr=False)     # (frames,) trajectory row shown by each frame
+    ee_pixels_px: NDArray[np.float64] = field(repr=False)     # (frames, 2) projected EE (u, v) per frame [px]
     gif: VideoInfo | None = None                     # the small GIF written beside an MP4
 
     @property
@@ -65,7 +66,7 @@ def frame_count(duration_s: float, fps: float, hold_s: float = 0.0) -> int:
 
 def ee_pixels_per_frame(trial: TrialLike, fps: float = DEFAULT_FPS, width_px: int = DEFAULT_WIDTH_PX,
                         height_px: int = DEFAULT_HEIGHT_PX, camera: CameraSpec | None = None,
-                        hold_s: float = 0.0) -> np.ndarray:
+                        hold_s: float = 0.0) -> NDArray[np.float64]:
     """Projected end-effector pixel (u, v) of each video frame, shape (N, 2) [px]."""
     record = as_record(trial)
     idx = frame_sample_indices(record.trajectory.t, fps, hold_s)
@@ -92,7 +93,7 @@ def _check_size(width_px: int, height_px: int, even: bool) -> None:
 def render_trial_frames(trial: TrialLike, fps: float = DEFAULT_FPS, width_px: int = DEFAULT_WIDTH_PX,
                         height_px: int = DEFAULT_HEIGHT_PX, camera: CameraSpec | None = None,
                         style: OverlayStyle | None = None, hold_s: float = 0.0,
-                        floor: bool = True) -> Iterator[np.ndarray]:
+                        floor: bool = True) -> Iterator[NDArray[np.uint8]]:
     """Every video frame, (height, width, 3) uint8, with the drawing composited; one PyBullet
     DIRECT client for the whole generator (closed when it is exhausted or closed)."""
     record = as_record(trial)
@@ -103,15 +104,15 @@ def render_trial_frames(trial: TrialLike, fps: float = DEFAULT_FPS, width_px: in
     traj = record.trajectory
     scene = ReplayScene(record.scenario.obstacles, with_arm=record.has_arm, floor=floor)
     try:
-        last = None
-        cached = None
+        last = -1
+        cached = np.zeros((height_px, width_px, 3), dtype=np.uint8)    # replaced by the first frame
         for i in indices:
             if i != last:
                 scene.set_state(traj.q[i] if record.has_arm else None,
                                 obstacle_centers_at(record, float(traj.t[i])))
                 frame = scene.render_rgb(camera, width_px, height_px)
                 cached = overlay.draw(frame, int(i), caption_text(record, int(i)))
-                last = i
+                last = int(i)
             yield cached
     finally:
         scene.close()
