@@ -45,6 +45,7 @@ class RobotSpec:
 
     @property
     def num_joints(self) -> int:
+        """Number of actuated joints."""
         return int(self.joint_lower_rad.size)
 
 

@@ -45,6 +45,7 @@ class Obstacle(ABC):
 
     @property
     def orientation_xyzw(self) -> NDArray[np.float64]:
+        """Orientation quaternion [x, y, z, w] in the world frame (identity for round shapes)."""
         return IDENTITY_XYZW
 
     @property
@@ -65,6 +66,7 @@ class Obstacle(ABC):
 
     @property
     def moving(self) -> bool:
+        """True when the obstacle has a non-zero velocity [m/s]."""
         return bool(np.any(self.velocity_world != 0.0))
 
     def advance(self, dt_s: float) -> bool:
@@ -75,10 +77,12 @@ class Obstacle(ABC):
         return True
 
     def clone(self) -> Obstacle:
+        """An independent copy (its arrays copied), for a simulation to move."""
         return replace(self, center_world=self.center_world.copy(),
                        velocity_world=self.velocity_world.copy())
 
     def to_dict(self) -> dict[str, Any]:
+        """The obstacle as scenario.json's entry: type, center [m], shape fields, velocity [m/s] if moving."""
         out: dict[str, Any] = {"type": self.type_name, "center": self.center_world.tolist()}
         out.update(self._shape_dict())
         if self.moving:
@@ -96,9 +100,11 @@ class PointObstacle(Obstacle):
     type_name = "point"
 
     def closest_point_world(self, x_world: NDArray[np.float64]) -> NDArray[np.float64]:
+        """The point itself [m], shape (3,)."""
         return np.copy(self.center_world)
 
     def distance_and_normal(self, x_world: NDArray[np.float64]) -> tuple[float, NDArray[np.float64]]:
+        """Distance [m] from the point and the unit direction point -> x, shape (3,)."""
         d = x_world - self.center_world
         r = math.sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2])
         if r == 0.0:
@@ -106,6 +112,7 @@ class PointObstacle(Obstacle):
         return r, d / r
 
     def segment_clearance_m(self, a_world: NDArray[np.float64], b_world: NDArray[np.float64]) -> float:
+        """Exact distance [m] from the segment a-b [m] to the point."""
         return segment_ball_distance_m(a_world, b_world, self.center_world)
 
 
@@ -117,10 +124,12 @@ class SphereObstacle(Obstacle):
     type_name = "sphere"
 
     def closest_point_world(self, x_world: NDArray[np.float64]) -> NDArray[np.float64]:
+        """The point of the sphere's surface nearest to x [m], shape (3,)."""
         _, n = self.distance_and_normal(x_world)
         return self.center_world + self.radius_m * n
 
     def distance_and_normal(self, x_world: NDArray[np.float64]) -> tuple[float, NDArray[np.float64]]:
+        """Signed distance [m] from the surface (negative inside) and the unit normal centre -> x."""
         d = x_world - self.center_world
         r = math.sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2])
         if r == 0.0:
@@ -132,9 +141,11 @@ class SphereObstacle(Obstacle):
 
     @property
     def curvature_radius_m(self) -> float:
+        """The sphere's radius [m]."""
         return self.radius_m
 
     def segment_clearance_m(self, a_world: NDArray[np.float64], b_world: NDArray[np.float64]) -> float:
+        """Exact distance [m] from the segment a-b [m] to the sphere's surface."""
         return segment_ball_distance_m(a_world, b_world, self.center_world) - self.radius_m
 
 
@@ -151,13 +162,17 @@ class BoxObstacle(Obstacle):
 
     @property
     def orientation_xyzw(self) -> NDArray[np.float64]:
+        """The box's orientation quaternion [x, y, z, w] in the world frame."""
         return self.quat_xyzw
 
     @property
     def bounding_radius_m(self) -> float:
+        """Half the box's diagonal [m]."""
         return float(np.linalg.norm(self.half_extents_m))
 
     def distance_and_normal(self, x_world: NDArray[np.float64]) -> tuple[float, NDArray[np.float64]]:
+        """Signed distance [m] from the box's surface (negative inside: to the nearest face) and the
+        unit outward normal, world frame (3,)."""
         rot = self._rotation_box_to_world
         p_box = rot.T @ (x_world - self.center_world)
         h = self.half_extents_m
@@ -172,10 +187,12 @@ class BoxObstacle(Obstacle):
         return float(excess[axis]), rot @ n_box
 
     def closest_point_world(self, x_world: NDArray[np.float64]) -> NDArray[np.float64]:
+        """The point of the box's surface nearest to x [m], shape (3,)."""
         d, n = self.distance_and_normal(x_world)
         return x_world - d * n
 
     def clone(self) -> BoxObstacle:
+        """An independent copy (its arrays copied), for a simulation to move."""
         return replace(self, center_world=self.center_world.copy(),
                        velocity_world=self.velocity_world.copy(),
                        half_extents_m=self.half_extents_m.copy(), quat_xyzw=self.quat_xyzw.copy())

@@ -30,10 +30,12 @@ class Trajectory:
         return int(self.t.shape[0])
 
     def save_npz(self, path: str | Path) -> None:
+        """Write every field to a compressed `trajectory.npz`."""
         np.savez_compressed(path, **{f.name: getattr(self, f.name) for f in fields(self)})
 
     @classmethod
     def load_npz(cls, path: str | Path) -> Trajectory:
+        """Read a `trajectory.npz` written by `save_npz`."""
         with np.load(path) as data:
             return cls(**{f.name: data[f.name] for f in fields(cls)})
 
@@ -61,4 +63,5 @@ class TrajectoryRecorder:
         self.safe_stop = np.zeros(capacity, dtype=bool)
 
     def finish(self) -> Trajectory:
+        """The recorded rows (copies) as a Trajectory."""
         return Trajectory(**{f.name: getattr(self, f.name)[:self.n].copy() for f in fields(Trajectory)})

@@ -94,11 +94,13 @@ class Scenario:
 
     # -- JSON -----------------------------------------------------------------------------
     def to_dict(self) -> dict[str, Any]:
+        """The scenario as scenario.json's object (vectors [m] as lists)."""
         return {"name": self.name, "seed": self.seed, "start": self.start.tolist(),
                 "target": self.target.tolist(), "d_min": self.d_min,
                 "obstacles": [o.to_dict() for o in self.obstacles]}
 
     def to_json(self) -> str:
+        """scenario.json's text (indented)."""
         return json.dumps(self.to_dict(), indent=2)
 
     @classmethod
@@ -129,6 +131,7 @@ class Scenario:
 
     @classmethod
     def from_json(cls, path: str | Path) -> Scenario:
+        """Read and validate a scenario.json file; InputError naming the field and the problem."""
         path = Path(path)
         try:
             text = path.read_text()

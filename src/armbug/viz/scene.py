@@ -50,10 +50,12 @@ class ReplayScene:
 
     @property
     def has_arm(self) -> bool:
+        """True when the scene shows the arm (False: obstacles only, the point sim)."""
         return self._sim is not None
 
     @property
     def client_id(self) -> int:
+        """The scene's own PyBullet client id."""
         return self._cid
 
     def _add_visual(self, obstacle: Obstacle) -> int:
@@ -116,9 +118,11 @@ class ReplayScene:
 
     @property
     def robot_id(self) -> int | None:
+        """The arm's PyBullet body id (None without an arm)."""
         return None if self._sim is None else self._sim.robot_id
 
     def close(self) -> None:
+        """Disconnect the scene's PyBullet client (idempotent)."""
         if self._sim is not None:
             self._sim.close()
             self._sim = None

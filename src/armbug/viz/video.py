@@ -56,6 +56,7 @@ class VideoInfo:
 
     @property
     def video_duration_s(self) -> float:
+        """Playing time of the video [s]: frames / fps."""
         return self.frames / self.fps
 
 
