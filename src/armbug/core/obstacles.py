@@ -70,7 +70,7 @@ class Obstacle(ABC):
         return bool(np.any(self.velocity_world != 0.0))
 
     def advance(self, dt_s: float) -> bool:
-        """Move by velocity * dt; True when the obstacle moved."""
+        """Move by velocity [m/s] * dt_s [s]; True when the obstacle moved."""
         if not self.moving:
             return False
         self.center_world = self.center_world + self.velocity_world * dt_s

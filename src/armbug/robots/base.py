@@ -51,7 +51,7 @@ class Simulation(ABC):
 
     @abstractmethod
     def ee_jacobian_world(self) -> NDArray[np.float64]:
-        """Linear velocity Jacobian of the end-effector point, world frame, (3, num_joints)."""
+        """Linear velocity Jacobian of the end-effector point, world frame, (3, num_joints) [m/rad]."""
 
     @abstractmethod
     def joint_positions_rad(self) -> NDArray[np.float64]:

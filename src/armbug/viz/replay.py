@@ -56,7 +56,7 @@ class ReplayData:
 
 
 def replay_data(trial: TrialLike, fps: float = REPLAY_FPS) -> ReplayData:
-    """Pose a kinematic arm at each sampled q and read its link frames."""
+    """Pose a kinematic arm at each q sampled at `fps` [1/s] and read its link frames [m]."""
     record = as_record(trial)
     traj = record.trajectory
     idx = frame_sample_indices(traj.t, fps)

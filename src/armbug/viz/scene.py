@@ -100,7 +100,7 @@ class ReplayScene:
 
     # -- rendering ------------------------------------------------------------------------------
     def render_rgb(self, camera: CameraSpec, width_px: int, height_px: int) -> NDArray[np.uint8]:
-        """The scene through `camera`: (height, width, 3) uint8, row 0 at the top."""
+        """The scene through `camera`: (height_px, width_px, 3) uint8 RGB, row 0 at the top."""
         _, _, rgba, _, _ = pb.getCameraImage(width_px, height_px, camera.view_matrix_list(),
                                              camera.projection_matrix_list(width_px, height_px),
                                              renderer=pb.ER_TINY_RENDERER, flags=pb.ER_NO_SEGMENTATION_MASK,
