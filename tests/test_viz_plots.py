@@ -219,3 +219,15 @@ def test_matplotlib_state_untouched(results, tmp_path):
 
         assert plt.get_fignums() == []
     assert math.isfinite(results["go-to-goal"].metrics["min_clearance_ee"])
+
+
+def test_plots_and_records_never_load_the_trial_loop():
+    """Viz draws records: importing the plots and records loads neither the trial loop nor a runner."""
+    import subprocess
+    import sys
+
+    code = ("import sys, armbug.viz.plots, armbug.viz.records\n"
+            "print(','.join(m for m in ('armbug.trial', 'armbug.experiments.bench', 'armbug.experiments.sweep')"
+            " if m in sys.modules))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == ""
