@@ -9,10 +9,9 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING, Any
 
-__version__ = "0.1.0"
-
-from .core.errors import ArmbugError, InputError, UnreachableError  # noqa: E402
-from .core.scenario import Scenario, make_scenario, seed_scenario, wide_scenario  # noqa: E402
+from .core.errors import ArmbugError, InputError, UnreachableError
+from .core.scenario import Scenario, make_scenario, seed_scenario, wide_scenario
+from .core.version import __version__
 
 if TYPE_CHECKING:
     from .trial import TrialConfig, TrialResult, run_trial

@@ -16,7 +16,6 @@ from typing import Any, Protocol
 
 import numpy as np
 
-from . import __version__
 from .control import ControlInput, Controller, make_controller
 from .core.config import (
     DEADLOCK_SPEED_M_S,
@@ -32,6 +31,7 @@ from .core.proximity import LinkProximity
 from .core.records import Trajectory, TrajectoryRecorder
 from .core.scenario import Scenario
 from .core.sensing import NoisySensor
+from .core.version import __version__
 from .planners import MODE_NAMES, Planner, PlannerOutput, make_planner
 from .robots import ArmSimulation, PointSimulation, Simulation
 from .robots.ik import raise_arm_clearance, solve_position_ik
@@ -78,6 +78,7 @@ class TrialResult:
         out["q_start"] = None if self.q_start is None else self.q_start.tolist()
         out["q_target"] = None if self.q_target is None else self.q_target.tolist()
         out["version"] = __version__
+        out["config"] = self.config.to_dict()
         return out
 
     def summary_line(self) -> str:
@@ -112,13 +113,14 @@ def run_trial(scenario: Scenario, planner: str = "boundary-following", sim: str 
               controller_params: dict[str, Any] | None = None, noise: float = 0.0,
               max_time: float = MAX_TIME_S, deadlock_time: float = DEADLOCK_TIME_S,
               seed: int | None = None, gui: bool = False, on_step: StepObserver | None = None,
-              observers: Sequence[TrialObserver] = ()) -> TrialResult:
+              observers: Sequence[TrialObserver] = (), **options: Any) -> TrialResult:
     """Run one trial. `seed` (default: the scenario's, else 0) seeds every random choice;
-    `max_time` and `deadlock_time` in [s], `noise` in [m]."""
+    `max_time` and `deadlock_time` in [s], `noise` in [m]; any other TrialConfig option (e.g.
+    `sensing_filter` [s]) by keyword. Builds the TrialConfig and calls `run_trial_config`."""
     config = TrialConfig(planner=planner, controller=controller, sim=sim,
                          planner_params=dict(planner_params or {}),
-                         controller_params=dict(controller_params or {}), noise=float(noise),
-                         max_time=float(max_time), deadlock_time=float(deadlock_time))
+                         controller_params=dict(controller_params or {}), noise=noise,
+                         max_time=max_time, deadlock_time=deadlock_time, **options)
     return run_trial_config(scenario, config, seed=seed, gui=gui, on_step=on_step, observers=observers)
 
 

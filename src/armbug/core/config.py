@@ -1,16 +1,31 @@
-"""The trial configuration: everything besides the scenario that determines a trial."""
+"""The trial configuration, declared once: every option's type, default, unit, allowed values and help.
+
+`TrialConfig` is everything besides the scenario that determines a trial; `TrialSpec` adds the
+scenario's identity (suite, seed) and is what an experiment runs, stores and hashes. Each
+option is one dataclass field whose metadata is an `Option`; the CLI flags (armbug.cli), the
+sweep TOML keys (experiments.sweep_config), the store columns (experiments.store), result.json's
+`config` object and the job payload all derive from these fields. A new option is one line here.
+"""
 
 from __future__ import annotations
 
+import hashlib
+import json
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields, replace
 from typing import Any
 
 from .errors import InputError
+from .scenario import SUITES
 from .sensing import FILTER_TIME_S
+from .validate import check_choice, check_integer, check_number
 
 SIM_MODES = ("dynamic", "kinematic", "point")
 """`dynamic`: PyBullet physics; `kinematic`: perfect tracking; `point`: the EE alone."""
+PLANNER_NAMES = ("go-to-goal", "potential-field", "boundary-following")
+"""The planners' registry names (armbug.planners.PLANNERS has one class for each; a test checks it)."""
+CONTROLLER_NAMES = ("dls", "qp")
+"""The controllers' registry names (armbug.control.CONTROLLERS; a test checks it)."""
 GOAL_TOLERANCE_M = 0.005
 """A trial has reached its target within this distance [m]."""
 MAX_TIME_S = 30.0
@@ -23,27 +38,200 @@ STATUSES = ("reached", "timeout", "deadlock", "collision")
 
 
 @dataclass(frozen=True)
-class TrialConfig:
-    """Everything besides the scenario that determines a trial."""
+class Option:
+    """How one configuration field is typed, checked and explained.
 
-    planner: str = "boundary-following"
-    controller: str = "dls"
-    sim: str = "dynamic"
-    planner_params: dict[str, Any] = field(default_factory=dict)
-    controller_params: dict[str, Any] = field(default_factory=dict)
-    noise: float = 0.0            # sensing noise sigma [m] on EE and obstacle positions
-    max_time: float = MAX_TIME_S  # [s]
-    deadlock_time: float = DEADLOCK_TIME_S  # [s] of standstill that ends a trial; inf: never
-    sensing_filter: float = FILTER_TIME_S   # tau [s] of the noisy-sensing filter; 0: raw measurements
+    `kind`: "str" (one of `choices`), "float" (>= or > `minimum`; `allow_inf` admits infinity),
+    "int" (>= `minimum`) or "params" (a NAME -> value table owned by `owner`, "planner" or
+    "controller"). `flag`, `grid_key`: the CLI flag and the sweep [grid] key (derived from the name
+    when empty). `unit` is an SI unit such as "m" or "s" (empty: none)."""
+
+    kind: str
+    help: str
+    unit: str = ""
+    choices: tuple[str, ...] = ()
+    minimum: float | None = None
+    strict: bool = False
+    allow_inf: bool = False
+    flag: str = ""
+    grid_key: str = ""
+    metavar: str | None = None
+    owner: str = ""
+
+    def check(self, value: Any, name: str) -> Any:
+        """`value` normalised to the option's type (an int becomes a float for "float"), or InputError."""
+        if self.kind == "str":
+            return check_choice(value, name, self.choices)
+        if self.kind == "float":
+            return check_number(value, name, self.minimum, self.strict, self.allow_inf, self.unit)
+        if self.kind == "int":
+            return check_integer(value, name, int(self.minimum or 0))
+        return check_params(value, name)
+
+    def describe(self, default: Any) -> str:
+        """Help text with the unit, the default and the allowed values, e.g. for `--help`."""
+        parts = [self.help]
+        if self.unit:
+            parts.append(f"[{self.unit}]")
+        if self.choices:
+            parts.append(f"(one of {', '.join(self.choices)};")
+            parts.append(f"default {default})")
+        else:
+            parts.append(f"(default {default})")
+        return " ".join(parts)
+
+
+def option(default: Any, kind: str, help: str, **more: Any) -> Any:
+    """A dataclass field carrying its `Option` (see Option for the keywords)."""
+    return field(default=default, metadata={"option": Option(kind=kind, help=help, **more)})
+
+
+def params_option(owner: str, help: str) -> Any:
+    """A dict field of `owner`'s ("planner" or "controller") named parameters."""
+    return field(default_factory=dict, metadata={"option": Option(kind="params", help=help, owner=owner)})
+
+
+def check_params(value: Any, name: str) -> dict[str, Any]:
+    """A parameter table: string names -> finite numbers, strings or booleans."""
+    if not isinstance(value, dict):
+        raise InputError(name, f"must be a table of NAME = value, got {value!r}")
+    out: dict[str, Any] = {}
+    for key, item in value.items():
+        if not isinstance(key, str) or not key:
+            raise InputError(name, f"parameter names must be non-empty strings, got {key!r}")
+        if isinstance(item, float) and not math.isfinite(item):
+            raise InputError(f"{name}.{key}", f"must be finite, got {item}")
+        if not isinstance(item, (int, float, str, bool)):
+            raise InputError(f"{name}.{key}", f"must be a number, string or boolean, got {item!r}")
+        out[key] = item
+    return out
+
+
+def _normal_value(value: Any) -> Any:
+    """The canonical form for hashing: every non-bool number a float (0 and 0.0 are one value)."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        return value
+    return float(value)
+
+
+@dataclass(frozen=True)
+class TrialConfig:
+    """Everything besides the scenario that determines a trial (units in each field's Option)."""
+
+    planner: str = option("boundary-following", "str", "task-space planner", choices=PLANNER_NAMES,
+                          grid_key="planners")
+    controller: str = option("dls", "str", "dls: damped least squares (EE only); qp: whole-arm clearance QP",
+                             choices=CONTROLLER_NAMES, grid_key="controllers")
+    sim: str = option("dynamic", "str", "simulation mode", choices=SIM_MODES, grid_key="sims")
+    planner_params: dict[str, Any] = params_option("planner", "planner parameters NAME=VALUE")
+    controller_params: dict[str, Any] = params_option("controller", "controller parameters NAME=VALUE")
+    noise: float = option(0.0, "float", "sensing noise std dev on EE and obstacle positions", unit="m",
+                          minimum=0.0, metavar="SIGMA")
+    max_time: float = option(MAX_TIME_S, "float", "simulated time before the trial times out", unit="s",
+                             minimum=0.0, strict=True)
+    deadlock_time: float = option(DEADLOCK_TIME_S, "float", "standstill away from the goal that ends the "
+                                  "trial as a deadlock (inf: never)", unit="s", minimum=0.0, strict=True,
+                                  allow_inf=True)
+    sensing_filter: float = option(FILTER_TIME_S, "float", "time constant of the noisy-sensing filter "
+                                   "(0: raw measurements)", unit="s", minimum=0.0)
 
     def __post_init__(self) -> None:
-        if self.sim not in SIM_MODES:
-            raise InputError("sim", f"unknown sim {self.sim!r}; use one of {list(SIM_MODES)}")
-        if not (isinstance(self.noise, (int, float)) and math.isfinite(self.noise) and self.noise >= 0):
-            raise InputError("noise", f"must be a finite number >= 0 [m], got {self.noise!r}")
-        if not (math.isfinite(self.max_time) and self.max_time > 0):
-            raise InputError("max_time", f"must be a finite number > 0 [s], got {self.max_time!r}")
-        if not (math.isfinite(self.sensing_filter) and self.sensing_filter >= 0):
-            raise InputError("sensing_filter", f"must be a finite number >= 0 [s], got {self.sensing_filter!r}")
-        if not self.deadlock_time > 0:
-            raise InputError("deadlock_time", f"must be > 0 [s] (inf: never), got {self.deadlock_time!r}")
+        for name, opt in config_options():
+            object.__setattr__(self, name, opt.check(getattr(self, name), name))
+
+    def to_dict(self) -> dict[str, Any]:
+        """Every field as plain JSON-able data (result.json's `config`, the job payload)."""
+        return {f.name: (dict(v) if isinstance(v := getattr(self, f.name), dict) else v) for f in fields(self)}
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any], where: str = "config") -> TrialConfig:
+        """The inverse of `to_dict` (missing fields take their defaults; unknown ones are bad input)."""
+        names = {name for name, _ in config_options()}
+        unknown = sorted(set(data) - names)
+        if unknown:
+            raise InputError(f"{where}.{unknown[0]}", f"unknown option; allowed: {sorted(names)}")
+        return cls(**data)
+
+    def canonical(self) -> dict[str, Any]:
+        """The normalised form that is hashed: numbers as floats; the point sim has no controller."""
+        data = {k: ({p: _normal_value(x) for p, x in v.items()} if isinstance(v, dict) else _normal_value(v))
+                for k, v in self.to_dict().items()}
+        if self.sim == "point":
+            data["controller"], data["controller_params"] = None, {}
+        return data
+
+
+def config_options() -> list[tuple[str, Option]]:
+    """(field name, Option) of every TrialConfig field, in declaration order."""
+    return [(f.name, f.metadata["option"]) for f in fields(TrialConfig)]
+
+
+def scalar_options() -> list[tuple[str, Option]]:
+    """The options that are one value each (not parameter tables): CLI flags, grid axes, store columns."""
+    return [(name, opt) for name, opt in config_options() if opt.kind != "params"]
+
+
+SCENARIO_OPTIONS: dict[str, Option] = {
+    "suite": Option(kind="str", help="scenario suite", choices=tuple(SUITES), grid_key="suites"),
+    "seed": Option(kind="int", help="scenario and trial seed", minimum=0, grid_key="seeds"),
+}
+"""The scenario's identity in a TrialSpec: which suite, which seed."""
+
+
+class TrialSpec:
+    """One trial of an experiment: the scenario (suite, seed) and its TrialConfig.
+
+    `TrialSpec(suite, seed, config)` or `TrialSpec(suite, seed, planner=..., sim=..., ...)`; the
+    config's fields read through (`spec.planner`)."""
+
+    __slots__ = ("config", "seed", "suite")
+
+    def __init__(self, suite: str, seed: int, config: TrialConfig | None = None, **options: Any) -> None:
+        self.suite: str = SCENARIO_OPTIONS["suite"].check(suite, "suite")
+        self.seed: int = SCENARIO_OPTIONS["seed"].check(seed, "seed")
+        base = config if config is not None else TrialConfig()
+        self.config: TrialConfig = replace(base, **options) if options else base
+
+    def __getattr__(self, name: str) -> Any:
+        if name in ("config", "seed", "suite") or name.startswith("__"):
+            raise AttributeError(name)
+        return getattr(self.config, name)
+
+    def __getstate__(self) -> dict[str, Any]:
+        return self.to_payload()
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        other = TrialSpec.from_payload(state)
+        self.suite, self.seed, self.config = other.suite, other.seed, other.config
+
+    def __eq__(self, other: object) -> bool:
+        return isinstance(other, TrialSpec) and self.key == other.key
+
+    def __hash__(self) -> int:
+        return hash(self.key)
+
+    def __repr__(self) -> str:
+        return f"TrialSpec(suite={self.suite!r}, seed={self.seed}, config={self.config!r})"
+
+    def to_payload(self) -> dict[str, Any]:
+        """The compact job sent to a worker: plain dicts and scalars only."""
+        return {"suite": self.suite, "seed": self.seed, "config": self.config.to_dict()}
+
+    @classmethod
+    def from_payload(cls, payload: dict[str, Any]) -> TrialSpec:
+        """The inverse of `to_payload`."""
+        return cls(payload["suite"], payload["seed"], TrialConfig.from_dict(payload["config"]))
+
+    def canonical_json(self) -> str:
+        """Sorted-key JSON of the normalised spec (what the key hashes)."""
+        data = {"suite": self.suite, "seed": self.seed, **self.config.canonical()}
+        return json.dumps(data, sort_keys=True, separators=(",", ":"))
+
+    @property
+    def key(self) -> str:
+        """SHA-256 of the canonical JSON: equal configurations share a key, any change makes a new one."""
+        return hashlib.sha256(self.canonical_json().encode()).hexdigest()
+
+    def trial_config(self) -> TrialConfig:
+        """The trial's configuration (without the scenario)."""
+        return self.config

@@ -1,15 +1,8 @@
-"""Progress bar and result table on the terminal (rich)."""
+"""The progress bar on the terminal (rich)."""
 
 from __future__ import annotations
 
 import sys
-from collections.abc import Iterable, Iterator
-from typing import Any
-
-from .bench import TABLE_HEADER, table_rows
-
-TABLE_WIDTH = 200
-"""Characters: the table is printed whole even when stdout is not a terminal."""
 
 
 class TrialProgress:
@@ -41,6 +34,7 @@ class TrialProgress:
         self._task = self._bar.add_task(label, total=total, failed=0, rate="-")
 
     def advance(self, failed: bool) -> None:
+        """One more trial done (`failed`: it counts as a failure)."""
         self.failed += failed
         if self._bar is None:
             return
@@ -50,31 +44,6 @@ class TrialProgress:
         self._bar.update(self._task, advance=1, failed=self.failed, rate=rate)
 
     def close(self) -> None:
+        """Stop the bar."""
         if self._bar is not None:
             self._bar.stop()
-
-
-def progress_rows(rows: Iterable[dict[str, Any]], total: int) -> Iterator[dict[str, Any]]:
-    """Pass bench rows through while a progress bar runs (failure: not reached)."""
-    bar = TrialProgress("trials", total, "not reached")
-    try:
-        for row in rows:
-            bar.advance(row["status"] != "reached")
-            yield row
-    finally:
-        bar.close()
-
-
-def print_table(summary: list[dict[str, Any]]) -> None:
-    """The benchmark table on stdout."""
-    from rich.console import Console
-    from rich.markup import escape
-    from rich.table import Table
-
-    table = Table(title="armbug bench")
-    for name in TABLE_HEADER:
-        text_column = name in ("planner", "suite")
-        table.add_column(escape(name), justify="left" if text_column else "right", no_wrap=text_column)
-    for row in table_rows(summary):
-        table.add_row(*row)
-    Console(width=max(TABLE_WIDTH, Console().width)).print(table)

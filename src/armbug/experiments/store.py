@@ -2,6 +2,9 @@
 
 Rows are written by one writer, one transaction per trial, as results arrive: a sweep killed
 at any moment keeps every finished trial and no half row, and a re-run skips them (resume).
+The configuration columns derive from core.config: `suite`, `seed`, one column per scalar
+option (planner, controller, sim, noise, max_time, ...), and `params` (JSON of the parameter
+tables); an older store gains a new option's column when opened.
 """
 
 from __future__ import annotations
@@ -15,15 +18,26 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
-from .. import __version__
+from ..core.config import SCENARIO_OPTIONS, TrialSpec, config_options, scalar_options
 from ..core.errors import InputError
-from .spec import TrialSpec
+from ..core.validate import check_output_file, write_atomic
+from ..core.version import __version__
 
-SCHEMA = """
+SQL_TYPES = {"str": "TEXT", "float": "REAL", "int": "INTEGER"}
+CONFIG_COLUMNS: tuple[str, ...] = (*SCENARIO_OPTIONS, *(name for name, _ in scalar_options()))
+"""suite, seed, then every scalar TrialConfig option."""
+RESULT_COLUMNS = ("status", "error", "wall_time", "attempts", "version")
+BASE_COLUMNS: tuple[str, ...] = ("key", *CONFIG_COLUMNS, "params", *RESULT_COLUMNS)
+BUSY_TIMEOUT_S = 30.0
+
+
+def _schema() -> str:
+    opts = {**SCENARIO_OPTIONS, **dict(scalar_options())}
+    config = ",\n    ".join(f"{name} {SQL_TYPES[opts[name].kind]}" for name in CONFIG_COLUMNS)
+    return f"""
 CREATE TABLE IF NOT EXISTS trials (
     key TEXT PRIMARY KEY,
-    planner TEXT NOT NULL, controller TEXT, sim TEXT NOT NULL, suite TEXT NOT NULL,
-    seed INTEGER NOT NULL, noise REAL NOT NULL,
+    {config},
     params TEXT NOT NULL,          -- JSON: planner_params and controller_params
     config TEXT NOT NULL,          -- the spec's canonical JSON (what the key hashes)
     status TEXT NOT NULL,          -- reached | timeout | deadlock | collision | error
@@ -35,35 +49,55 @@ CREATE TABLE IF NOT EXISTS trials (
     finished_at REAL NOT NULL      -- Unix time [s]
 );
 """
-BASE_COLUMNS = ("key", "planner", "controller", "sim", "suite", "seed", "noise", "params", "status", "error",
-                "wall_time", "attempts", "version")
-BUSY_TIMEOUT_S = 30.0
+
+
+def spec_columns(spec: TrialSpec) -> dict[str, Any]:
+    """The spec's configuration columns: suite, seed, scalar options (no controller for the point
+    sim) and `params` as JSON {"planner": {...}, "controller": {...}}."""
+    canonical = spec.config.canonical()
+    row: dict[str, Any] = {"suite": spec.suite, "seed": spec.seed}
+    row.update({name: canonical[name] for name, _ in scalar_options()})
+    params = {opt.owner: canonical[name] for name, opt in config_options() if opt.kind == "params"}
+    row["params"] = json.dumps(params, sort_keys=True)
+    return row
 
 
 class ResultsStore:
-    """A results store at `path` (created with its folder if missing)."""
+    """A results store at `path` (created with its folder if missing); trajectories beside it in
+    `trajectory_dir` (default: <stem>-trajectories/)."""
 
-    def __init__(self, path: str | Path) -> None:
+    def __init__(self, path: str | Path, trajectory_dir: str | Path | None = None) -> None:
         self.path = Path(path)
         if self.path.exists() and not self.path.is_file():
             raise InputError("--store", f"{self.path} is not a file")
+        self._trajectory_dir = Path(trajectory_dir) if trajectory_dir is not None else None
         self.path.parent.mkdir(parents=True, exist_ok=True)
         try:
             self._db = sqlite3.connect(self.path, timeout=BUSY_TIMEOUT_S)
             self._db.execute("PRAGMA journal_mode=WAL")
             self._db.execute("PRAGMA synchronous=NORMAL")
-            self._db.executescript(SCHEMA)
+            self._db.executescript(_schema())
+            self._add_missing_columns()
         except sqlite3.DatabaseError as exc:
             raise InputError("--store", f"{self.path} is not an armbug results store: {exc}") from None
 
+    def _add_missing_columns(self) -> None:
+        """A store written before an option existed gains its column (NULL for the old rows)."""
+        have = {row[1] for row in self._db.execute("PRAGMA table_info(trials)")}
+        opts = dict(scalar_options())
+        for name in CONFIG_COLUMNS:
+            if name not in have:
+                self._db.execute(f"ALTER TABLE trials ADD COLUMN {name} {SQL_TYPES[opts[name].kind]}")
+
     @classmethod
-    def open_existing(cls, path: str | Path) -> ResultsStore:
+    def open_existing(cls, path: str | Path, trajectory_dir: str | Path | None = None) -> ResultsStore:
         """An existing store (for export and report): a missing file is bad input."""
         if not Path(path).is_file():
             raise InputError("STORE", f"{path} does not exist")
-        return cls(path)
+        return cls(path, trajectory_dir)
 
     def close(self) -> None:
+        """Close the database connection."""
         self._db.close()
 
     def __enter__(self) -> ResultsStore:
@@ -74,21 +108,30 @@ class ResultsStore:
 
     @property
     def trajectory_dir(self) -> Path:
+        """Where the trials' trajectory .npz files are saved, one per key."""
+        if self._trajectory_dir is not None:
+            return self._trajectory_dir
         return self.path.with_name(self.path.stem + "-trajectories")
 
+    def trajectory_path(self, key: str) -> Path:
+        """The saved trajectory of the trial with this key (it may not exist)."""
+        return self.trajectory_dir / f"{key}.npz"
+
     def finished_keys(self) -> set[str]:
+        """Keys of every stored trial."""
         return {row[0] for row in self._db.execute("SELECT key FROM trials")}
 
     def write(self, spec: TrialSpec, status: str, metrics: dict[str, Any], wall_time: float,
               error: str | None = None, attempts: int = 1) -> None:
-        """One trial's row, in its own transaction (replacing an older row of the same key)."""
-        params = {"planner": spec.planner_params, "controller": spec.controller_params}
+        """One trial's row, in its own transaction (replacing an older row of the same key);
+        `wall_time` in [s]."""
+        row = {"key": spec.key, **spec_columns(spec), "config": spec.canonical_json(), "status": status,
+               "error": error, "metrics": json.dumps(_json_safe(metrics)), "wall_time": wall_time,
+               "attempts": attempts, "version": __version__, "finished_at": time.time()}
+        names = ", ".join(row)
         with self._db:
-            self._db.execute(
-                "INSERT OR REPLACE INTO trials VALUES (?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?)",
-                (spec.key, spec.planner, spec.controller if spec.sim != "point" else None, spec.sim, spec.suite,
-                 spec.seed, spec.noise, json.dumps(params, sort_keys=True), spec.canonical_json(), status, error,
-                 json.dumps(_json_safe(metrics)), wall_time, attempts, __version__, time.time()))
+            self._db.execute(f"INSERT OR REPLACE INTO trials ({names}) VALUES ({', '.join('?' * len(row))})",
+                             tuple(row.values()))
 
     def rows(self) -> Iterator[dict[str, Any]]:
         """Every trial as a flat dict: the base columns and every metric."""
@@ -99,6 +142,7 @@ class ResultsStore:
             yield row
 
     def count(self) -> int:
+        """The number of stored trials."""
         return int(self._db.execute("SELECT COUNT(*) FROM trials").fetchone()[0])
 
 
@@ -127,32 +171,38 @@ def _cell(value: Any) -> Any:
     return json.dumps(value) if isinstance(value, (list, dict)) else value
 
 
+def write_rows_csv(rows: list[dict[str, Any]], out_path: str | Path, columns: list[str],
+                   field: str = "--csv") -> None:
+    """Rows as one CSV file, written atomically (lists and dicts as JSON; missing cells empty)."""
+    def write(tmp: Path) -> None:
+        with tmp.open("w", newline="") as fh:
+            writer = csv.DictWriter(fh, fieldnames=columns, extrasaction="ignore")
+            writer.writeheader()
+            for row in rows:
+                writer.writerow({k: _cell(v) for k, v in row.items()})
+
+    write_atomic(out_path, write, field)
+
+
 def export_csv(store: ResultsStore, out_path: str | Path) -> int:
     """Write the store as CSV (one row per trial), whole or not at all; the number of rows."""
+    check_output_file(out_path, "--csv")
     rows = list(store.rows())
-    out_path = Path(out_path)
-    tmp = out_path.with_name(f".{out_path.name}.tmp")
-    with tmp.open("w", newline="") as fh:
-        writer = csv.DictWriter(fh, fieldnames=export_columns(rows))
-        writer.writeheader()
-        for row in rows:
-            writer.writerow({k: _cell(v) for k, v in row.items()})
-    tmp.replace(out_path)
+    write_rows_csv(rows, out_path, export_columns(rows))
     return len(rows)
 
 
 def export_parquet(store: ResultsStore, out_path: str | Path) -> int:
-    """Write the store as Parquet (needs pyarrow: the `parquet` extra)."""
+    """Write the store as Parquet (needs pyarrow: the `parquet` extra); the number of rows."""
     try:
-        import pyarrow as pa
-        import pyarrow.parquet as pq
+        import pyarrow as pa  # type: ignore[import-not-found, unused-ignore]
+        import pyarrow.parquet as pq  # type: ignore[import-not-found, unused-ignore]
     except ImportError:
         raise InputError("--parquet", "needs pyarrow: pip install 'armbug[parquet]'") from None
+    check_output_file(out_path, "--parquet")
     rows = list(store.rows())
     columns = export_columns(rows)
     table = pa.table({c: [_cell(r.get(c)) for r in rows] for c in columns})
-    out_path = Path(out_path)
-    tmp = out_path.with_name(f".{out_path.name}.tmp")
-    pq.write_table(table, tmp)
-    tmp.replace(out_path)
+    write_atomic(out_path, lambda tmp: pq.write_table(table, tmp), "--parquet")
     return len(rows)
+

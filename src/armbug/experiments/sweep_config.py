@@ -1,19 +1,20 @@
 """`armbug sweep CONFIG.toml`: the grid, validated before anything runs.
 
-    [grid]
+    [grid]                                # one list per option (keys from core.config)
     planners = ["go-to-goal", "potential-field", "boundary-following"]
     controllers = ["dls"]                 # dls | qp
     sims = ["dynamic"]                    # dynamic | kinematic | point
     suites = ["seed", "wide"]             # seed | wide | clutter | moving
     seeds = { start = 0, count = 200 }    # or an explicit list of non-negative integers
     noise = [0.0, 0.002, 0.005, 0.01]     # sensing noise sigma [m]
+    deadlock_time = [2.0]                 # any other option too: max_time, sensing_filter, ...
 
     [params]                              # "<planner or controller>.<parameter>" = [values]
     "boundary-following.fat_guard" = [0.0, 0.01]
     "qp.arm_clearance" = [0.1]
 
     [sweep]                               # optional
-    max_time = 30.0                       # simulated seconds per trial
+    max_time = 30.0                       # one value of any option for every trial [s]
     trial_timeout = 120.0                 # wall-clock seconds per trial before it is an error
     save_trajectories = false             # trajectory .npz files beside the store
     max_trials = 100000                   # refuse larger grids (also --max-trials)
@@ -30,13 +31,10 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from ..control import CONTROLLERS
+from ..core.config import SCENARIO_OPTIONS, Option, TrialConfig, TrialSpec, scalar_options
 from ..core.errors import InputError
-from ..core.scenario import SUITES
-from ..planners import PLANNERS, planner_class
-from ..robots import SIM_MODES
-from ..trial import MAX_TIME_S
-from .spec import TrialSpec
+from ..core.validate import check_integer, check_number
+from .executor import DEFAULT_TRIAL_TIMEOUT_S
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -44,16 +42,19 @@ else:  # pragma: no cover - Python 3.10
     import tomli as tomllib
 
 DEFAULT_MAX_TRIALS = 100_000
-DEFAULT_TRIAL_TIMEOUT_S = 300.0
 MAX_SEED = 2**32 - 1
-GRID_KEYS = {"planners", "controllers", "sims", "suites", "seeds", "noise"}
-SWEEP_KEYS = {"max_time", "trial_timeout", "save_trajectories", "max_trials"}
+GRID_AXES: dict[str, tuple[str, Option]] = {
+    (opt.grid_key or name): (name, opt) for name, opt in scalar_options()}
+"""[grid] key -> (TrialConfig field, Option): derived from the config."""
+GRID_KEYS = {*GRID_AXES, SCENARIO_OPTIONS["suite"].grid_key, SCENARIO_OPTIONS["seed"].grid_key}
+RUN_KEYS = {"trial_timeout", "save_trajectories", "max_trials"}
+SWEEP_KEYS = RUN_KEYS | {name for name, _ in scalar_options()}
 SECTIONS = {"grid", "params", "sweep"}
 
 
 @dataclass(frozen=True)
 class SweepConfig:
-    """A validated sweep: the trials in a fixed order, and how to run them."""
+    """A validated sweep: the trials in a fixed order, and how to run them (timeout in [s])."""
 
     specs: tuple[TrialSpec, ...]
     trial_timeout: float
@@ -61,89 +62,109 @@ class SweepConfig:
     source: str
 
 
-def _choices(grid: dict[str, Any], key: str, allowed: list[str], default: list[str] | None = None) -> list[str]:
-    value = grid.get(key, default)
-    if value is None:
-        raise InputError(f"grid.{key}", f"missing; allowed values: {allowed}")
+def _table(data: dict[str, Any], name: str, allowed: set[str], required: bool = False) -> dict[str, Any]:
+    """data[name] as a table whose keys are all in `allowed`."""
+    if name not in data and not required:
+        return {}
+    table = data.get(name)
+    if not isinstance(table, dict):
+        raise InputError(name, f"missing [{name}] section" if table is None else "must be a table")
+    unknown = sorted(set(table) - allowed)
+    if unknown:
+        raise InputError(f"{name}.{unknown[0]}", f"unknown key; allowed: {sorted(allowed)}")
+    return table
+
+
+def _axis(grid: dict[str, Any], key: str, name: str, opt: Option) -> list[Any]:
+    """One grid axis: a non-empty list of distinct valid values of the option."""
+    where = f"grid.{key}"
+    value = grid[key]
+    allowed = f"; allowed values: {list(opt.choices)}" if opt.choices else ""
     if not isinstance(value, list) or not value:
-        raise InputError(f"grid.{key}", f"must be a non-empty list; allowed values: {allowed}")
-    for item in value:
-        if item not in allowed:
-            raise InputError(f"grid.{key}", f"unknown value {item!r}; allowed values: {allowed}")
-    if len(set(value)) != len(value):
-        raise InputError(f"grid.{key}", "lists a value twice")
-    return list(value)
-
-
-def _number(value: Any, field: str, minimum: float = 0.0) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise InputError(field, f"must be a number, got {value!r}")
-    if not math.isfinite(value):
-        raise InputError(field, f"must be finite, got {value}")
-    if value < minimum:
-        raise InputError(field, f"must be >= {minimum}, got {value}")
-    return float(value)
-
-
-def _integer(value: Any, field: str, minimum: int, maximum: int = MAX_SEED) -> int:
-    if isinstance(value, bool) or not isinstance(value, int):
-        raise InputError(field, f"must be an integer, got {value!r}")
-    if not minimum <= value <= maximum:
-        raise InputError(field, f"must be between {minimum} and {maximum}, got {value}")
-    return value
+        raise InputError(where, f"must be a non-empty list{allowed}")
+    items = [opt.check(v, where if opt.choices else f"{where}[{i}]") for i, v in enumerate(value)]
+    if len(set(items)) != len(items):
+        raise InputError(where, "lists a value twice")
+    return items
 
 
 def _seeds(value: Any) -> list[int]:
+    """grid.seeds: { start = N, count = M } or a list of distinct non-negative integers."""
     if isinstance(value, dict):
         unknown = set(value) - {"start", "count"}
         if unknown:
             raise InputError(f"grid.seeds.{sorted(unknown)[0]}", "unknown key; allowed: ['count', 'start']")
         if "count" not in value:
             raise InputError("grid.seeds.count", "missing")
-        start = _integer(value.get("start", 0), "grid.seeds.start", 0)
-        count = _integer(value["count"], "grid.seeds.count", 1)
+        start = check_integer(value.get("start", 0), "grid.seeds.start", 0, MAX_SEED)
+        count = check_integer(value["count"], "grid.seeds.count", 1, MAX_SEED)
         if start + count - 1 > MAX_SEED:
             raise InputError("grid.seeds", f"seeds beyond {MAX_SEED}")
         return list(range(start, start + count))
     if isinstance(value, list) and value:
-        seeds = [_integer(s, f"grid.seeds[{i}]", 0) for i, s in enumerate(value)]
+        seeds = [check_integer(s, f"grid.seeds[{i}]", 0, MAX_SEED) for i, s in enumerate(value)]
         if len(set(seeds)) != len(seeds):
             raise InputError("grid.seeds", "lists a seed twice")
         return seeds
     raise InputError("grid.seeds", "must be { start = N, count = M } or a non-empty list of integers")
 
 
-def _param_grid(raw: Any, planners: list[str], controllers: list[str]) -> dict[str, dict[str, list[Any]]]:
+def _axes(grid: dict[str, Any], sweep: dict[str, Any]) -> dict[str, list[Any]]:
+    """TrialConfig field -> its values: a [grid] list, a [sweep] single value, or the default."""
+    defaults = TrialConfig()
+    axes: dict[str, list[Any]] = {}
+    for key, (name, opt) in GRID_AXES.items():
+        if key in grid and name in sweep:
+            raise InputError(f"sweep.{name}", f"also given as grid.{key}; give one")
+        if key in grid:
+            axes[name] = _axis(grid, key, name, opt)
+        elif name in sweep:
+            axes[name] = [opt.check(sweep[name], f"sweep.{name}")]
+        elif name == "planner":
+            raise InputError("grid.planners", f"missing; allowed values: {list(opt.choices)}")
+        else:
+            axes[name] = [getattr(defaults, name)]
+    return axes
+
+
+def _param_grid(raw: Any, axes: dict[str, list[Any]]) -> dict[str, dict[str, list[Any]]]:
     """{owner: {parameter: [values]}} for the planners and controllers of the grid."""
     if not isinstance(raw, dict):
         raise InputError("params", "must be a table of \"owner.parameter\" = [values]")
-    owners = set(PLANNERS) | set(CONTROLLERS)
+    owners = set(GRID_AXES["planners"][1].choices) | set(GRID_AXES["controllers"][1].choices)
     out: dict[str, dict[str, list[Any]]] = {}
     for name, values in raw.items():
         owner, dot, param = name.partition(".")
-        field = f"params.{name}"
+        where = f"params.{name}"
         if not dot or not param:
-            raise InputError(field, "must be \"<planner or controller>.<parameter>\"")
+            raise InputError(where, "must be \"<planner or controller>.<parameter>\"")
         if owner not in owners:
-            raise InputError(field, f"unknown planner or controller {owner!r}; allowed: {sorted(owners)}")
-        if owner not in planners and owner not in controllers:
-            raise InputError(field, f"{owner!r} is not in grid.planners or grid.controllers")
+            raise InputError(where, f"unknown planner or controller {owner!r}; allowed: {sorted(owners)}")
+        if owner not in axes["planner"] and owner not in axes["controller"]:
+            raise InputError(where, f"{owner!r} is not in grid.planners or grid.controllers")
         if not isinstance(values, list) or not values:
-            raise InputError(field, "must be a non-empty list of values")
+            raise InputError(where, "must be a non-empty list of values")
         for value in values:
             if isinstance(value, float) and not math.isfinite(value):
-                raise InputError(field, f"must be finite, got {value}")
+                raise InputError(where, f"must be finite, got {value}")
             if not isinstance(value, (int, float, str, bool)):
-                raise InputError(field, f"values must be numbers or strings, got {value!r}")
+                raise InputError(where, f"values must be numbers or strings, got {value!r}")
         out.setdefault(owner, {})[param] = list(values)
-    for owner, params in out.items():   # each combination must build: names and types checked now
-        for combo in _combinations(params):
+    _check_param_combinations(out)
+    return out
+
+
+def _check_param_combinations(params: dict[str, dict[str, list[Any]]]) -> None:
+    """Each combination must build: parameter names and types checked before anything runs."""
+    from ..control import make_controller
+    from ..planners import PLANNERS, planner_class
+
+    for owner, table in params.items():
+        for combo in _combinations(table):
             if owner in PLANNERS:
                 planner_class(owner).make_params(combo)
             else:
-                from ..control import make_controller
                 make_controller(owner, combo)
-    return out
 
 
 def _combinations(params: dict[str, list[Any]]) -> list[dict[str, Any]]:
@@ -153,62 +174,55 @@ def _combinations(params: dict[str, list[Any]]) -> list[dict[str, Any]]:
     return [dict(zip(names, values)) for values in itertools.product(*(params[n] for n in names))]
 
 
+def _configs(axes: dict[str, list[Any]], params: dict[str, dict[str, list[Any]]]) -> list[TrialConfig]:
+    """Every TrialConfig of the grid (the product of the axes and each owner's parameters)."""
+    names = list(axes)
+    out = []
+    for values in itertools.product(*(axes[n] for n in names)):
+        base = dict(zip(names, values))
+        for p_params in _combinations(params.get(base["planner"], {})):
+            for c_params in _combinations(params.get(base["controller"], {})):
+                out.append(TrialConfig(**base, planner_params=p_params, controller_params=c_params))
+    return out
+
+
+def _run_options(sweep: dict[str, Any], max_trials: int | None) -> tuple[float, bool, int]:
+    """[sweep]'s trial_timeout [s], save_trajectories and the grid-size limit."""
+    timeout = check_number(sweep.get("trial_timeout", DEFAULT_TRIAL_TIMEOUT_S), "sweep.trial_timeout", 1e-3)
+    save = sweep.get("save_trajectories", False)
+    if not isinstance(save, bool):
+        raise InputError("sweep.save_trajectories", f"must be true or false, got {save!r}")
+    limit = max_trials if max_trials is not None else check_integer(
+        sweep.get("max_trials", DEFAULT_MAX_TRIALS), "sweep.max_trials", 1, 10**9)
+    return timeout, save, limit
+
+
 def parse_sweep_config(data: Any, source: str = "<config>", max_trials: int | None = None) -> SweepConfig:
     """Validate a parsed TOML document and expand its grid (nothing runs, nothing is written)."""
     if not isinstance(data, dict):
         raise InputError("config", "must be a TOML document")
-    unknown = set(data) - SECTIONS
+    unknown = sorted(set(data) - SECTIONS)
     if unknown:
-        raise InputError(sorted(unknown)[0], f"unknown section; allowed: {sorted(SECTIONS)}")
-    grid = data.get("grid")
-    if not isinstance(grid, dict):
-        raise InputError("grid", "missing [grid] section")
-    unknown = set(grid) - GRID_KEYS
-    if unknown:
-        raise InputError(f"grid.{sorted(unknown)[0]}", f"unknown key; allowed: {sorted(GRID_KEYS)}")
-    planners = _choices(grid, "planners", list(PLANNERS))
-    controllers = _choices(grid, "controllers", list(CONTROLLERS), ["dls"])
-    sims = _choices(grid, "sims", list(SIM_MODES), ["dynamic"])
-    suites = _choices(grid, "suites", list(SUITES), ["seed"])
+        raise InputError(unknown[0], f"unknown section; allowed: {sorted(SECTIONS)}")
+    grid = _table(data, "grid", GRID_KEYS, required=True)
+    sweep = _table(data, "sweep", SWEEP_KEYS)
+    axes = _axes(grid, sweep)
+    suites = (_axis(grid, "suites", "suite", SCENARIO_OPTIONS["suite"]) if "suites" in grid else ["seed"])
     if "seeds" not in grid:
         raise InputError("grid.seeds", "missing: { start = N, count = M } or a list")
     seeds = _seeds(grid["seeds"])
-    noise_raw = grid.get("noise", [0.0])
-    if not isinstance(noise_raw, list) or not noise_raw:
-        raise InputError("grid.noise", "must be a non-empty list of sigmas [m]")
-    noise = [_number(v, f"grid.noise[{i}]") for i, v in enumerate(noise_raw)]
-    params = _param_grid(data.get("params", {}), planners, controllers)
-    sweep = data.get("sweep", {})
-    if not isinstance(sweep, dict):
-        raise InputError("sweep", "must be a table")
-    unknown = set(sweep) - SWEEP_KEYS
-    if unknown:
-        raise InputError(f"sweep.{sorted(unknown)[0]}", f"unknown key; allowed: {sorted(SWEEP_KEYS)}")
-    max_time = _number(sweep.get("max_time", MAX_TIME_S), "sweep.max_time", 1e-3)
-    timeout = _number(sweep.get("trial_timeout", DEFAULT_TRIAL_TIMEOUT_S), "sweep.trial_timeout", 1e-3)
-    save = sweep.get("save_trajectories", False)
-    if not isinstance(save, bool):
-        raise InputError("sweep.save_trajectories", f"must be true or false, got {save!r}")
-    limit = max_trials if max_trials is not None else _integer(
-        sweep.get("max_trials", DEFAULT_MAX_TRIALS), "sweep.max_trials", 1, 10**9)
-    planner_combos = {p: _combinations(params.get(p, {})) for p in planners}
-    controller_combos = {c: _combinations(params.get(c, {})) for c in controllers}
-    size = sum(len(planner_combos[p]) for p in planners) * len(sims) * len(suites) * len(noise) * len(seeds) \
-        * max(sum(len(controller_combos[c]) for c in controllers), 1)
+    params = _param_grid(data.get("params", {}), axes)
+    timeout, save, limit = _run_options(sweep, max_trials)
+    configs = _configs(axes, params)
+    size = len(configs) * len(suites) * len(seeds)
     if size > limit:
         raise InputError("grid", f"has {size} trials, over the limit of {limit} (raise [sweep] max_trials "
                                  "or --max-trials)")
     specs: dict[str, TrialSpec] = {}
-    for planner, sim, suite, sigma in itertools.product(planners, sims, suites, noise):
-        for p_params, controller in itertools.product(planner_combos[planner], controllers):
-            for c_params in controller_combos[controller]:
-                for seed in seeds:
-                    spec = TrialSpec(suite=suite, seed=seed, planner=planner, controller=controller, sim=sim,
-                                     noise=sigma, planner_params=p_params, controller_params=c_params,
-                                     max_time=max_time)
-                    specs.setdefault(spec.key, spec)      # the point sim ignores the controller
-    return SweepConfig(specs=tuple(specs.values()), trial_timeout=timeout, save_trajectories=save,
-                       source=source)
+    for config, suite, seed in itertools.product(configs, suites, seeds):
+        spec = TrialSpec(suite, seed, config)
+        specs.setdefault(spec.key, spec)      # the point sim ignores the controller
+    return SweepConfig(specs=tuple(specs.values()), trial_timeout=timeout, save_trajectories=save, source=source)
 
 
 def load_sweep_config(path: str | Path, max_trials: int | None = None) -> SweepConfig:

@@ -4,8 +4,7 @@ Offline by construction: the plots are embedded as base64 PNG (`data:` URIs), pl
 inlined once in the page's head (from the installed plotly package), and nothing references
 the network. Open the file in any browser, no server needed.
 
-    write_html_report("bench-out", "report.html",
-                      replay_results=[armbug.run_trial(armbug.seed_scenario(0), sim="kinematic")])
+    write_html_report("bench-out", "report.html", replay_results=["run-out"])   # records, never new trials
 """
 
 from __future__ import annotations
@@ -18,9 +17,9 @@ from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-from .. import __version__
-from ..experiments.bench import TABLE_HEADER, summarize, table_rows
-from ..experiments.report import REPORT_HEADER, group_rows, report_cells
+from ..core.validate import write_text_atomic
+from ..core.version import __version__
+from ..experiments.summary import BENCH_HEADER, REPORT_HEADER, bench_cells, group_rows, report_cells
 from .records import BenchData, BenchLike, TrialLike, as_record, load_bench
 
 PAGE_CSS = """
@@ -52,11 +51,12 @@ def html_table(header: Sequence[str], rows: Iterable[Sequence[Any]], css_class: 
 
 
 def bench_summary_table(data: BenchData) -> str:
-    """The terminal table: `armbug bench`'s (experiments.bench.table_rows) for a bench folder,
-    `armbug report`'s (experiments.report.report_cells) for a sweep store."""
+    """The terminal table, from experiments.summary: `armbug bench`'s cells for a bench folder,
+    `armbug report`'s for a sweep store."""
+    groups = group_rows(data.rows)
     if data.is_store:
-        return html_table(REPORT_HEADER, report_cells(group_rows(data.rows)), "summary")
-    return html_table(TABLE_HEADER, table_rows(summarize(data.rows)), "summary")
+        return html_table(REPORT_HEADER, report_cells(groups), "summary")
+    return html_table(BENCH_HEADER, bench_cells(groups), "summary")
 
 
 def success_rate_table(data: BenchData) -> str:
@@ -82,9 +82,9 @@ def _trial_metrics_table(record: Any) -> str:
 
 
 def _plotly_js() -> str:
-    from plotly.offline import get_plotlyjs
+    from plotly.offline import get_plotlyjs  # type: ignore[import-untyped, unused-ignore]
 
-    return get_plotlyjs()
+    return str(get_plotlyjs())
 
 
 def replay_html(trials: Sequence[TrialLike], div_prefix: str = "replay") -> list[str]:
@@ -138,9 +138,4 @@ def write_html_report(bench: BenchLike | None, out_html: str | Path,
     page = (f"<!DOCTYPE html>\n<html lang='en'><head><meta charset='utf-8'><title>{_esc(page_title)}</title>"
             f"<style>{PAGE_CSS}</style>{head_js}</head><body><h1>{_esc(page_title)}</h1>"
             f"<p class='meta'>armbug {_esc(__version__)}, written {stamp}.</p>{''.join(parts)}</body></html>\n")
-    out_html = Path(out_html)
-    out_html.parent.mkdir(parents=True, exist_ok=True)
-    tmp = out_html.with_name(f".{out_html.name}.tmp")
-    tmp.write_text(page, encoding="utf-8")
-    tmp.replace(out_html)
-    return out_html
+    return write_text_atomic(out_html, page, "--html")

@@ -1,0 +1,45 @@
+"""The `armbug` command line, one module per command. Exit codes: 0 done, 2 bad input (one line
+on stderr naming the field), 1 internal error."""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+from collections.abc import Sequence
+
+from ..core.errors import InputError
+from ..core.version import __version__
+from . import bench, plot, report, run, sweep, video
+from .common import EXIT_BAD_INPUT, EXIT_INTERNAL, Parser
+
+__all__ = ["build_parser", "main"]
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The parser of every subcommand (each module registers its own)."""
+    parser = Parser(prog="armbug", description="Reactive obstacle avoidance on a simulated KUKA iiwa.")
+    parser.add_argument("--version", action="version", version=f"armbug {__version__}")
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=Parser)
+    for module in (run, bench, sweep, report, video, plot):
+        module.register(sub)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Parse and run one command; its exit code."""
+    args = build_parser().parse_args(argv)
+    try:
+        return int(args.func(args))
+    except InputError as exc:
+        print(f"armbug {args.command}: error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except KeyboardInterrupt:
+        print("armbug: interrupted", file=sys.stderr)
+        return 130
+    except Exception as exc:  # noqa: BLE001 - the CLI's last line of defence
+        if os.environ.get("ARMBUG_DEBUG"):
+            raise
+        print(f"armbug {args.command}: internal error: {type(exc).__name__}: {exc} "
+              "(set ARMBUG_DEBUG=1 for the traceback)", file=sys.stderr)
+        return EXIT_INTERNAL

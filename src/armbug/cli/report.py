@@ -1,0 +1,128 @@
+"""`armbug report STORE|BENCH_DIR [--md F] [--html F] [--replay P:S:N|KEY]`.
+
+The tables come from experiments.summary; the HTML page's 3-D replays are the *recorded*
+trajectories (a sweep with `save_trajectories = true`, or `armbug bench --out DIR`), drawn with
+the recorded options: nothing here re-simulates a trial.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+from typing import Any
+
+from ..core.errors import InputError
+from ..core.validate import check_output_file, write_text_atomic
+from .common import EXIT_OK, viz_module
+
+HOW_TO_RECORD = ("record it with `armbug bench --out DIR` or `save_trajectories = true` in the sweep "
+                 "config's [sweep] section")
+
+
+def register(sub: Any) -> None:
+    """Add the `report` subcommand."""
+    report = sub.add_parser("report", help="tables of a results store or bench folder; --html page")
+    report.add_argument("store", metavar="STORE|BENCH_DIR")
+    report.add_argument("--md", metavar="FILE", help="also write the table as Markdown")
+    report.add_argument("--html", metavar="FILE", help="a self-contained page: tables, plots, 3-D replays")
+    report.add_argument("--replay", action="append", default=[], metavar="PLANNER:SUITE:SEED|KEY",
+                        help="a recorded trial to replay in 3-D in the HTML page (repeatable; default: the "
+                             "first recorded trial)")
+    report.set_defaults(func=cmd_report)
+
+
+def _open_store(path: Path) -> Any:
+    """The results store of a sweep store file or a bench folder (None: a bench folder without one)."""
+    from ..experiments.bench import STORE_NAME, open_bench_store
+    from ..experiments.store import ResultsStore
+
+    if path.is_dir():
+        return open_bench_store(path) if (path / STORE_NAME).is_file() else None
+    return ResultsStore.open_existing(path)
+
+
+def _bench_markdown(path: Path) -> str:
+    from ..experiments.bench import markdown_table
+
+    summary_file = path / "summary.json"
+    if not summary_file.is_file():
+        raise InputError("STORE", f"{path} holds no summary.json (not a bench folder)")
+    return markdown_table(json.loads(summary_file.read_text())["groups"]) + "\n"
+
+
+def _store_markdown(rows: list[dict[str, Any]], path: Path) -> str:
+    from ..experiments.report import REPORT_HEADER, group_rows, markdown_report, report_cells
+    from ..experiments.summary import print_table
+
+    groups = group_rows(rows)
+    print_table(f"armbug report {path}", REPORT_HEADER, report_cells(groups), width=240)
+    return markdown_report(groups)
+
+
+def _match(rows: list[dict[str, Any]], item: str) -> dict[str, Any]:
+    """The stored row a --replay item names: PLANNER:SUITE:SEED (one trial) or a key (prefix)."""
+    parts = item.split(":")
+    if len(parts) == 3:
+        if not parts[2].isdigit():
+            raise InputError("--replay", f"expected PLANNER:SUITE:SEED or a key, got {item!r}")
+        found = [r for r in rows if (r["planner"], r["suite"], r["seed"]) == (parts[0], parts[1], int(parts[2]))]
+    elif len(parts) == 1 and len(item) >= 6:
+        found = [r for r in rows if str(r["key"]).startswith(item.lower())]
+    else:
+        raise InputError("--replay", f"expected PLANNER:SUITE:SEED or a key, got {item!r}")
+    if not found:
+        raise InputError("--replay", f"no trial {item!r} in the store; {HOW_TO_RECORD}")
+    if len(found) > 1:
+        keys = ", ".join(str(r["key"])[:12] for r in found[:4])
+        raise InputError("--replay", f"{item!r} matches {len(found)} trials; name one by its key ({keys}, ...)")
+    return found[0]
+
+
+def _record(store: Any, row: dict[str, Any], item: str) -> Any:
+    """The recorded trial of a store row as a viz TrialRecord, or InputError saying how to record it."""
+    from ..core.records import Trajectory
+    from ..core.scenario import make_scenario
+
+    path = store.trajectory_path(row["key"])
+    if not path.is_file():
+        raise InputError("--replay", f"{item} has no recorded trajectory ({path.name} is not in "
+                                     f"{store.trajectory_dir}); {HOW_TO_RECORD}")
+    records = viz_module("records")
+    return records.TrialRecord(scenario=make_scenario(row["suite"], int(row["seed"])),
+                               trajectory=Trajectory.load_npz(path), planner=str(row["planner"]),
+                               sim=str(row["sim"]), status=str(row["status"]), metrics=dict(row))
+
+
+def replay_records(store: Any, items: list[str]) -> list[Any]:
+    """The TrialRecords to replay: each --replay item, or by default the first recorded trial."""
+    rows = list(store.rows()) if store is not None else []
+    if items:
+        if store is None:
+            raise InputError("--replay", f"this bench folder has no results store; {HOW_TO_RECORD}")
+        return [_record(store, _match(rows, item), item) for item in items]
+    recorded = [r for r in rows if store.trajectory_path(r["key"]).is_file()]
+    return [_record(store, recorded[0], str(recorded[0]["key"]))] if recorded else []
+
+
+def cmd_report(args: argparse.Namespace) -> int:
+    """Print the table; --md writes it; --html writes the page with the recorded replays."""
+    path = Path(args.store)
+    md = check_output_file(args.md, "--md") if args.md else None
+    html = check_output_file(args.html, "--html") if args.html else None
+    if path.is_dir():
+        markdown = _bench_markdown(path)
+        print(markdown, end="")
+    store = _open_store(path)
+    try:
+        if not path.is_dir():
+            markdown = _store_markdown(list(store.rows()), path)
+        replays = replay_records(store, args.replay) if html else []
+    finally:
+        if store is not None:
+            store.close()
+    if md is not None:
+        write_text_atomic(md, markdown, "--md")
+    if html is not None:
+        print(viz_module("report").write_html_report(path, html, replay_results=replays))
+    return EXIT_OK

@@ -1,0 +1,55 @@
+"""`armbug run` (one trial, optionally into DIR) and `armbug scenario` (print a scenario's JSON)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+from typing import Any
+
+from ..core.validate import check_output_dir, write_atomic, write_text_atomic
+from .common import EXIT_OK, add_config_options, add_scenario_options, config_from_args, scenario_from_args
+
+
+def register(sub: Any) -> None:
+    """Add the `run` and `scenario` subcommands."""
+    run = sub.add_parser("run", help="run one trial")
+    add_scenario_options(run)
+    add_config_options(run)
+    run.add_argument("--out", metavar="DIR", help="write scenario.json, trajectory.npz, result.json here")
+    run.add_argument("--gui", action="store_true", help="PyBullet GUI with the live debug drawing")
+    run.add_argument("--json", action="store_true", help="print the result JSON instead of a summary")
+    run.set_defaults(func=cmd_run)
+
+    scen = sub.add_parser("scenario", help="print a scenario's JSON")
+    add_scenario_options(scen)
+    scen.set_defaults(func=cmd_scenario)
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    """One trial: a summary line (or the result JSON); with --out, the three files."""
+    from ..trial import TrialObserver, run_trial_config
+
+    scenario = scenario_from_args(args)
+    config = config_from_args(args)
+    out_dir = check_output_dir(args.out)
+    observers: list[TrialObserver] = []
+    if args.gui:
+        from ..viz.debug import DebugDrawer
+
+        observers.append(DebugDrawer())
+    result = run_trial_config(scenario, config, seed=args.seed, gui=args.gui, observers=observers)
+    result_dict = result.to_dict()
+    result_dict["suite"] = None if args.scenario else args.suite
+    if out_dir is not None:
+        out_dir.mkdir(parents=True, exist_ok=True)
+        write_text_atomic(out_dir / "scenario.json", scenario.to_json() + "\n", "--out")
+        write_atomic(out_dir / "trajectory.npz", result.trajectory.save_npz, "--out")
+        write_text_atomic(out_dir / "result.json", json.dumps(result_dict, indent=2) + "\n", "--out")
+    print(json.dumps(result_dict, indent=2) if args.json else result.summary_line())
+    return EXIT_OK
+
+
+def cmd_scenario(args: argparse.Namespace) -> int:
+    """Print the scenario's JSON."""
+    print(scenario_from_args(args).to_json())
+    return EXIT_OK

@@ -1,0 +1,57 @@
+"""`armbug video [run options] --out FILE.mp4|FILE.gif`: render a trial headless with the debug drawing."""
+
+from __future__ import annotations
+
+import argparse
+from typing import Any
+
+from ..core.errors import InputError
+from .common import (
+    EXIT_OK,
+    add_config_options,
+    add_scenario_options,
+    config_from_args,
+    finite_float,
+    positive_int,
+    scenario_from_args,
+    viz_module,
+)
+
+CAMERAS = ("side", "oblique", "top", "wide")
+
+
+def register(sub: Any) -> None:
+    """Add the `video` subcommand."""
+    video = sub.add_parser("video", help="render a trial headless to MP4 or GIF with the debug drawing")
+    add_scenario_options(video)
+    add_config_options(video)
+    video.add_argument("--out", required=True, metavar="FILE.mp4|FILE.gif")
+    video.add_argument("--gif", action="store_true", help="with an .mp4: also a small GIF beside it")
+    video.add_argument("--fps", type=finite_float, default=30.0, help="frames per second [1/s] (default 30)")
+    video.add_argument("--width", type=positive_int, default=640, help="pixels (default 640)")
+    video.add_argument("--height", type=positive_int, default=480, help="pixels (default 480)")
+    video.add_argument("--camera", choices=list(CAMERAS), default="side", help="camera preset (default side)")
+    video.add_argument("--hold", type=finite_float, default=0.0, metavar="SECONDS",
+                       help="repeat the last frame this long [s] (default 0)")
+    video.set_defaults(func=cmd_video)
+
+
+def cmd_video(args: argparse.Namespace) -> int:
+    """Run the trial, then encode its frames."""
+    from ..trial import run_trial_config
+
+    camera, encode, video = viz_module("camera"), viz_module("encode"), viz_module("video")
+    out = encode.check_video_path(args.out)             # a bad suffix is bad input before any work
+    if not args.fps > 0:
+        raise InputError("--fps", f"must be > 0, got {args.fps}")
+    if args.hold < 0:
+        raise InputError("--hold", f"must be >= 0 [s], got {args.hold}")
+    result = run_trial_config(scenario_from_args(args), config_from_args(args), seed=args.seed)
+    info = video.render_trial_video(result, out, fps=args.fps, width=args.width, height=args.height,
+                                    camera=camera.camera_preset(args.camera), gif=args.gif, hold_s=args.hold)
+    print(result.summary_line())
+    for made in (info, info.gif):
+        if made is not None:
+            print(f"{made.path}: {made.frames} frames, {made.width_px}x{made.height_px} at {made.fps:g} fps, "
+                  f"rendered in {made.wall_time_s:.1f} s")
+    return EXIT_OK

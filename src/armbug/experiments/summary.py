@@ -1,0 +1,171 @@
+"""The one summary of many trials, shared by `armbug bench` (its table, summary.json) and
+`armbug report` (per-group tables of a store): rows are grouped by their whole configuration
+(every option but the seed), and each group gets one entry with every statistic both views show.
+
+Statistics: trial and status counts, success rate with a 95% Wilson interval, minimum EE and
+arm clearances [m], path-ratio median / p90 / worst, time median [s], time-ratio median, peak
+joint-speed ratio, joint-limit margin [rad], stalls [s], mode-switch median / p90.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Iterable, Sequence
+from typing import Any
+
+import numpy as np
+
+from ..core.config import STATUSES, TrialConfig, scalar_options
+
+Z_95 = 1.959963984540054
+"""Two-sided 95% normal quantile."""
+GROUP_BY: tuple[str, ...] = (*(name for name, _ in scalar_options()), "suite", "params")
+"""A group is one configuration: every scalar option, the suite and the parameter tables."""
+SHOWN = ("planner", "controller", "sim", "suite", "noise", "params")
+"""Group columns with a table column of their own; any other option that differs from its default
+is folded into the params label."""
+ALL_STATUSES = (*STATUSES, "error")
+
+
+def wilson_interval(successes: int, n: int, z: float = Z_95) -> tuple[float, float]:
+    """Wilson score interval for a binomial proportion, as fractions in [0, 1]."""
+    if n == 0:
+        return 0.0, 1.0
+    p = successes / n
+    centre = (p + z * z / (2 * n)) / (1 + z * z / n)
+    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
+    low = 0.0 if successes == 0 else max(0.0, centre - half)     # exact at the ends, no rounding
+    high = 1.0 if successes == n else min(1.0, centre + half)
+    return low, high
+
+
+def quantile(values: Sequence[float], q: float) -> float | None:
+    """The q-quantile (linear interpolation), None for no values."""
+    return float(np.quantile(values, q)) if len(values) else None
+
+
+def params_label(group: dict[str, Any]) -> str:
+    """'name=value, ...' of the group's parameters and of options not shown in their own column
+    that differ from the default; '-' for none."""
+    raw = group.get("params")
+    data = json.loads(raw) if isinstance(raw, str) and raw else (raw or {})
+    parts = [f"{k}={v}" for owner in ("planner", "controller") for k, v in sorted((data.get(owner) or {}).items())]
+    defaults = TrialConfig()
+    for name in GROUP_BY:
+        value = group.get(name)
+        if name not in SHOWN and value is not None and value != getattr(defaults, name, None):
+            parts.append(f"{name}={value:g}" if isinstance(value, float) else f"{name}={value}")
+    return ", ".join(parts) or "-"
+
+
+def _values(rows: list[dict[str, Any]], column: str, reached_only: bool = False) -> list[float]:
+    return [float(r[column]) for r in rows if r.get(column) is not None
+            and not (isinstance(r[column], float) and math.isnan(r[column]))
+            and (not reached_only or r["status"] == "reached")]
+
+
+def _extreme(values: list[float], fn: Any) -> float | None:
+    return fn(values) if values else None
+
+
+def summarize_group(rows: list[dict[str, Any]]) -> dict[str, Any]:
+    """Every statistic of one group's rows (see the module docstring)."""
+    n = len(rows)
+    reached = sum(r["status"] == "reached" for r in rows)
+    ratios = _values(rows, "path_ratio", reached_only=True)
+    times = _values(rows, "time", reached_only=True)
+    switches = _values(rows, "mode_switches")
+    stalls = _values(rows, "longest_stall")
+    entry: dict[str, Any] = {"trials": n, "n": n, **{s: sum(r["status"] == s for r in rows) for s in ALL_STATUSES}}
+    entry.update({
+        "rate": reached / n if n else 0.0, "rate_ci": wilson_interval(reached, n),
+        "min_clearance_ee": _extreme(_values(rows, "min_clearance_ee"), min),
+        "min_clearance_arm": _extreme(_values(rows, "min_clearance_arm"), min),
+        "median_path_ratio": quantile(ratios, 0.5), "path_ratio_p50": quantile(ratios, 0.5),
+        "path_ratio_p90": quantile(ratios, 0.9), "worst_path_ratio": _extreme(ratios, max),
+        "median_time": quantile(times, 0.5), "time_p50": quantile(times, 0.5),
+        "median_time_ratio": quantile(_values(rows, "time_ratio", reached_only=True), 0.5),
+        "max_joint_speed_ratio": _extreme(_values(rows, "max_joint_speed_ratio"), max),
+        "min_joint_limit_margin": _extreme(_values(rows, "min_joint_limit_margin"), min),
+        "median_longest_stall": quantile(stalls, 0.5), "max_longest_stall": _extreme(stalls, max),
+        "mode_switches_p50": quantile(switches, 0.5), "mode_switches_p90": quantile(switches, 0.9),
+    })
+    return entry
+
+
+def group_rows(rows: Iterable[dict[str, Any]]) -> list[dict[str, Any]]:
+    """One summary per configuration (GROUP_BY), in first-seen order; `params` becomes its label."""
+    groups: dict[tuple[Any, ...], list[dict[str, Any]]] = {}
+    for row in rows:
+        groups.setdefault(tuple(row.get(k) for k in GROUP_BY), []).append(row)
+    out = []
+    for key, members in groups.items():
+        entry = dict(zip(GROUP_BY, key))
+        entry["params"] = params_label(entry)
+        entry.update(summarize_group(members))
+        out.append(entry)
+    return out
+
+
+def _fmt(value: Any, spec: str) -> str:
+    if value is None or (isinstance(value, float) and math.isnan(value)):
+        return "n/a"
+    return format(value, spec)
+
+
+BENCH_HEADER = ("planner", "suite", "reached", "deadlock", "timeout", "collision", "min EE clr [m]",
+                "min arm clr [m]", "median path ratio", "worst path ratio", "median time [s]",
+                "median time / min time", "peak qd / limit")
+REPORT_HEADER = ("planner", "controller", "sim", "suite", "noise [m]", "params", "n", "reached [%] (95% CI)",
+                 "collision", "deadlock", "timeout", "error", "min EE clr [m]", "min arm clr [m]",
+                 "path ratio p50", "path ratio p90", "time p50 [s]", "mode switches p50", "mode switches p90")
+
+
+def bench_cells(groups: list[dict[str, Any]]) -> list[tuple[str, ...]]:
+    """The bench table's cells (BENCH_HEADER), one tuple per group."""
+    return [(str(g["planner"]), str(g["suite"]), f"{g['reached']}/{g['trials']}", str(g["deadlock"]),
+             str(g["timeout"]), str(g["collision"]), _fmt(g["min_clearance_ee"], ".3f"),
+             _fmt(g["min_clearance_arm"], ".3f"), _fmt(g["median_path_ratio"], ".3f"),
+             _fmt(g["worst_path_ratio"], ".3f"), _fmt(g["median_time"], ".2f"),
+             _fmt(g["median_time_ratio"], ".2f"), _fmt(g["max_joint_speed_ratio"], ".3f")) for g in groups]
+
+
+def report_cells(groups: list[dict[str, Any]]) -> list[tuple[str, ...]]:
+    """The report table's cells (REPORT_HEADER), one tuple per group."""
+    cells: list[tuple[str, ...]] = []
+    for g in groups:
+        lo, hi = g["rate_ci"]
+        noise = "-" if g.get("noise") is None else f"{g['noise']:g}"
+        cells.append((str(g["planner"]), str(g.get("controller") or "-"), str(g.get("sim")), str(g["suite"]), noise,
+                      str(g.get("params") or "-"), str(g["n"]),
+                      f"{100 * g['rate']:.1f} ({100 * lo:.1f}-{100 * hi:.1f})",
+                      str(g["collision"]), str(g["deadlock"]), str(g["timeout"]), str(g["error"]),
+                      _fmt(g["min_clearance_ee"], ".3f"), _fmt(g["min_clearance_arm"], ".3f"),
+                      _fmt(g["path_ratio_p50"], ".3f"), _fmt(g["path_ratio_p90"], ".3f"),
+                      _fmt(g["time_p50"], ".2f"), _fmt(g["mode_switches_p50"], "g"),
+                      _fmt(g["mode_switches_p90"], "g")))
+    return cells
+
+
+def markdown(header: Sequence[str], cells: Iterable[Sequence[str]]) -> str:
+    """A Markdown table (one trailing newline)."""
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    lines += ["| " + " | ".join(c) + " |" for c in cells]
+    return "\n".join(lines) + "\n"
+
+
+def print_table(title: str, header: Sequence[str], cells: Iterable[Sequence[str]],
+                width: int = 200) -> None:
+    """A table on stdout (rich), at least `width` characters wide even when stdout is no terminal."""
+    from rich.console import Console
+    from rich.markup import escape
+    from rich.table import Table
+
+    table = Table(title=escape(title))
+    for name in header:
+        text_column = name in ("planner", "suite", "params", "controller", "sim")
+        table.add_column(escape(name), justify="left" if text_column else "right", no_wrap=text_column)
+    for row in cells:
+        table.add_row(*(escape(c) for c in row))
+    Console(width=max(width, Console().width)).print(table)
