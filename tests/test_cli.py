@@ -243,3 +243,51 @@ def test_out_that_is_a_file_is_bad_input_before_any_work(tmp_path, capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 2 and all("--out" in line for line in err)
     assert blocker.read_text() == "not a folder"
+
+
+def test_bench_out_records_a_store_and_every_trajectory(tmp_path, capsys):
+    out_dir = tmp_path / "bench"
+    assert run_cli(["bench", "--planners", "go-to-goal,boundary-following", "--trials", 2, "--wide", 0,
+                    "--workers", 2, "--sim", "point", "--max-time", 3, "--out", out_dir]) == 0
+    with (out_dir / "results.csv").open(newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    assert [(r["planner"], r["seed"]) for r in rows] == [("go-to-goal", "0"), ("go-to-goal", "1"),
+                                                         ("boundary-following", "0"), ("boundary-following", "1")]
+    assert all(float(r["max_time"]) == 3.0 for r in rows)
+    from armbug.experiments.bench import open_bench_store
+
+    with open_bench_store(out_dir) as store:
+        stored = {r["key"]: r for r in store.rows()}
+        assert set(stored) == {r["key"] for r in rows}
+        for row in rows:
+            assert stored[row["key"]]["status"] == row["status"]
+            traj = np.load(store.trajectory_path(row["key"]))
+            assert float(traj["t"][-1]) <= 3.0 + 1e-9
+    summary = json.loads((out_dir / "summary.json").read_text())
+    assert summary["meta"]["max_time"] == 3.0
+
+
+def test_report_replays_the_recorded_trajectory_or_says_how_to_record_it(tmp_path, capsys):
+    pytest.importorskip("plotly")
+    pytest.importorskip("matplotlib")
+    from armbug.cli.report import replay_records
+    from armbug.experiments.bench import open_bench_store
+
+    out_dir = tmp_path / "bench"
+    assert run_cli(["bench", "--planners", "go-to-goal", "--trials", 2, "--wide", 0, "--workers", 1,
+                    "--sim", "kinematic", "--max-time", 0.5, "--out", out_dir]) == 0
+    with open_bench_store(out_dir) as store:
+        [record] = replay_records(store, ["go-to-goal:seed:1"])
+        key = next(r["key"] for r in store.rows() if r["seed"] == 1)
+        recorded = np.load(store.trajectory_path(key))
+    np.testing.assert_array_equal(record.trajectory.q, recorded["q"])          # the record, not a re-run
+    assert record.duration_s <= 0.5 + 1e-9 and record.sim == "kinematic"       # with the recorded options
+    capsys.readouterr()
+    page = tmp_path / "page.html"
+    assert run_cli(["report", out_dir, "--html", page, "--replay", "go-to-goal:seed:1"]) == 0
+    assert page.read_text().count('class="replay"') == 1
+    (out_dir / "trajectories" / f"{key}.npz").unlink()
+    assert run_cli(["report", out_dir, "--html", tmp_path / "p2.html", "--replay", "go-to-goal:seed:1"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--replay" in err[0] and "armbug bench --out" in err[0], err
+    assert not (tmp_path / "p2.html").exists()

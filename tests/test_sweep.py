@@ -267,3 +267,20 @@ def test_report_groups_and_markdown(tmp_path, capsys):
     assert (tmp_path / "r.md").read_text() == md
     assert "boundary-following" in capsys.readouterr().out
     assert main(["report", str(tmp_path / "missing.sqlite")]) == 2
+
+
+def test_report_replay_needs_saved_trajectories(tmp_path, capsys):
+    path = tmp_path / "c.toml"
+    path.write_text('[grid]\nplanners = ["go-to-goal"]\nsims = ["point"]\nseeds = [0]\n')
+    store = tmp_path / "s.sqlite"
+    assert main(["sweep", str(path), "--store", str(store), "--workers", "1", "--quiet"]) == 0
+    capsys.readouterr()
+    assert main(["report", str(store), "--html", str(tmp_path / "r.html"), "--replay", "go-to-goal:seed:0"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "save_trajectories = true" in err[0], err
+    path.write_text(path.read_text() + "[sweep]\nsave_trajectories = true\n")
+    store2 = tmp_path / "s2.sqlite"
+    assert main(["sweep", str(path), "--store", str(store2), "--workers", "1", "--quiet"]) == 0
+    with ResultsStore(store2) as s:
+        [row] = list(s.rows())
+        assert s.trajectory_path(row["key"]).is_file()

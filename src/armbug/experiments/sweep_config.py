@@ -25,13 +25,12 @@ Every problem raises InputError naming the field and, where there is a list, the
 from __future__ import annotations
 
 import itertools
-import math
 import sys
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from ..core.config import SCENARIO_OPTIONS, Option, TrialConfig, TrialSpec, scalar_options
+from ..core.config import SCENARIO_OPTIONS, Option, TrialConfig, TrialSpec, check_params, scalar_options
 from ..core.errors import InputError
 from ..core.validate import check_integer, check_number
 from .executor import DEFAULT_TRIAL_TIMEOUT_S
@@ -145,10 +144,7 @@ def _param_grid(raw: Any, axes: dict[str, list[Any]]) -> dict[str, dict[str, lis
         if not isinstance(values, list) or not values:
             raise InputError(where, "must be a non-empty list of values")
         for value in values:
-            if isinstance(value, float) and not math.isfinite(value):
-                raise InputError(where, f"must be finite, got {value}")
-            if not isinstance(value, (int, float, str, bool)):
-                raise InputError(where, f"values must be numbers or strings, got {value!r}")
+            check_params({param: value}, f"params.{owner}")
         out.setdefault(owner, {})[param] = list(values)
     _check_param_combinations(out)
     return out
