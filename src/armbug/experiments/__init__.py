@@ -1,1 +1,1 @@
-"""Many trials: the seed's benchmark (and, later, sweeps into a results store)."""
+"""Many trials: sweeps into a results store, the bench preset, one executor, one summary."""
