@@ -41,7 +41,7 @@ def _converter(name: str, opt: Option) -> Callable[[str], Any]:
                 return parse_integer_text(text, name, int(opt.minimum or 0))
             return opt.check(text, name)
         except InputError as exc:
-            raise argparse.ArgumentTypeError(str(exc)) from None
+            raise argparse.ArgumentTypeError(exc.problem) from None    # argparse names the flag
 
     convert.__name__ = name
     return convert
