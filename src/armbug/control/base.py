@@ -11,6 +11,11 @@ import numpy as np
 
 from ..core.proximity import LinkProximity
 
+ProximityArrays = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]
+"""Link-obstacle closest pairs as arrays: link indices (m,) int (-1 the base), obstacle
+indices (m,) int, surface distances (m,) [m], points on the links (m, 3) and on the
+obstacles (m, 3) [m], world frame."""
+
 
 @dataclass
 class ControlInput:
@@ -28,6 +33,24 @@ class ControlInput:
     ee_clearances: list[tuple[float, np.ndarray]] = field(default_factory=list)
     """Per obstacle: the EE point's surface distance [m] and unit outward normal (3,)."""
     d_min: float | None = None     # the EE clearance the task asks for [m]
+    proximity_batch: ProximityArrays | None = None
+    """The same pairs as `proximities`, as arrays (the fast path; either may be given)."""
+    ee_angular_jacobian: np.ndarray | None = None
+    """(3, 7) angular Jacobian of the EE link: its columns are the joint axes in world."""
+    ee_position_world: np.ndarray | None = None
+    """(3,) the EE point [m]; with ee_angular_jacobian it gives any link point's Jacobian."""
+
+    def proximity_arrays(self) -> ProximityArrays | None:
+        """`proximity_batch`, else `proximities` as arrays; None when there are no pairs."""
+        if self.proximity_batch is not None:
+            return self.proximity_batch if self.proximity_batch[0].size else None
+        if not self.proximities:
+            return None
+        pairs = self.proximities
+        return (np.array([p.link_index for p in pairs]), np.array([p.obstacle_index for p in pairs]),
+                np.array([p.distance_m for p in pairs]),
+                np.array([p.point_on_link_world for p in pairs]),
+                np.array([p.point_on_obstacle_world for p in pairs]))
 
 
 @dataclass
@@ -41,16 +64,35 @@ class ControlOutput:
     slack: float = 0.0             # QP: clearance slack used [m/s]
 
 
+@dataclass
+class ControllerCounters:
+    """What a controller did over a trial: per-step solve times [s] (empty when it solves no
+    optimisation), safe stops, and the largest clearance slack used [m/s]."""
+
+    solve_times_s: list[float] = field(default_factory=list)
+    safe_stops: int = 0
+    max_slack_m_s: float = 0.0
+
+
 class Controller(ABC):
     """Maps a desired end-effector velocity to joint velocities, within the joint limits."""
 
     name: ClassVar[str]
     needs_proximity: ClassVar[bool] = False
 
+    def __init__(self) -> None:
+        self.counters = ControllerCounters()
+        """Typed counters, updated by `compute`."""
+
     @property
     def solve_times_s(self) -> list[float]:
         """Wall-clock time of each step's optimisation [s] (empty: the controller solves none)."""
-        return []
+        return self.counters.solve_times_s
+
+    @property
+    def safe_stops(self) -> int:
+        """How many steps ended in a safe stop (qd = 0)."""
+        return self.counters.safe_stops
 
     def proximity_radius_m(self) -> float:
         """Link-obstacle pairs nearer than this [m] must be in ControlInput.proximities."""

@@ -14,10 +14,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..core import iiwa
+from ..core.iiwa import IIWA14, RobotSpec
 from ..core.errors import InputError
 from .base import ControlInput, Controller, ControlOutput
-from .limits import position_damper_bounds, scale_to_speed_limits
+from .constraints import JointPositionLimit, JointSpeedLimit
 
 DAMPING_MAX_M = 0.05
 """lambda_max [m]."""
@@ -28,6 +28,8 @@ IDENTITY_3 = np.eye(3)
 
 @dataclass(frozen=True)
 class DlsParams:
+    """lambda_max [m] and the manipulability w_0 [m^3] below which damping starts."""
+
     damping_max: float = DAMPING_MAX_M
     manipulability_threshold: float = MANIPULABILITY_THRESHOLD_M3
 
@@ -72,19 +74,26 @@ def dls_solve(jac: np.ndarray, v: np.ndarray, params: DlsParams) -> np.ndarray:
 
 
 class DlsController(Controller):
-    """See the module docstring."""
+    """See the module docstring. Limits from `spec` (default the iiwa 14)."""
 
     name = "dls"
 
-    def __init__(self, params: DlsParams | None = None) -> None:
+    def __init__(self, params: DlsParams | None = None, spec: RobotSpec = IIWA14) -> None:
+        super().__init__()
         self.params = DlsParams() if params is None else params
+        self.spec = spec
+        self.position_limit = JointPositionLimit(spec)
+        self.speed_limit = JointSpeedLimit(spec)
 
     def compute(self, inp: ControlInput) -> ControlOutput:
         jac = inp.ee_jacobian                                      # (3, 7)
-        lower, upper = position_damper_bounds(inp.q_rad, inp.timestep_s)
+        lower, upper = self.position_limit.velocity_bounds(inp.q_rad, inp.timestep_s)
         qd = dls_solve(jac, inp.v_des_world, self.params)
-        locked = np.zeros(iiwa.NUM_JOINTS, dtype=bool)
-        for _ in range(iiwa.NUM_JOINTS):
+        if _within(qd, lower, upper):
+            qd, scale = self.speed_limit.scale(qd)
+            return ControlOutput(qd, speed_scale=scale)
+        locked = np.zeros(self.spec.num_joints, dtype=bool)
+        for _ in range(self.spec.num_joints):
             # Position limits: clamp the joints whose damper binds and re-solve the others.
             outside = ((qd < lower) | (qd > upper)) & ~locked
             if not outside.any():
@@ -94,7 +103,11 @@ class DlsController(Controller):
             residual = inp.v_des_world - jac @ qd_locked
             free_jac = jac * ~locked                               # locked columns zeroed
             qd = qd_locked + dls_solve(free_jac, residual, self.params)
-        if locked.any():
-            qd = np.clip(qd, lower, upper)
-        qd, scale = scale_to_speed_limits(qd)
+        qd = np.clip(qd, lower, upper)
+        qd, scale = self.speed_limit.scale(qd)
         return ControlOutput(qd, speed_scale=scale)
+
+
+def _within(qd: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> bool:
+    """Whether lower <= qd <= upper elementwise (NaN counts as within, as numpy's < does)."""
+    return not any(v < lo or v > hi for v, lo, hi in zip(qd.tolist(), lower.tolist(), upper.tolist()))

@@ -1,4 +1,4 @@
-"""Whole-arm QP velocity controller (NEO / Faverjon-Tournassoud style), solved with qpsolvers.
+"""Whole-arm QP velocity controller (NEO / Faverjon-Tournassoud style), one daqp solve per step.
 
 Each step, over z = [qd (n), sigma (1)]:
 
@@ -27,10 +27,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..core import iiwa
 from ..core.errors import InputError
+from ..core.iiwa import IIWA14, RobotSpec
 from .base import ControlInput, Controller, ControlOutput
-from .limits import SPEED_LIMIT_SAFETY, position_damper_bounds
+from .constraints import Constraint, EeClearance, JointPositionLimit, JointSpeedLimit, LinkClearance, RowBuffer
+from .solvers import make_qp_solver
 
 ARM_CLEARANCE_M = 0.1
 """d_s: the distance every link keeps from every obstacle surface [m] (`--arm-clearance`)."""
@@ -55,11 +56,14 @@ sure that trading tracking for arm clearance cannot push the end effector inside
 START_CLEARANCE_MARGIN_M = 0.01
 """The start configuration keeps arm_clearance + this [m] where the IK's null space allows."""
 SOLVER = "daqp"
-"""Any qpsolvers dense solver; daqp is the fastest here (~25 us for this size)."""
+"""daqp is called directly (~5 us at this size); any other qpsolvers dense solver goes through
+qpsolvers.solve_qp (the fallback, ~15 us more)."""
 
 
 @dataclass(frozen=True)
 class QpParams:
+    """The QP's distances [m], gains [m/s], weights and solver name (see the constants)."""
+
     arm_clearance: float = ARM_CLEARANCE_M
     ee_link_clearance: float = EE_LINK_CLEARANCE_M
     influence_margin: float = INFLUENCE_MARGIN_M
@@ -84,30 +88,36 @@ class QpParams:
 
 
 class QpController(Controller):
-    """See the module docstring."""
+    """See the module docstring. Composes its `constraints` (joint speed and position limits,
+    link and EE clearance) with one solve; limits from `spec` (default the iiwa 14)."""
 
     name = "qp"
     needs_proximity = True
 
-    def __init__(self, params: QpParams | None = None) -> None:
-        import qpsolvers  # imported here: only the QP controller needs it (and scipy)
-
-        self.params = QpParams() if params is None else params
-        if self.params.solver not in qpsolvers.available_solvers:
-            raise InputError("qp.solver", f"{self.params.solver!r} is not installed; available: "
-                                          f"{qpsolvers.available_solvers}")
-        self._solve_qp = qpsolvers.solve_qp
-        self._solve_times_s: list[float] = []
-        self.safe_stops = 0
-        n = iiwa.NUM_JOINTS
-        self._speed = iiwa.JOINT_SPEED_LIMIT_RAD_S * SPEED_LIMIT_SAFETY
+    def __init__(self, params: QpParams | None = None, spec: RobotSpec = IIWA14) -> None:
+        super().__init__()
+        self.params = p = QpParams() if params is None else params
+        self.spec = spec
+        self._solver = make_qp_solver(p.solver, spec.num_joints + 1)
+        self.clearance_constraints: list[Constraint] = [
+            LinkClearance(p.arm_clearance, p.ee_link_clearance, p.influence_margin, p.approach_gain, spec),
+            EeClearance(p.ee_influence, p.ee_hard_margin, p.approach_gain)]
+        self.bound_constraints: list[Constraint] = [JointSpeedLimit(spec), JointPositionLimit(spec)]
+        n = spec.num_joints
+        self._rows = RowBuffer(n)
         self._p_base = np.zeros((n + 1, n + 1))
-        self._p_base[:n, :n] = self.params.regularisation * np.eye(n)
-        self._p_base[n, n] = self.params.slack_weight
+        self._p_base[:n, :n] = p.regularisation * np.eye(n)
+        self._p_base[n, n] = p.slack_weight
+        self._p_mat = self._p_base.copy()                          # (n + 1, n + 1)
+        self._q_vec = np.zeros(n + 1)                              # (n + 1,)
+        self._lb = np.zeros(n + 1)                                 # (n + 1,) qd, then sigma
+        self._ub = np.zeros(n + 1)
+        self._ub[n] = p.slack_max
 
     @property
-    def solve_times_s(self) -> list[float]:
-        return self._solve_times_s
+    def constraints(self) -> list[Constraint]:
+        """Every constraint the QP composes, bounds first."""
+        return [*self.bound_constraints, *self.clearance_constraints]
 
     def proximity_radius_m(self) -> float:
         p = self.params
@@ -117,64 +127,41 @@ class QpController(Controller):
         return self.params.arm_clearance + START_CLEARANCE_MARGIN_M
 
     def constraint_rows(self, inp: ControlInput) -> tuple[np.ndarray, np.ndarray]:
-        """G (m, n), h (m,) of the clearance constraints written G qd <= h (slack not included)."""
-        p = self.params
-        n = inp.q_rad.shape[0]
-        blocks_g, blocks_h = [], []
-        ee_link, d_s_arm, d_s_ee = iiwa.EE_LINK_INDEX, p.arm_clearance, p.ee_link_clearance
-        pairs = [(prox, d_s_ee if prox.link_index == ee_link else d_s_arm) for prox in inp.proximities
-                 if prox.link_index >= 0 and prox.distance_m < p.influence_margin + (
-                     d_s_ee if prox.link_index == ee_link else d_s_arm)]    # base fixed; far pairs free
-        if pairs:
-            links = np.array([prox.link_index for prox, _ in pairs])
-            distance = np.array([prox.distance_m for prox, _ in pairs])
-            d_s = np.array([d for _, d in pairs])
-            on_link = np.array([prox.point_on_link_world for prox, _ in pairs])   # (m, 3)
-            normal = on_link - np.array([prox.point_on_obstacle_world for prox, _ in pairs])
-            length = np.sqrt(np.sum(normal * normal, axis=1))
-            keep = length > 1e-9                          # touching: no direction (sigma takes it)
-            normal = normal[keep] / length[keep, None]
-            jac = inp.point_jacobians(links[keep], on_link[keep])                    # (m, 3, n)
-            v_obs = np.array([inp.obstacle_velocities[prox.obstacle_index] for prox, _ in pairs])[keep]
-            blocks_g.append(-(normal[:, :, None] * jac).sum(axis=1))
-            blocks_h.append(p.approach_gain * (distance[keep] - d_s[keep]) / p.influence_margin
-                            - np.sum(normal * v_obs, axis=1))
-        if inp.d_min is not None:                         # the EE point itself, d_min from each surface
-            d_hard = inp.d_min - p.ee_hard_margin
-            d_i_ee = inp.d_min + p.ee_influence
-            for k, (distance_ee, normal_ee) in enumerate(inp.ee_clearances):
-                if distance_ee < d_i_ee:
-                    v_obs = inp.obstacle_velocities[k] if inp.obstacle_velocities else np.zeros(3)
-                    blocks_g.append(-(normal_ee @ inp.ee_jacobian)[None])
-                    blocks_h.append(np.array([p.approach_gain * (distance_ee - d_hard) / (d_i_ee - d_hard)
-                                              - float(normal_ee @ v_obs)]))
-        if not blocks_g:
-            return np.zeros((0, n)), np.zeros(0)
-        return np.vstack(blocks_g), np.concatenate(blocks_h)
+        """G (m, n), h (m,) of the clearance constraints written G qd <= h (slack not
+        included); views into a buffer reused by the next call."""
+        self._rows.clear()
+        for constraint in self.clearance_constraints:
+            constraint.add_rows(inp, self._rows)
+        return self._rows.rows()
+
+    def _fill_bounds(self, inp: ControlInput) -> None:
+        """Intersect every constraint's bounds into lb[:n], ub[:n] [rad/s]."""
+        n = self.spec.num_joints
+        lb, ub = self._lb[:n], self._ub[:n]
+        lb.fill(-np.inf)
+        ub.fill(np.inf)
+        for constraint in self.bound_constraints:
+            found = constraint.bounds(inp)
+            if found is not None:
+                np.maximum(lb, found[0], out=lb)
+                np.minimum(ub, found[1], out=ub)
 
     def compute(self, inp: ControlInput) -> ControlOutput:
-        n = inp.q_rad.shape[0]
-        jac = inp.ee_jacobian
+        n = self.spec.num_joints
+        jac = inp.ee_jacobian                                      # (3, n)
         g_qd, h = self.constraint_rows(inp)
-        lower, upper = position_damper_bounds(inp.q_rad, inp.timestep_s)
-        lb = np.concatenate([np.maximum(lower, -self._speed), [0.0]])
-        ub = np.concatenate([np.minimum(upper, self._speed), [self.params.slack_max]])
-        p_mat = self._p_base.copy()
-        p_mat[:n, :n] += jac.T @ jac
-        q_vec = np.concatenate([-(jac.T @ inp.v_des_world), [0.0]])
-        g_mat = h_vec = None
-        if h.size:
-            g_mat = np.hstack([g_qd, -np.ones((h.size, 1))])    # G qd - sigma <= h
-            h_vec = h
+        self._fill_bounds(inp)
+        np.matmul(jac.T, jac, out=self._p_mat[:n, :n])
+        self._p_mat[:n, :n] += self._p_base[:n, :n]
+        np.matmul(jac.T, inp.v_des_world, out=self._q_vec[:n])
+        np.negative(self._q_vec[:n], out=self._q_vec[:n])
         start = time.perf_counter()
-        try:
-            z = self._solve_qp(p_mat, q_vec, g_mat, h_vec, lb=lb, ub=ub, solver=self.params.solver)
-        except Exception as exc:  # noqa: BLE001 - a solver failure is a safe stop, not a crash
-            z, reason = None, f"QP solver error: {type(exc).__name__}: {exc}"
-        else:
-            reason = "QP infeasible: no joint velocity keeps every link clear"
-        self._solve_times_s.append(time.perf_counter() - start)
-        if z is None or not np.all(np.isfinite(z)):
-            self.safe_stops += 1
+        z, reason = self._solver.solve(self._p_mat, self._q_vec, g_qd, h, self._lb, self._ub)
+        self.counters.solve_times_s.append(time.perf_counter() - start)
+        if z is None:
+            self.counters.safe_stops += 1
             return ControlOutput(np.zeros(n), safe_stop=True, reason=reason)
-        return ControlOutput(z[:n], slack=float(z[n]))
+        slack = float(z[n])
+        if slack > self.counters.max_slack_m_s:
+            self.counters.max_slack_m_s = slack
+        return ControlOutput(z[:n], slack=slack)

@@ -1,0 +1,199 @@
+"""Control constraints as objects: each adds its joint-velocity bounds or its inequality rows
+(G qd <= h) for one step, and a controller composes them with one solve (after mink's Limits).
+
+    JointSpeedLimit     |qd_i| <= safety x datasheet speed            bounds [rad/s]
+    JointPositionLimit  velocity damper towards the position limits   bounds [rad/s]
+    LinkClearance       velocity damper per link-obstacle pair        rows, slack-relaxed
+    EeClearance         the EE point's own d_min damper               rows, slack-relaxed
+"""
+
+from __future__ import annotations
+
+from abc import ABC
+import numpy as np
+
+from ..core.iiwa import IIWA14, RobotSpec
+from .base import ControlInput
+from .limits import POSITION_DAMPER_GAIN_1_S, POSITION_MARGIN_RAD, SPEED_LIMIT_SAFETY
+
+INITIAL_ROWS = 32
+"""Rows preallocated by a RowBuffer; it doubles when a step needs more."""
+TOUCH_EPS_M = 1e-9
+"""Closer than this [m] a link touches the obstacle: no normal direction, the slack takes it."""
+
+
+class RowBuffer:
+    """Preallocated inequality rows G qd <= h: g (capacity, n) [dimensionless per rad/s],
+    h (capacity,) [m/s]; `count` rows are in use this step."""
+
+    def __init__(self, num_joints: int, capacity: int = INITIAL_ROWS) -> None:
+        self.g = np.zeros((capacity, num_joints))
+        self.h = np.zeros(capacity)
+        self.count = 0
+
+    def clear(self) -> None:
+        """Start a new step with no rows."""
+        self.count = 0
+
+    def take(self, k: int) -> tuple[np.ndarray, np.ndarray]:
+        """Views of the next k rows of g (k, n) and h (k,), to be filled by the caller."""
+        end = self.count + k
+        if end > self.h.size:
+            grow = max(end, 2 * self.h.size)
+            g, h = np.zeros((grow, self.g.shape[1])), np.zeros(grow)
+            g[:self.count], h[:self.count] = self.g[:self.count], self.h[:self.count]
+            self.g, self.h = g, h
+        start, self.count = self.count, end
+        return self.g[start:end], self.h[start:end]
+
+    def rows(self) -> tuple[np.ndarray, np.ndarray]:
+        """The rows in use: G (count, n), h (count,) (views)."""
+        return self.g[:self.count], self.h[:self.count]
+
+
+class Constraint(ABC):  # noqa: B024 - every method has a do-nothing default; subclasses pick
+    """One constraint on the joint velocity qd (n,) [rad/s] for one control step.
+
+    A subclass overrides `bounds` (box bounds on qd), `add_rows` (rows of G qd <= h), or both."""
+
+    def bounds(self, inp: ControlInput) -> tuple[np.ndarray, np.ndarray] | None:
+        """Lower (n,), upper (n,) bounds on qd [rad/s] this step; None if none."""
+        return None
+
+    def add_rows(self, inp: ControlInput, rows: RowBuffer) -> None:
+        """Append this step's rows of G qd <= h to `rows` (none by default)."""
+
+
+class JointSpeedLimit(Constraint):
+    """|qd_i| <= safety x the spec's datasheet speed [rad/s]."""
+
+    def __init__(self, spec: RobotSpec = IIWA14, safety: float = SPEED_LIMIT_SAFETY) -> None:
+        self.limit_rad_s = spec.joint_speed_limit_rad_s           # (n,) datasheet [rad/s]
+        self.safety = safety
+        self._upper = self.limit_rad_s * safety
+        self._lower = -self._upper
+        self._limit_list = self.limit_rad_s.tolist()
+
+    def bounds(self, inp: ControlInput) -> tuple[np.ndarray, np.ndarray]:
+        return self._lower, self._upper
+
+    def scale(self, qd_rad_s: np.ndarray) -> tuple[np.ndarray, float]:
+        """qd scaled as a whole (direction kept) so no joint exceeds safety x its limit; and
+        the scale (1 when already inside)."""
+        ratio = max([abs(v) / s for v, s in zip(qd_rad_s.tolist(), self._limit_list)]) / self.safety
+        if ratio <= 1.0:
+            return qd_rad_s, 1.0
+        return qd_rad_s / ratio, 1.0 / ratio
+
+
+class JointPositionLimit(Constraint):
+    """Velocity damper: towards a position limit (minus `margin_rad`) the speed is at most
+    `gain_1_s` x the remaining room [rad/s], and one step of timestep_s cannot cross it.
+    Always lower <= 0 <= upper, so a joint already outside the margin may only move back."""
+
+    def __init__(self, spec: RobotSpec = IIWA14, margin_rad: float = POSITION_MARGIN_RAD,
+                 gain_1_s: float = POSITION_DAMPER_GAIN_1_S) -> None:
+        self._low_rad = spec.joint_lower_rad + margin_rad          # (n,)
+        self._high_rad = spec.joint_upper_rad - margin_rad         # (n,)
+        self.gain_1_s = gain_1_s
+
+    def velocity_bounds(self, q_rad: np.ndarray, timestep_s: float) -> tuple[np.ndarray, np.ndarray]:
+        """Lower (n,), upper (n,) joint-velocity bounds [rad/s] at q [rad]."""
+        rate = min(self.gain_1_s, 1.0 / timestep_s)
+        lower = np.minimum(-rate * (q_rad - self._low_rad), 0.0)
+        upper = np.maximum(rate * (self._high_rad - q_rad), 0.0)
+        return lower, upper
+
+    def bounds(self, inp: ControlInput) -> tuple[np.ndarray, np.ndarray]:
+        return self.velocity_bounds(inp.q_rad, inp.timestep_s)
+
+
+def _cross_rows(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Row-wise a x b for (m, 3) arrays (explicit: np.cross costs more at this size)."""
+    a0, a1, a2 = a[:, 0], a[:, 1], a[:, 2]
+    b0, b1, b2 = b[:, 0], b[:, 1], b[:, 2]
+    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=1)
+
+
+class LinkClearance(Constraint):
+    """Per link-obstacle pair within the influence distance: n^T J_p qd >= -xi (d - d_s) /
+    (d_i - d_s) + n^T v_obs (relaxed by the slack), i.e. the row -n^T J_p qd <= ..., with n the
+    unit normal from the obstacle to the link's closest point p and J_p (3, n) p's linear
+    Jacobian. The EE link uses its own d_s (`ee_link_clearance_m`); the fixed base is skipped."""
+
+    def __init__(self, arm_clearance_m: float, ee_link_clearance_m: float, influence_margin_m: float,
+                 approach_gain_m_s: float, spec: RobotSpec = IIWA14) -> None:
+        self.arm_clearance_m = arm_clearance_m
+        self.ee_link_clearance_m = ee_link_clearance_m
+        self.influence_margin_m = influence_margin_m
+        self.approach_gain_m_s = approach_gain_m_s
+        self.ee_link_index = spec.ee_link_index
+        n = spec.num_joints
+        # moves[l, j]: joint j moves link l (links beyond the EE clip to it); row -1 is the base.
+        self._moves = np.arange(n)[None, :] <= np.arange(n + 1)[:, None]     # (n + 1, n)
+        self._moves = np.vstack([self._moves[:n], np.zeros((1, n), dtype=bool)])
+
+    def influence_radius_m(self) -> float:
+        """Pairs nearer than this [m] can be constrained."""
+        return max(self.arm_clearance_m, self.ee_link_clearance_m) + self.influence_margin_m
+
+    def add_rows(self, inp: ControlInput, rows: RowBuffer) -> None:
+        arrays = inp.proximity_arrays()
+        if arrays is None:
+            return
+        links, obstacles, distance, on_link, on_obstacle = arrays
+        d_s = np.where(links == self.ee_link_index, self.ee_link_clearance_m, self.arm_clearance_m)
+        normal = on_link - on_obstacle                                            # (m, 3)
+        length = np.sqrt(np.einsum("ij,ij->i", normal, normal))
+        keep = (links >= 0) & (distance < d_s + self.influence_margin_m) & (length > TOUCH_EPS_M)
+        if not keep.any():
+            return
+        links, distance, d_s = links[keep], distance[keep], d_s[keep]
+        normal = normal[keep] / length[keep, None]
+        g, h = rows.take(int(links.size))
+        g[:] = -self._normal_rows(inp, links, on_link[keep], normal)
+        h[:] = self.approach_gain_m_s * (distance - d_s) / self.influence_margin_m
+        if inp.obstacle_velocities:
+            v_obs = np.asarray(inp.obstacle_velocities)[obstacles[keep]]          # (m, 3)
+            h -= np.einsum("ij,ij->i", normal, v_obs)
+
+    def _normal_rows(self, inp: ControlInput, links: np.ndarray, points: np.ndarray,
+                     normal: np.ndarray) -> np.ndarray:
+        """n_k^T J_k (m, n): the rate of each pair's distance per joint velocity.
+
+        With the EE's linear Jacobian J_ee and joint axes a_j (the angular Jacobian's columns),
+        joint j moves a point p at J_ee[:, j] + a_j x (p - x_ee), so n^T J_p = n^T J_ee +
+        ((p - x_ee) x n)^T A, masked to the joints before p's link."""
+        if inp.ee_angular_jacobian is None or inp.ee_position_world is None:
+            if inp.point_jacobians is None:
+                raise ValueError("LinkClearance needs ee_angular_jacobian or point_jacobians")
+            jac = inp.point_jacobians(links, points)                              # (m, 3, n)
+            return np.einsum("ij,ijk->ik", normal, jac)
+        lever = _cross_rows(points - inp.ee_position_world, normal)               # (m, 3)
+        out = normal @ inp.ee_jacobian + lever @ inp.ee_angular_jacobian          # (m, n)
+        out *= self._moves[links]
+        return out
+
+
+class EeClearance(Constraint):
+    """The EE point's damper against each obstacle surface (ControlInput.ee_clearances):
+    within d_min + `influence_m` it approaches at most at xi (d - d_hard) / (d_i - d_hard) and
+    never closer than d_hard = d_min - `hard_margin_m` (relaxed by the slack)."""
+
+    def __init__(self, influence_m: float, hard_margin_m: float, approach_gain_m_s: float) -> None:
+        self.influence_m = influence_m
+        self.hard_margin_m = hard_margin_m
+        self.approach_gain_m_s = approach_gain_m_s
+
+    def add_rows(self, inp: ControlInput, rows: RowBuffer) -> None:
+        if inp.d_min is None or not inp.ee_clearances:
+            return
+        d_hard = inp.d_min - self.hard_margin_m
+        d_i = inp.d_min + self.influence_m
+        for k, (distance, normal) in enumerate(inp.ee_clearances):
+            if distance < d_i:
+                g, h = rows.take(1)
+                g[0] = normal @ inp.ee_jacobian
+                np.negative(g[0], out=g[0])
+                v_obs = float(normal @ inp.obstacle_velocities[k]) if inp.obstacle_velocities else 0.0
+                h[0] = self.approach_gain_m_s * (distance - d_hard) / (d_i - d_hard) - v_obs
