@@ -18,6 +18,7 @@ import numpy as np
 
 from . import __version__
 from .control import ControlInput, Controller, make_controller
+from .control.base import ProximityArrays
 from .core.config import (
     DEADLOCK_SPEED_M_S,
     DEADLOCK_TIME_S,
@@ -28,7 +29,6 @@ from .core.config import (
 )
 from .core.metrics import trial_metrics
 from .core.obstacles import Obstacle
-from .core.proximity import LinkProximity
 from .core.records import Trajectory, TrajectoryRecorder
 from .core.scenario import Scenario
 from .core.sensing import NoisySensor
@@ -184,6 +184,9 @@ class _TrialLoop:
         self.rec = TrajectoryRecorder(self.max_steps, sim.num_joints, len(sim.obstacles))
         self.proximity_radius_m = controller.proximity_radius_m()
         self.is_arm = sim.num_joints > 0
+        self.arm = sim if isinstance(sim, ArmSimulation) else None
+        """The PyBullet arm's array fast paths (None: another simulation, through the protocol)."""
+        self.contact_m = np.array(sim.contact_distances_m, dtype=float)   # (k,) [m]
         self.slow_time_s = 0.0
         self.safe_stop_reason = ""
 
@@ -203,7 +206,7 @@ class _TrialLoop:
             self._act(x, ee_clearances, proximities)
         return status, self.rec.finish()
 
-    def _measure(self, i: int) -> tuple[np.ndarray, list[tuple[float, np.ndarray]], list[LinkProximity], bool]:
+    def _measure(self, i: int) -> tuple[np.ndarray, list[tuple[float, np.ndarray]], ProximityArrays | None, bool]:
         """Record this step's state and clearances; whether any part of the robot touches."""
         sim, rec = self.sim, self.rec
         x = sim.ee_position_world()
@@ -214,25 +217,33 @@ class _TrialLoop:
         rec.t[i_rec] = sim.time_s
         rec.x[i_rec] = x
         rec.d_ee[i_rec] = min(d_ee_each)
-        contact_m = sim.contact_distances_m
-        proximities: list[LinkProximity] = []
+        batch: ProximityArrays | None = None
         if self.is_arm:
             rec.q[i_rec] = sim.joint_positions_rad()
             rec.qd[i_rec] = sim.joint_velocities_rad_s()
-            proximities = sim.arm_proximities(self.proximity_radius_m)
-            closest = min(proximities, key=lambda p: p.distance_m)
-            rec.d_arm[i_rec] = closest.distance_m
-            rec.closest_link[i_rec] = closest.link_index
-            row = rec.d_arm_obstacles[i_rec]
-            for p in proximities:
-                row[p.obstacle_index] = np.fmin(row[p.obstacle_index], p.distance_m)   # NaN-aware
-            touching = any(p.distance_m <= contact_m[p.obstacle_index] for p in proximities)
+            batch = self._proximities()
+            links, obstacle_index, distance = batch[0], batch[1], batch[2]
+            closest = int(np.argmin(distance))          # the first nearest, as min() picks
+            rec.d_arm[i_rec] = distance[closest]
+            rec.closest_link[i_rec] = links[closest]
+            np.fmin.at(rec.d_arm_obstacles[i_rec], obstacle_index, distance)   # NaN-aware
+            touching = bool(np.any(distance <= self.contact_m[obstacle_index]))
         else:
-            touching = any(d <= c for d, c in zip(d_ee_each, contact_m))
+            touching = any(d <= c for d, c in zip(d_ee_each, sim.contact_distances_m))
         if i > 0:
             rec.mode[i_rec] = rec.mode[i_rec - 1]
             rec.tangent[i_rec] = rec.tangent[i_rec - 1]
-        return x, ee_clearances, proximities, touching
+        return x, ee_clearances, batch, touching
+
+    def _proximities(self) -> ProximityArrays:
+        """This step's link-obstacle pairs within the controller's radius, as arrays."""
+        if self.arm is not None:
+            return self.arm.arm_proximity_arrays(self.proximity_radius_m)
+        pairs = self.sim.arm_proximities(self.proximity_radius_m)
+        found = ControlInput(np.zeros(0), np.zeros((3, 0)), np.zeros(3), self.dt, pairs).proximity_arrays()
+        if found is None:
+            raise RuntimeError("the simulation reported no link-obstacle pair")
+        return found
 
     def _stop(self, x: np.ndarray, x_prev: np.ndarray | None, touching: bool) -> str | None:
         """The status that ends the trial at x, or None to go on."""
@@ -257,7 +268,7 @@ class _TrialLoop:
         return out
 
     def _act(self, x: np.ndarray, ee_clearances: list[tuple[float, np.ndarray]],
-             proximities: list[LinkProximity]) -> None:
+             proximities: ProximityArrays | None) -> None:
         """Plan at x, turn the plan into a command, tell the observers, step the simulation."""
         sim, rec = self.sim, self.rec
         i_rec = rec.n - 1
@@ -269,11 +280,14 @@ class _TrialLoop:
         if self.is_arm:
             inp = ControlInput(rec.q[i_rec].copy(), sim.ee_jacobian_world(), out.v_des_world, self.dt)
             if self.controller.needs_proximity:
-                inp.proximities = proximities
+                inp.proximity_batch = proximities
                 inp.point_jacobians = sim.point_jacobians_at_world
                 inp.obstacle_velocities = [o.velocity_world for o in sim.obstacles]
                 inp.ee_clearances = ee_clearances
                 inp.d_min = self.scenario.d_min
+                if self.arm is not None:
+                    inp.ee_angular_jacobian = self.arm.ee_angular_jacobian_world()
+                    inp.ee_position_world = x
             control = self.controller.compute(inp)
             cmd = control.qd_rad_s
             if control.safe_stop:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import fields
 from typing import Any
 
@@ -10,7 +11,7 @@ from .base import ControlInput, Controller, ControlOutput
 from .dls import DlsController, DlsParams
 from .qp import QpController, QpParams
 
-CONTROLLERS: dict[str, tuple[type[Controller], type]] = {
+CONTROLLERS: dict[str, tuple[Callable[[Any], Controller], type]] = {
     "dls": (DlsController, DlsParams), "qp": (QpController, QpParams)}
 
 

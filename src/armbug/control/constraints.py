@@ -10,6 +10,7 @@
 from __future__ import annotations
 
 from abc import ABC
+
 import numpy as np
 
 from ..core.iiwa import IIWA14, RobotSpec
@@ -168,9 +169,10 @@ class LinkClearance(Constraint):
             if inp.point_jacobians is None:
                 raise ValueError("LinkClearance needs ee_angular_jacobian or point_jacobians")
             jac = inp.point_jacobians(links, points)                              # (m, 3, n)
-            return np.einsum("ij,ijk->ik", normal, jac)
+            rates: np.ndarray = np.einsum("ij,ijk->ik", normal, jac)
+            return rates
         lever = _cross_rows(points - inp.ee_position_world, normal)               # (m, 3)
-        out = normal @ inp.ee_jacobian + lever @ inp.ee_angular_jacobian          # (m, n)
+        out: np.ndarray = normal @ inp.ee_jacobian + lever @ inp.ee_angular_jacobian   # (m, n)
         out *= self._moves[links]
         return out
 

@@ -14,8 +14,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..core.iiwa import IIWA14, RobotSpec
 from ..core.errors import InputError
+from ..core.iiwa import IIWA14, RobotSpec
 from .base import ControlInput, Controller, ControlOutput
 from .constraints import JointPositionLimit, JointSpeedLimit
 
@@ -70,7 +70,8 @@ def dls_solve(jac: np.ndarray, v: np.ndarray, params: DlsParams) -> np.ndarray:
     w0 = params.manipulability_threshold
     if w < w0:
         y, _ = _solve_sym3(jjt + params.damping_max**2 * (1.0 - (w / w0) ** 2) * IDENTITY_3, v)
-    return jac.T @ y
+    qd: np.ndarray = jac.T @ y
+    return qd
 
 
 class DlsController(Controller):

@@ -35,7 +35,7 @@ class DaqpSolver(QpSolver):
     """daqp.solve on preallocated A = [G, -1], bupper = [ub, h], blower = [lb, -inf]."""
 
     def __init__(self, num_vars: int) -> None:
-        import daqp  # imported here: only the QP controller needs it
+        import daqp  # type: ignore[import-not-found, unused-ignore]  # only the QP needs it
 
         self._daqp: Any = daqp
         self._n = num_vars

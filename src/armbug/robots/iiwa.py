@@ -127,6 +127,11 @@ class ArmSimulation(Simulation):
     def ee_jacobian_world(self) -> np.ndarray:
         return self._ee_kinematics()[1].copy()
 
+    def ee_angular_jacobian_world(self) -> np.ndarray:
+        """Angular Jacobian (3, 7) of the EE link at the current q: its columns are the joint
+        axes in the world frame [rad/s per rad/s]."""
+        return self._ee_kinematics()[2].copy()
+
     def point_jacobian_world(self, link_index: int, point_in_link: Sequence[float]) -> np.ndarray:
         """Linear Jacobian (3, 7) at the current q of a point fixed to a link, given in the link's
         URDF frame [m]."""
@@ -162,29 +167,41 @@ class ArmSimulation(Simulation):
 
     def arm_proximities(self, within_m: float = 0.0) -> list[LinkProximity]:
         """Every link's closest pair with every obstacle that is nearer than `within_m` [m],
-        and at least each obstacle's closest pair.
+        and at least each obstacle's closest pair (see `arm_proximity_arrays`)."""
+        links, obstacles, distance, on_link, on_obstacle = self.arm_proximity_arrays(within_m)
+        return [LinkProximity(link_index=int(links[i]), obstacle_index=int(obstacles[i]),
+                              distance_m=float(distance[i]), point_on_link_world=on_link[i].copy(),
+                              point_on_obstacle_world=on_obstacle[i].copy()) for i in range(links.size)]
+
+    def arm_proximity_arrays(self, within_m: float = 0.0) -> tuple[np.ndarray, np.ndarray, np.ndarray,
+                                                                    np.ndarray, np.ndarray]:
+        """`arm_proximities` as arrays: link indices (m,) int, obstacle indices (m,) int, surface
+        distances (m,) [m], points on the links (m, 3) and on the obstacles (m, 3) [m].
 
         PyBullet culls pairs beyond its query radius cheaply, so each obstacle is queried only
         as far as needed: its closest distance last time plus PROXIMITY_MOTION_MARGIN_M, or
         `within_m` if larger. Whatever moved, the answer is exact: if the closest pair is now
         nearer it is inside the radius, and a query that finds nothing is repeated over the
         whole workspace."""
-        out: list[LinkProximity] = []
+        found_all: list[tuple[object, ...]] = []
+        obstacle_index: list[int] = []
+        offsets: list[float] = []
+        cid, robot = self._cid, self.robot_id
         for k, body in enumerate(self.obstacle_ids):
             offset_m = self.contact_distances_m[k]
             radius = max(self._query_radius_m[k], within_m - offset_m)
-            found = pb.getClosestPoints(self.robot_id, body, radius, physicsClientId=self._cid)
+            found = pb.getClosestPoints(robot, body, radius, physicsClientId=cid)
             if not found and radius < CLOSEST_POINTS_QUERY_M:
-                found = pb.getClosestPoints(self.robot_id, body, CLOSEST_POINTS_QUERY_M, physicsClientId=self._cid)
-            nearest = CLOSEST_POINTS_QUERY_M
-            for c in found:
-                nearest = min(nearest, c[8])
-                out.append(LinkProximity(link_index=c[3], obstacle_index=k,
-                                         distance_m=c[8] + offset_m,
-                                         point_on_link_world=np.array(c[5]),
-                                         point_on_obstacle_world=np.array(c[6])))
-            self._query_radius_m[k] = nearest + PROXIMITY_MOTION_MARGIN_M
-        return out
+                found = pb.getClosestPoints(robot, body, CLOSEST_POINTS_QUERY_M, physicsClientId=cid)
+            self._query_radius_m[k] = min([CLOSEST_POINTS_QUERY_M, *[c[8] for c in found]]) \
+                + PROXIMITY_MOTION_MARGIN_M
+            found_all.extend(found)
+            obstacle_index.extend([k] * len(found))
+            offsets.extend([offset_m] * len(found))
+        distance = np.array([c[8] for c in found_all], dtype=float) + np.array(offsets, dtype=float)
+        return (np.array([c[3] for c in found_all], dtype=int), np.array(obstacle_index, dtype=int),
+                distance, np.array([c[5] for c in found_all], dtype=float).reshape(-1, 3),
+                np.array([c[6] for c in found_all], dtype=float).reshape(-1, 3))
 
     # -- stepping -------------------------------------------------------------------------
     def step(self, command: np.ndarray) -> None:
