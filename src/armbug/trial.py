@@ -259,7 +259,7 @@ class _TrialLoop:
         return None
 
     def _sense_and_plan(self, x: np.ndarray) -> PlannerOutput:
-        obstacles: Sequence[Obstacle] = self.sim.obstacles
+        obstacles: list[Obstacle] = self.sim.obstacles
         if self.sensor is None:
             return self.planner.plan(x, obstacles)
         x_sensed, sensed = self.sensor.sense(x, obstacles)

@@ -9,6 +9,7 @@
 
 from __future__ import annotations
 
+import math
 from abc import ABC
 
 import numpy as np
@@ -109,13 +110,6 @@ class JointPositionLimit(Constraint):
         return self.velocity_bounds(inp.q_rad, inp.timestep_s)
 
 
-def _cross_rows(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Row-wise a x b for (m, 3) arrays (explicit: np.cross costs more at this size)."""
-    a0, a1, a2 = a[:, 0], a[:, 1], a[:, 2]
-    b0, b1, b2 = b[:, 0], b[:, 1], b[:, 2]
-    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=1)
-
-
 class LinkClearance(Constraint):
     """Per link-obstacle pair within the influence distance: n^T J_p qd >= -xi (d - d_s) /
     (d_i - d_s) + n^T v_obs (relaxed by the slack), i.e. the row -n^T J_p qd <= ..., with n the
@@ -143,20 +137,35 @@ class LinkClearance(Constraint):
         if arrays is None:
             return
         links, obstacles, distance, on_link, on_obstacle = arrays
-        d_s = np.where(links == self.ee_link_index, self.ee_link_clearance_m, self.arm_clearance_m)
-        normal = on_link - on_obstacle                                            # (m, 3)
-        length = np.sqrt(np.einsum("ij,ij->i", normal, normal))
-        keep = (links >= 0) & (distance < d_s + self.influence_margin_m) & (length > TOUCH_EPS_M)
-        if not keep.any():
+        kept = self._kept_pairs(links.tolist(), distance.tolist(), on_link.tolist(), on_obstacle.tolist())
+        if not kept:
             return
-        links, distance, d_s = links[keep], distance[keep], d_s[keep]
-        normal = normal[keep] / length[keep, None]
-        g, h = rows.take(int(links.size))
-        g[:] = -self._normal_rows(inp, links, on_link[keep], normal)
-        h[:] = self.approach_gain_m_s * (distance - d_s) / self.influence_margin_m
-        if inp.obstacle_velocities:
-            v_obs = np.asarray(inp.obstacle_velocities)[obstacles[keep]]          # (m, 3)
-            h -= np.einsum("ij,ij->i", normal, v_obs)
+        g, h = rows.take(len(kept))
+        normals = np.array([k[2] for k in kept])                                  # (m, 3)
+        keep_links = np.array([k[0] for k in kept])
+        g[:] = self._normal_rows(inp, keep_links, on_link[[k[3] for k in kept]], normals)
+        np.negative(g, out=g)
+        velocities = inp.obstacle_velocities
+        obstacle_list = obstacles.tolist()
+        h[:] = [self.approach_gain_m_s * margin / self.influence_margin_m
+                - (_dot3(n, velocities[obstacle_list[i]].tolist()) if velocities else 0.0)
+                for _, margin, n, i in kept]
+
+    def _kept_pairs(self, links: list[int], distance: list[float], on_link: list[list[float]],
+                    on_obstacle: list[list[float]]) -> list[tuple[int, float, list[float], int]]:
+        """(link, d - d_s [m], unit normal obstacle -> link, pair index) of every pair within
+        its influence distance, the base and touching pairs left out."""
+        kept = []
+        for i, (link, d) in enumerate(zip(links, distance)):
+            d_s = self.ee_link_clearance_m if link == self.ee_link_index else self.arm_clearance_m
+            if link < 0 or d >= d_s + self.influence_margin_m:
+                continue
+            p, o = on_link[i], on_obstacle[i]
+            n0, n1, n2 = p[0] - o[0], p[1] - o[1], p[2] - o[2]
+            length = math.sqrt(n0 * n0 + n1 * n1 + n2 * n2)
+            if length > TOUCH_EPS_M:
+                kept.append((link, d - d_s, [n0 / length, n1 / length, n2 / length], i))
+        return kept
 
     def _normal_rows(self, inp: ControlInput, links: np.ndarray, points: np.ndarray,
                      normal: np.ndarray) -> np.ndarray:
@@ -171,10 +180,19 @@ class LinkClearance(Constraint):
             jac = inp.point_jacobians(links, points)                              # (m, 3, n)
             rates: np.ndarray = np.einsum("ij,ijk->ik", normal, jac)
             return rates
-        lever = _cross_rows(points - inp.ee_position_world, normal)               # (m, 3)
-        out: np.ndarray = normal @ inp.ee_jacobian + lever @ inp.ee_angular_jacobian   # (m, n)
-        out *= self._moves[links]
+        x0, x1, x2 = inp.ee_position_world.tolist()
+        stacked = []                                                              # (m, 6): n, lever
+        for (p0, p1, p2), (n0, n1, n2) in zip(points.tolist(), normal.tolist()):
+            r0, r1, r2 = p0 - x0, p1 - x1, p2 - x2
+            stacked.append((n0, n1, n2, r1 * n2 - r2 * n1, r2 * n0 - r0 * n2, r0 * n1 - r1 * n0))
+        out: np.ndarray = np.array(stacked) @ np.concatenate([inp.ee_jacobian, inp.ee_angular_jacobian])
+        out *= self._moves[links]                                                 # (m, n)
         return out
+
+
+def _dot3(a: list[float], b: list[float]) -> float:
+    """a . b for 3-vectors as lists."""
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 
 
 class EeClearance(Constraint):

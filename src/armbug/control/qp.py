@@ -138,13 +138,20 @@ class QpController(Controller):
         """Intersect every constraint's bounds into lb[:n], ub[:n] [rad/s]."""
         n = self.spec.num_joints
         lb, ub = self._lb[:n], self._ub[:n]
-        lb.fill(-np.inf)
-        ub.fill(np.inf)
+        first = True
         for constraint in self.bound_constraints:
             found = constraint.bounds(inp)
-            if found is not None:
+            if found is None:
+                continue
+            if first:
+                lb[:], ub[:] = found
+                first = False
+            else:
                 np.maximum(lb, found[0], out=lb)
                 np.minimum(ub, found[1], out=ub)
+        if first:
+            lb.fill(-np.inf)
+            ub.fill(np.inf)
 
     def compute(self, inp: ControlInput) -> ControlOutput:
         n = self.spec.num_joints

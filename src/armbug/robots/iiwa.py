@@ -9,7 +9,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import numpy as np
-import pybullet_data
+import pybullet_data  # type: ignore[import-untyped, unused-ignore]
 
 from ..core import iiwa
 from ..core.errors import InputError
@@ -74,15 +74,15 @@ class ArmSimulation(Simulation):
         """A visual-only sphere (no collision), e.g. the translucent d_min boundary."""
         visual = pb.createVisualShape(pb.GEOM_SPHERE, radius=radius_m, rgbaColor=rgba,
                                       physicsClientId=self._cid)
-        return pb.createMultiBody(baseMass=0.0, baseCollisionShapeIndex=-1,
-                                  baseVisualShapeIndex=visual,
-                                  basePosition=np.asarray(center_world).tolist(),
-                                  physicsClientId=self._cid)
+        return int(pb.createMultiBody(baseMass=0.0, baseCollisionShapeIndex=-1,
+                                      baseVisualShapeIndex=visual,
+                                      basePosition=np.asarray(center_world).tolist(),
+                                      physicsClientId=self._cid))
 
     @property
     def client_id(self) -> int:
         """The PyBullet client this simulation owns."""
-        return self._cid
+        return int(self._cid)
 
     def reset(self, q_rad: np.ndarray, qd_rad_s: np.ndarray | None = None) -> None:
         """Teleport the arm to q [rad] with velocities qd [rad/s] (default zero)."""
@@ -143,7 +143,8 @@ class ArmSimulation(Simulation):
     def point_jacobian_at_world(self, link_index: int, point_world: np.ndarray) -> np.ndarray:
         """Linear Jacobian (3, 7) at the current q of the point of link `link_index` that is now
         at `point_world` [m] (e.g. a closest point from `arm_proximities`)."""
-        return self.point_jacobians_at_world(np.array([link_index]), np.asarray(point_world)[None])[0]
+        jac: np.ndarray = self.point_jacobians_at_world(np.array([link_index]), np.asarray(point_world)[None])[0]
+        return jac
 
     def point_jacobians_at_world(self, link_indices: np.ndarray, points_world: np.ndarray) -> np.ndarray:
         """Linear Jacobians (m, 3, 7) of m points (m, 3) [m], each fixed to its link (m,).
@@ -158,7 +159,8 @@ class ArmSimulation(Simulation):
                                        a[:, 2] * r[:, 0] - a[:, 0] * r[:, 2],
                                        a[:, 0] * r[:, 1] - a[:, 1] * r[:, 0]], axis=1)
         moves = np.arange(iiwa.NUM_JOINTS)[None, :] <= np.asarray(link_indices)[:, None]   # (m, 7)
-        return jac * moves[:, None, :]
+        out: np.ndarray = jac * moves[:, None, :]
+        return out
 
     def forward_position_world(self, q_rad: np.ndarray) -> np.ndarray:
         """End-effector position [m] at configuration q, leaving the arm there."""
