@@ -187,3 +187,38 @@ def test_controller_registry_and_parameter_checks():
         make_controller("qp-nope")
     with pytest.raises(InputError, match="damping_max"):
         DlsParams(damping_max=-1.0)
+
+
+@given(st.integers(0, 2**32 - 1), st.floats(1e-3, 0.1))
+@settings(max_examples=50, deadline=None)
+def test_joint_position_limit_matches_the_damper_bounds(seed, dt):
+    """The constraint object's bounds are the velocity damper's, bit for bit."""
+    from armbug.control.constraints import JointPositionLimit
+
+    q = np.random.default_rng(seed).uniform(iiwa.JOINT_LOWER_RAD - 0.1, iiwa.JOINT_UPPER_RAD + 0.1)
+    lower, upper = JointPositionLimit().velocity_bounds(q, dt)
+    ref_lower, ref_upper = position_damper_bounds(q, dt)
+    assert np.array_equal(lower, ref_lower) and np.array_equal(upper, ref_upper)
+    assert np.all(lower <= 0.0) and np.all(upper >= 0.0)
+
+
+@given(st.integers(0, 2**32 - 1), st.floats(0.01, 20.0))
+@settings(max_examples=50, deadline=None)
+def test_joint_speed_limit_scale_matches_scale_to_speed_limits(seed, size):
+    """JointSpeedLimit.scale keeps the direction, stays within safety x limit, and equals
+    limits.scale_to_speed_limits bit for bit."""
+    from armbug.control.constraints import JointSpeedLimit
+    from armbug.control.limits import scale_to_speed_limits
+
+    qd = np.random.default_rng(seed).normal(size=iiwa.NUM_JOINTS) * size
+    scaled, scale = JointSpeedLimit().scale(qd)
+    ref, ref_scale = scale_to_speed_limits(qd)
+    assert np.array_equal(scaled, ref) and scale == ref_scale
+    assert np.all(np.abs(scaled) <= SPEED_LIMIT_SAFETY * iiwa.JOINT_SPEED_LIMIT_RAD_S * (1 + 1e-12))
+
+
+def test_dls_counters_are_typed_and_empty():
+    """DLS solves no optimisation: its typed counters stay empty."""
+    controller = DlsController()
+    controller.compute(ControlInput(iiwa.HOME_Q_RAD, np.eye(3, 7), np.zeros(3), 1 / 240))
+    assert controller.counters.solve_times_s == [] and controller.counters.safe_stops == 0

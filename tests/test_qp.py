@@ -161,3 +161,73 @@ def test_unknown_controller_parameter_is_bad_input():
         QpParams(arm_clearance=float("nan"))
 
 
+
+
+def _step_input(sim: ArmSimulation, q: np.ndarray, d_min: float | None = None) -> ControlInput:
+    sim.reset(q)
+    x = sim.ee_position_world()
+    return ControlInput(q, sim.ee_jacobian_world(), np.array([0.0, 0.3, -0.1]), sim.timestep_s,
+                        proximity_batch=sim.arm_proximity_arrays(5.0),
+                        obstacle_velocities=[o.velocity_world for o in sim.obstacles],
+                        ee_clearances=[o.distance_and_normal(x) for o in sim.obstacles], d_min=d_min,
+                        ee_angular_jacobian=sim.ee_angular_jacobian_world(), ee_position_world=x)
+
+
+def test_link_clearance_fast_rows_match_the_point_jacobians_and_finite_differences():
+    """The rows from the EE's linear and angular Jacobians equal n^T J_p from the per-point
+    Jacobians, and -row is the distance gradient (central differences of PyBullet's distance)."""
+    from armbug.control.constraints import LinkClearance, RowBuffer
+
+    obstacle = SphereObstacle(np.array([-0.2, -0.1, 0.6]), radius_m=0.05)
+    clearance = LinkClearance(0.1, 0.02, 1.0, 0.5)
+    rng = np.random.default_rng(3)
+    with ArmSimulation([obstacle], mode="kinematic") as sim:
+        for _ in range(3):
+            q = iiwa.HOME_Q_RAD + rng.uniform(-0.4, 0.4, iiwa.NUM_JOINTS)
+            fast, slow = RowBuffer(iiwa.NUM_JOINTS, 2), RowBuffer(iiwa.NUM_JOINTS)
+            inp = _step_input(sim, q)
+            clearance.add_rows(inp, fast)                 # also grows the buffer past 2 rows
+            inp.ee_angular_jacobian = None
+            inp.point_jacobians = sim.point_jacobians_at_world
+            clearance.add_rows(inp, slow)
+            np.testing.assert_allclose(fast.rows()[0], slow.rows()[0], atol=1e-12)
+            np.testing.assert_allclose(fast.rows()[1], slow.rows()[1], atol=1e-12)
+            links, _, distance, _, _ = inp.proximity_arrays()
+            kept = [(int(link), d) for link, d in zip(links, distance) if link >= 0]
+            assert fast.count == len(kept) >= 4
+            for row, (link, d) in zip(fast.rows()[0], kept):
+                if d < 0.03:
+                    continue
+                grad = np.array([(_distance(sim, q + e, link, 0) - _distance(sim, q - e, link, 0))
+                                 / (2 * FD_STEP_RAD) for e in np.eye(iiwa.NUM_JOINTS) * FD_STEP_RAD])
+                np.testing.assert_allclose(-row, grad, atol=2e-3)
+
+
+def test_daqp_direct_and_the_qpsolvers_fallback_agree():
+    """The same steps solved by daqp directly and through qpsolvers give the same command."""
+    obstacle = PointObstacle(np.array([-0.3, 0.0, 0.55]))
+    direct, fallback = QpController(QpParams()), QpController(QpParams())
+    from armbug.control.solvers import QpsolversSolver
+    fallback._solver = QpsolversSolver("daqp")
+    rng = np.random.default_rng(5)
+    with ArmSimulation([obstacle], mode="kinematic") as sim:
+        for _ in range(5):
+            inp = _step_input(sim, iiwa.HOME_Q_RAD + rng.uniform(-0.3, 0.3, iiwa.NUM_JOINTS), d_min=0.2)
+            a, b = direct.compute(inp), fallback.compute(inp)
+            assert a.safe_stop == b.safe_stop
+            np.testing.assert_allclose(a.qd_rad_s, b.qd_rad_s, atol=1e-7)
+    assert len(direct.counters.solve_times_s) == 5 and direct.counters.safe_stops == 0
+
+
+def test_qp_takes_its_limits_from_the_robot_spec():
+    """A spec with half the speed limits halves the QP's bounds (no module globals)."""
+    from dataclasses import replace
+
+    slow = replace(iiwa.IIWA14, joint_speed_limit_rad_s=iiwa.JOINT_SPEED_LIMIT_RAD_S / 2)
+    controller = QpController(spec=slow)
+    with ArmSimulation([PointObstacle(np.array([-0.3, 0.0, 0.55]))], mode="kinematic") as sim:
+        inp = _step_input(sim, iiwa.HOME_Q_RAD)
+        inp.v_des_world = np.array([0.0, 50.0, 0.0])
+        qd = controller.compute(inp).qd_rad_s
+    assert np.all(np.abs(qd) <= slow.joint_speed_limit_rad_s + 1e-9)
+    assert np.max(np.abs(qd) / slow.joint_speed_limit_rad_s) > 0.9

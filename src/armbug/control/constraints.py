@@ -15,7 +15,7 @@ from abc import ABC
 import numpy as np
 
 from ..core.iiwa import IIWA14, RobotSpec
-from .base import ControlInput
+from .base import ControlInput, ProximityArrays
 from .limits import POSITION_DAMPER_GAIN_1_S, POSITION_MARGIN_RAD, SPEED_LIMIT_SAFETY
 
 INITIAL_ROWS = 32
@@ -127,6 +127,7 @@ class LinkClearance(Constraint):
         # moves[l, j]: joint j moves link l (links beyond the EE clip to it); row -1 is the base.
         self._moves = np.arange(n)[None, :] <= np.arange(n + 1)[:, None]     # (n + 1, n)
         self._moves = np.vstack([self._moves[:n], np.zeros((1, n), dtype=bool)])
+        self._minus_moves = -self._moves.astype(float)                     # (n + 1, n)
 
     def influence_radius_m(self) -> float:
         """Pairs nearer than this [m] can be constrained."""
@@ -136,63 +137,72 @@ class LinkClearance(Constraint):
         arrays = inp.proximity_arrays()
         if arrays is None:
             return
-        links, obstacles, distance, on_link, on_obstacle = arrays
-        kept = self._kept_pairs(links.tolist(), distance.tolist(), on_link.tolist(), on_obstacle.tolist())
-        if not kept:
+        if inp.ee_angular_jacobian is None or inp.ee_position_world is None:
+            self._add_rows_from_point_jacobians(inp, arrays, rows)
             return
-        g, h = rows.take(len(kept))
-        normals = np.array([k[2] for k in kept])                                  # (m, 3)
-        keep_links = np.array([k[0] for k in kept])
-        g[:] = self._normal_rows(inp, keep_links, on_link[[k[3] for k in kept]], normals)
-        np.negative(g, out=g)
-        velocities = inp.obstacle_velocities
-        obstacle_list = obstacles.tolist()
-        h[:] = [self.approach_gain_m_s * margin / self.influence_margin_m
-                - (_dot3(n, velocities[obstacle_list[i]].tolist()) if velocities else 0.0)
-                for _, margin, n, i in kept]
+        links, obstacles, distance, on_link, on_obstacle = arrays
+        x_ee = inp.ee_position_world.tolist()
+        velocities = [v.tolist() for v in inp.obstacle_velocities]
+        stacked, kept_links, h_rows = self._pair_terms(
+            links.tolist(), obstacles.tolist(), distance.tolist(), on_link.tolist(), on_obstacle.tolist(),
+            x_ee, velocities)
+        if not kept_links:
+            return
+        g, h = rows.take(len(kept_links))
+        jac_6 = np.concatenate((inp.ee_jacobian, inp.ee_angular_jacobian))        # (6, n)
+        np.matmul(np.array(stacked), jac_6, out=g)                                # (m, n) n^T J_p
+        g *= self._minus_moves[kept_links]                                        # mask, negate
+        h[:] = h_rows
 
-    def _kept_pairs(self, links: list[int], distance: list[float], on_link: list[list[float]],
-                    on_obstacle: list[list[float]]) -> list[tuple[int, float, list[float], int]]:
-        """(link, d - d_s [m], unit normal obstacle -> link, pair index) of every pair within
-        its influence distance, the base and touching pairs left out."""
-        kept = []
+    def _pair_terms(self, links: list[int], obstacles: list[int], distance: list[float],
+                    on_link: list[list[float]], on_obstacle: list[list[float]], x_ee: list[float],
+                    velocities: list[list[float]]) -> tuple[list[tuple[float, ...]], list[int], list[float]]:
+        """For every pair within its influence distance (the base and touching pairs left out):
+        (n, (p - x_ee) x n) (6,) with n the unit normal obstacle -> link point p, the link, and
+        the row's right-hand side xi (d - d_s) / margin - n^T v_obs [m/s].
+
+        With the EE's linear Jacobian J_ee and joint axes a_j (the angular Jacobian's columns),
+        joint j moves p at J_ee[:, j] + a_j x (p - x_ee), so n^T J_p = [n, (p - x_ee) x n]^T
+        [J_ee; A], masked to the joints before p's link."""
+        stacked, kept_links, h_rows = [], [], []
+        x0, x1, x2 = x_ee
+        gain = self.approach_gain_m_s / self.influence_margin_m
         for i, (link, d) in enumerate(zip(links, distance)):
             d_s = self.ee_link_clearance_m if link == self.ee_link_index else self.arm_clearance_m
             if link < 0 or d >= d_s + self.influence_margin_m:
                 continue
-            p, o = on_link[i], on_obstacle[i]
-            n0, n1, n2 = p[0] - o[0], p[1] - o[1], p[2] - o[2]
+            (p0, p1, p2), o = on_link[i], on_obstacle[i]
+            n0, n1, n2 = p0 - o[0], p1 - o[1], p2 - o[2]
             length = math.sqrt(n0 * n0 + n1 * n1 + n2 * n2)
-            if length > TOUCH_EPS_M:
-                kept.append((link, d - d_s, [n0 / length, n1 / length, n2 / length], i))
-        return kept
-
-    def _normal_rows(self, inp: ControlInput, links: np.ndarray, points: np.ndarray,
-                     normal: np.ndarray) -> np.ndarray:
-        """n_k^T J_k (m, n): the rate of each pair's distance per joint velocity.
-
-        With the EE's linear Jacobian J_ee and joint axes a_j (the angular Jacobian's columns),
-        joint j moves a point p at J_ee[:, j] + a_j x (p - x_ee), so n^T J_p = n^T J_ee +
-        ((p - x_ee) x n)^T A, masked to the joints before p's link."""
-        if inp.ee_angular_jacobian is None or inp.ee_position_world is None:
-            if inp.point_jacobians is None:
-                raise ValueError("LinkClearance needs ee_angular_jacobian or point_jacobians")
-            jac = inp.point_jacobians(links, points)                              # (m, 3, n)
-            rates: np.ndarray = np.einsum("ij,ijk->ik", normal, jac)
-            return rates
-        x0, x1, x2 = inp.ee_position_world.tolist()
-        stacked = []                                                              # (m, 6): n, lever
-        for (p0, p1, p2), (n0, n1, n2) in zip(points.tolist(), normal.tolist()):
+            if length <= TOUCH_EPS_M:
+                continue
+            n0, n1, n2 = n0 / length, n1 / length, n2 / length
             r0, r1, r2 = p0 - x0, p1 - x1, p2 - x2
             stacked.append((n0, n1, n2, r1 * n2 - r2 * n1, r2 * n0 - r0 * n2, r0 * n1 - r1 * n0))
-        out: np.ndarray = np.array(stacked) @ np.concatenate([inp.ee_jacobian, inp.ee_angular_jacobian])
-        out *= self._moves[links]                                                 # (m, n)
-        return out
+            kept_links.append(link)
+            v = velocities[obstacles[i]] if velocities else (0.0, 0.0, 0.0)
+            h_rows.append(gain * (d - d_s) - (n0 * v[0] + n1 * v[1] + n2 * v[2]))
+        return stacked, kept_links, h_rows
 
-
-def _dot3(a: list[float], b: list[float]) -> float:
-    """a . b for 3-vectors as lists."""
-    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+    def _add_rows_from_point_jacobians(self, inp: ControlInput, arrays: ProximityArrays,
+                                       rows: RowBuffer) -> None:
+        """The same rows from ControlInput.point_jacobians (m, 3, n) (no angular Jacobian given)."""
+        if inp.point_jacobians is None:
+            raise ValueError("LinkClearance needs ee_angular_jacobian or point_jacobians")
+        links, obstacles, distance, on_link, on_obstacle = arrays
+        d_s = np.where(links == self.ee_link_index, self.ee_link_clearance_m, self.arm_clearance_m)
+        normal = on_link - on_obstacle                                            # (m, 3)
+        length = np.sqrt(np.sum(normal * normal, axis=1))
+        keep = (links >= 0) & (distance < d_s + self.influence_margin_m) & (length > TOUCH_EPS_M)
+        if not keep.any():
+            return
+        normal = normal[keep] / length[keep, None]
+        jac = inp.point_jacobians(links[keep], on_link[keep])                    # (m, 3, n)
+        g, h = rows.take(int(keep.sum()))
+        g[:] = -np.einsum("ij,ijk->ik", normal, jac)
+        h[:] = self.approach_gain_m_s * (distance[keep] - d_s[keep]) / self.influence_margin_m
+        if inp.obstacle_velocities:
+            h -= np.sum(normal * np.asarray(inp.obstacle_velocities)[obstacles[keep]], axis=1)
 
 
 class EeClearance(Constraint):
