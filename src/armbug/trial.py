@@ -187,6 +187,9 @@ class _TrialLoop:
         self.arm = sim if isinstance(sim, ArmSimulation) else None
         """The PyBullet arm's array fast paths (None: another simulation, through the protocol)."""
         self.contact_m = np.array(sim.contact_distances_m, dtype=float)   # (k,) [m]
+        self.capsules = (self.arm is not None and controller.needs_proximity
+                         and controller.proximity_model() == "capsules")
+        """The controller's proximities come from the capsule model; the record's from the mesh."""
         self.slow_time_s = 0.0
         self.safe_stop_reason = ""
 
@@ -237,9 +240,10 @@ class _TrialLoop:
 
     def _proximities(self) -> ProximityArrays:
         """This step's link-obstacle pairs within the controller's radius, as arrays."""
+        radius = 0.0 if self.capsules else self.proximity_radius_m   # 0: each obstacle's nearest
         if self.arm is not None:
-            return self.arm.arm_proximity_arrays(self.proximity_radius_m)
-        pairs = self.sim.arm_proximities(self.proximity_radius_m)
+            return self.arm.arm_proximity_arrays(radius)
+        pairs = self.sim.arm_proximities(radius)
         found = ControlInput(np.zeros(0), np.zeros((3, 0)), np.zeros(3), self.dt, pairs).proximity_arrays()
         if found is None:
             raise RuntimeError("the simulation reported no link-obstacle pair")
@@ -281,6 +285,8 @@ class _TrialLoop:
             inp = ControlInput(rec.q[i_rec].copy(), sim.ee_jacobian_world(), out.v_des_world, self.dt)
             if self.controller.needs_proximity:
                 inp.proximity_batch = proximities
+                if self.capsules and self.arm is not None:   # (arm is not None: for mypy)
+                    inp.proximity_batch = self.arm.capsule_proximity_arrays(self.proximity_radius_m)
                 inp.point_jacobians = sim.point_jacobians_at_world
                 inp.obstacle_velocities = [o.velocity_world for o in sim.obstacles]
                 inp.ee_clearances = ee_clearances

@@ -94,6 +94,11 @@ class Controller(ABC):
         """How many steps ended in a safe stop (qd = 0)."""
         return self.counters.safe_stops
 
+    def proximity_model(self) -> str:
+        """Which link geometry the proximities should come from: "mesh" (PyBullet's link
+        meshes) or "capsules" (the conservative capsule model: cheaper, never farther)."""
+        return "mesh"
+
     def proximity_radius_m(self) -> float:
         """Link-obstacle pairs nearer than this [m] must be in ControlInput.proximities."""
         return 0.0

@@ -164,7 +164,9 @@ class LinkClearance(Constraint):
         With the EE's linear Jacobian J_ee and joint axes a_j (the angular Jacobian's columns),
         joint j moves p at J_ee[:, j] + a_j x (p - x_ee), so n^T J_p = [n, (p - x_ee) x n]^T
         [J_ee; A], masked to the joints before p's link."""
-        stacked, kept_links, h_rows = [], [], []
+        stacked: list[tuple[float, ...]] = []
+        kept_links: list[int] = []
+        h_rows: list[float] = []
         x0, x1, x2 = x_ee
         gain = self.approach_gain_m_s / self.influence_margin_m
         for i, (link, d) in enumerate(zip(links, distance)):

@@ -60,6 +60,12 @@ SOLVER = "daqp"
 qpsolvers.solve_qp (the fallback, ~15 us more)."""
 
 
+LINK_MODELS = ("capsules", "mesh")
+LINK_MODEL = "capsules"
+"""Link geometry of the clearance rows: the conservative capsules (default: their distance is
+never more than the mesh's, and the query costs a fraction) or PyBullet's meshes."""
+
+
 @dataclass(frozen=True)
 class QpParams:
     """The QP's distances [m], gains [m/s], weights and solver name (see the constants)."""
@@ -74,6 +80,7 @@ class QpParams:
     slack_weight: float = SLACK_WEIGHT
     slack_max: float = SLACK_MAX_M_S
     solver: str = SOLVER
+    link_model: str = LINK_MODEL
 
     def __post_init__(self) -> None:
         for name in ("arm_clearance", "ee_link_clearance", "influence_margin", "ee_influence",
@@ -83,6 +90,9 @@ class QpParams:
             if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) \
                     or value < 0.0:
                 raise InputError(f"qp.{name}", f"must be a finite number >= 0, got {value!r}")
+        if self.link_model not in LINK_MODELS:
+            raise InputError("qp.link_model", f"unknown link model {self.link_model!r}; use one of "
+                                              f"{list(LINK_MODELS)}")
         if self.influence_margin <= 0.0:
             raise InputError("qp.influence_margin", "must be > 0")
 
@@ -118,6 +128,9 @@ class QpController(Controller):
     def constraints(self) -> list[Constraint]:
         """Every constraint the QP composes, bounds first."""
         return [*self.bound_constraints, *self.clearance_constraints]
+
+    def proximity_model(self) -> str:
+        return self.params.link_model
 
     def proximity_radius_m(self) -> float:
         p = self.params

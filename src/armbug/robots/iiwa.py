@@ -18,6 +18,7 @@ from ..core.proximity import LinkProximity
 from ._pybullet import pb
 from .base import Simulation
 from .bodies import D_MIN_SPHERE_RGBA, create_obstacle_body
+from .link_capsules import CapsuleArm
 
 GRAVITY_M_S2 = 9.81
 CLOSEST_POINTS_QUERY_M = 5.0
@@ -57,6 +58,7 @@ class ArmSimulation(Simulation):
         self._ee_point_in_link = [0.0, 0.0, 0.0]
         self.obstacle_ids = [self._add_obstacle_body(o) for o in self.obstacles]
         self._query_radius_m = [CLOSEST_POINTS_QUERY_M] * len(self.obstacles)
+        self._capsules: CapsuleArm | None = None
         self.reset(iiwa.HOME_Q_RAD if q_init_rad is None else q_init_rad)
 
     # -- set-up ---------------------------------------------------------------------------
@@ -175,6 +177,15 @@ class ArmSimulation(Simulation):
                               distance_m=float(distance[i]), point_on_link_world=on_link[i].copy(),
                               point_on_obstacle_world=on_obstacle[i].copy()) for i in range(links.size)]
 
+    def capsule_proximity_arrays(self, within_m: float) -> tuple[np.ndarray, np.ndarray, np.ndarray,
+                                                                  np.ndarray, np.ndarray]:
+        """As `arm_proximity_arrays`, from the conservative capsule model of the links
+        (robots.link_capsules: never farther than the mesh distance), every pair nearer than
+        `within_m` [m]; far cheaper than the mesh query. The base is not modelled."""
+        if self._capsules is None:
+            self._capsules = CapsuleArm(self.obstacles, self.contact_distances_m)
+        return self._capsules.proximity_arrays(self._q, within_m)
+
     def arm_proximity_arrays(self, within_m: float = 0.0) -> tuple[np.ndarray, np.ndarray, np.ndarray,
                                                                     np.ndarray, np.ndarray]:
         """`arm_proximities` as arrays: link indices (m,) int, obstacle indices (m,) int, surface
@@ -225,6 +236,9 @@ class ArmSimulation(Simulation):
         self.time_s += self.timestep_s
 
     def close(self) -> None:
+        if self._capsules is not None:
+            self._capsules.close()
+            self._capsules = None
         if self._cid >= 0:
             pb.disconnect(physicsClientId=self._cid)
             self._cid = -1

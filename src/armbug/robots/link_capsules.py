@@ -1,0 +1,174 @@
+"""A conservative capsule model of the iiwa's links, for cheap link-obstacle distances.
+
+Each moving link's collision mesh (pybullet_data's kuka_iiwa/meshes/link_k.stl) is enclosed
+by one capsule: axis along the vertices' principal direction, radius the largest vertex
+distance from the axis (plus CAPSULE_PAD_M), the end caps pulled in as far as every vertex
+stays inside. A capsule is convex, so it holds the convex hull PyBullet uses for the mesh:
+the capsule distance to any obstacle is never more than the mesh distance (tests check this
+at many random configurations). The capsules live in a second PyBullet client of their own
+(never stepped): `CapsuleArm.proximity_arrays` puts them at q and asks getClosestPoints, which
+for capsules costs a fraction of the mesh query. Trial records and the arm-clearance metric
+still come from the mesh distances.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import re
+import tempfile
+from collections.abc import Sequence
+from functools import cache
+
+import numpy as np
+import pybullet_data  # type: ignore[import-untyped, unused-ignore]
+
+from ..core import iiwa
+from ..core.obstacles import Obstacle
+from ._pybullet import pb
+from .bodies import create_obstacle_body
+
+CAPSULE_PAD_M = 0.002
+"""Added all round every capsule [m]: PyBullet reports mesh distances ~1 mm inside the
+convex hull of the mesh (its collision margin), which the pad covers."""
+QUERY_MAX_M = 5.0
+"""getClosestPoints radius that every link answers [m] (larger than the workspace)."""
+STL_HEADER_BYTES = 80
+STL_TRIANGLE_BYTES = 50
+
+
+def read_stl_vertices(path: str) -> np.ndarray:
+    """The vertices (k, 3) [file units, m here] of a binary STL file."""
+    with open(path, "rb") as fh:
+        data = fh.read()
+    count = int(np.frombuffer(data, dtype="<u4", count=1, offset=STL_HEADER_BYTES)[0])
+    record = np.dtype([("normal", "<f4", 3), ("v", "<f4", (3, 3)), ("attr", "<u2")])
+    triangles = np.frombuffer(data, dtype=record, count=count, offset=STL_HEADER_BYTES + 4)
+    return np.asarray(triangles["v"].reshape(-1, 3), dtype=float)
+
+
+def fit_capsule(vertices: np.ndarray, pad_m: float = CAPSULE_PAD_M) -> tuple[np.ndarray, np.ndarray, float]:
+    """A capsule (end points a (3,), b (3,) [m], radius [m]) holding every vertex (k, 3)."""
+    centre = vertices.mean(axis=0)
+    _, _, vt = np.linalg.svd(vertices - centre, full_matrices=False)
+    axis = vt[0]                                                    # principal direction
+    t = (vertices - centre) @ axis                                  # (k,) along the axis
+    radial = np.sqrt(np.maximum(np.sum((vertices - centre) ** 2, axis=1) - t * t, 0.0))
+    tight = float(radial.max())                                     # every vertex within `tight`
+    reach = np.sqrt(np.maximum(tight * tight - radial * radial, 0.0))     # half-chord at each vertex
+    t_a = float(np.min(t + reach))                                  # every vertex within a cap
+    t_b = float(np.max(t - reach))
+    if t_a > t_b:                                                   # a ball is enough
+        t_a = t_b = 0.5 * (t_a + t_b)
+    return centre + t_a * axis, centre + t_b * axis, tight + pad_m      # the pad all round
+
+
+def _capsule_collision_xml(a: np.ndarray, b: np.ndarray, radius: float) -> str:
+    """A URDF <collision> with a capsule from a to b (its z axis) in the link frame."""
+    mid, d = 0.5 * (a + b), b - a
+    length = float(math.sqrt(float(d @ d)))
+    if length > 0.0:
+        u = d / length
+        pitch, yaw = math.acos(max(-1.0, min(1.0, float(u[2])))), math.atan2(float(u[1]), float(u[0]))
+    else:
+        pitch = yaw = 0.0
+    x, y, z = (float(v) for v in mid)
+    return (f'<collision><origin rpy="0 {pitch!r} {yaw!r}" xyz="{x!r} {y!r} {z!r}"/>'
+            f'<geometry><capsule radius="{float(radius)!r}" length="{length!r}"/></geometry></collision>')
+
+
+def collision_hull_vertices(client_id: int, robot_id: int, link_index: int) -> np.ndarray:
+    """The vertices (k, 3) [m] of the convex hull PyBullet built for a link's collision mesh,
+    in the link's URDF frame (getMeshData answers in the link's inertial frame)."""
+    _, vertices = pb.getMeshData(robot_id, link_index, physicsClientId=client_id)
+    info = pb.getDynamicsInfo(robot_id, link_index, physicsClientId=client_id)
+    rotation = np.array(pb.getMatrixFromQuaternion(info[4])).reshape(3, 3)   # inertial -> link
+    out: np.ndarray = np.asarray(vertices, dtype=float) @ rotation.T + np.asarray(info[3], dtype=float)
+    return out
+
+
+@cache
+def link_capsules() -> tuple[tuple[np.ndarray, np.ndarray, float], ...]:
+    """Per moving link (PyBullet link index 0..6 = meshes link_1..link_7): the capsule in the
+    link's URDF frame holding both the mesh's vertices and PyBullet's hull of it (computed
+    once per process)."""
+    root = os.path.join(pybullet_data.getDataPath(), "kuka_iiwa", "meshes")
+    cid = pb.connect(pb.DIRECT)
+    try:
+        robot = pb.loadURDF(os.path.join(pybullet_data.getDataPath(), iiwa.URDF_PATH), useFixedBase=True,
+                            physicsClientId=cid)
+        return tuple(fit_capsule(np.vstack([read_stl_vertices(os.path.join(root, f"link_{k + 1}.stl")),
+                                            collision_hull_vertices(cid, robot, k)]))
+                     for k in range(iiwa.NUM_JOINTS))
+    finally:
+        pb.disconnect(physicsClientId=cid)
+
+
+@cache
+def capsule_urdf_path() -> str:
+    """A URDF file (in a per-process temporary directory) of the iiwa with each link's
+    collision mesh replaced by its capsule and the base's removed."""
+    with open(os.path.join(pybullet_data.getDataPath(), iiwa.URDF_PATH)) as fh:
+        text = fh.read()
+    capsules = link_capsules()
+
+    def replace(match: re.Match[str]) -> str:
+        mesh = re.search(r"link_(\d)\.stl", match.group(0))
+        index = int(mesh.group(1)) if mesh else 0
+        return "" if index == 0 else _capsule_collision_xml(*capsules[index - 1])
+
+    text = re.sub(r"<collision>.*?</collision>", replace, text, flags=re.S)
+    text = re.sub(r"<visual>.*?</visual>", "", text, flags=re.S)
+    path = os.path.join(tempfile.mkdtemp(prefix="armbug-capsules-"), "iiwa_capsules.urdf")
+    with open(path, "w") as fh:
+        fh.write(text)
+    return path
+
+
+class CapsuleArm:
+    """The capsule model in its own (never stepped) PyBullet client, with the obstacles."""
+
+    def __init__(self, obstacles: Sequence[Obstacle], contact_distances_m: Sequence[float]) -> None:
+        self._cid = pb.connect(pb.DIRECT)
+        if self._cid < 0:
+            raise RuntimeError("could not connect to PyBullet")
+        self.robot_id = pb.loadURDF(capsule_urdf_path(), [0.0, 0.0, 0.0], useFixedBase=True,
+                                    physicsClientId=self._cid)
+        self.obstacles = list(obstacles)
+        self.obstacle_ids = [create_obstacle_body(pb, self._cid, o, visual=False) for o in self.obstacles]
+        self._offsets = list(contact_distances_m)
+        self._joint_indices = list(iiwa.JOINT_INDICES)
+
+    def sync(self, q_rad: np.ndarray) -> None:
+        """Put the capsules at q [rad] and the obstacle bodies where the obstacles are now."""
+        pb.resetJointStatesMultiDof(self.robot_id, self._joint_indices, targetValues=[[v] for v in q_rad.tolist()],
+                                    physicsClientId=self._cid)
+        for body, obstacle in zip(self.obstacle_ids, self.obstacles):
+            if obstacle.moving:
+                pb.resetBasePositionAndOrientation(body, obstacle.center_world.tolist(),
+                                                   obstacle.orientation_xyzw.tolist(), physicsClientId=self._cid)
+
+    def proximity_arrays(self, q_rad: np.ndarray, within_m: float) -> tuple[np.ndarray, np.ndarray, np.ndarray,
+                                                                              np.ndarray, np.ndarray]:
+        """Every capsule's closest pair with every obstacle nearer than `within_m` [m] at q:
+        link indices (m,), obstacle indices (m,), surface distances (m,) [m], points on the
+        capsules (m, 3) and on the obstacles (m, 3) [m] (as ArmSimulation.arm_proximity_arrays)."""
+        self.sync(q_rad)
+        found_all: list[tuple[object, ...]] = []
+        obstacle_index: list[int] = []
+        offsets: list[float] = []
+        for k, body in enumerate(self.obstacle_ids):
+            found = pb.getClosestPoints(self.robot_id, body, within_m - self._offsets[k], physicsClientId=self._cid)
+            found_all.extend(found)
+            obstacle_index.extend([k] * len(found))
+            offsets.extend([self._offsets[k]] * len(found))
+        distance = np.array([c[8] for c in found_all], dtype=float) + np.array(offsets, dtype=float)
+        return (np.array([c[3] for c in found_all], dtype=int), np.array(obstacle_index, dtype=int),
+                distance, np.array([c[5] for c in found_all], dtype=float).reshape(-1, 3),
+                np.array([c[6] for c in found_all], dtype=float).reshape(-1, 3))
+
+    def close(self) -> None:
+        """Disconnect this model's client."""
+        if self._cid >= 0:
+            pb.disconnect(physicsClientId=self._cid)
+            self._cid = -1
