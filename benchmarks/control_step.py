@@ -5,9 +5,11 @@ the physics step excluded) and trials per second on the seed suite.
                                       [--steps 20000] [--trials 20] [--json]
 
 The step is timed along real trajectories (boundary-following, dynamic sim), exactly as the
-trial loop runs it: `distances` is PyBullet's getClosestPoints per obstacle (as arrays) plus
-the EE point's clearances, which the QP needs (for DLS the trial loop measures them only for
-the record, so they are not part of its step); `controller` includes building its input.
+trial loop runs it: `distances` is what the QP needs -- the link-obstacle pairs from the
+controller's link model (default: the conservative capsules, robots/link_capsules.py) and the
+EE point's clearances (for DLS the trial loop measures distances only for the record, so they
+are not part of its step; the record's mesh distances are not part of either step);
+`controller` includes building its input.
 Each part is timed with time.perf_counter_ns and the median reported [us]. --json prints one
 JSON object: step_us, parts, cores, trials_per_s ({"1": ..., "<cores>": ...}), and the setup.
 """
@@ -58,6 +60,8 @@ def time_control_step(steps: int, controller_name: str, suite: str) -> dict[str,
         scenario, sim, planner, controller = _setup(suite, seed, controller_name)
         radius = controller.proximity_radius_m()
         needs = controller.needs_proximity
+        query = (sim.capsule_proximity_arrays if controller.proximity_model() == "capsules"
+                 else sim.arm_proximity_arrays)
         for _ in range(min(STEPS_PER_SCENARIO, steps - done)):
             t0 = time.perf_counter_ns()
             x = sim.ee_position_world()
@@ -68,7 +72,7 @@ def time_control_step(steps: int, controller_name: str, suite: str) -> dict[str,
             out = planner.plan(x, sim.obstacles)
             t2 = time.perf_counter_ns()
             if needs:
-                batch = sim.arm_proximity_arrays(radius)
+                batch = query(radius)
                 ee_clearances = [o.distance_and_normal(x) for o in sim.obstacles]
                 velocities = [o.velocity_world for o in sim.obstacles]
             t3 = time.perf_counter_ns()

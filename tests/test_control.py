@@ -200,6 +200,8 @@ def test_joint_position_limit_matches_the_damper_bounds(seed, dt):
     ref_lower, ref_upper = position_damper_bounds(q, dt)
     assert np.array_equal(lower, ref_lower) and np.array_equal(upper, ref_upper)
     assert np.all(lower <= 0.0) and np.all(upper >= 0.0)
+    low_list, high_list = JointPositionLimit().velocity_bound_lists(q, dt)    # the DLS fast path
+    assert np.array_equal(np.array(low_list), lower) and np.array_equal(np.array(high_list), upper)
 
 
 @given(st.integers(0, 2**32 - 1), st.floats(0.01, 20.0))

@@ -97,6 +97,7 @@ class JointPositionLimit(Constraint):
                  gain_1_s: float = POSITION_DAMPER_GAIN_1_S) -> None:
         self._low_rad = spec.joint_lower_rad + margin_rad          # (n,)
         self._high_rad = spec.joint_upper_rad - margin_rad         # (n,)
+        self._low_list, self._high_list = self._low_rad.tolist(), self._high_rad.tolist()
         self.gain_1_s = gain_1_s
 
     def velocity_bounds(self, q_rad: np.ndarray, timestep_s: float) -> tuple[np.ndarray, np.ndarray]:
@@ -104,6 +105,14 @@ class JointPositionLimit(Constraint):
         rate = min(self.gain_1_s, 1.0 / timestep_s)
         lower = np.minimum(-rate * (q_rad - self._low_rad), 0.0)
         upper = np.maximum(rate * (self._high_rad - q_rad), 0.0)
+        return lower, upper
+
+    def velocity_bound_lists(self, q_rad: np.ndarray, timestep_s: float) -> tuple[list[float], list[float]]:
+        """`velocity_bounds` as lists of floats [rad/s] (the same arithmetic, without numpy's
+        per-call cost at n = 7)."""
+        rate = min(self.gain_1_s, 1.0 / timestep_s)
+        lower = [min(-rate * (q - low), 0.0) for q, low in zip(q_rad.tolist(), self._low_list)]
+        upper = [max(rate * (high - q), 0.0) for q, high in zip(q_rad.tolist(), self._high_list)]
         return lower, upper
 
     def bounds(self, inp: ControlInput) -> tuple[np.ndarray, np.ndarray]:

@@ -44,8 +44,7 @@ def _solve_sym3(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, float]:
     """Solve the symmetric 3x3 system a y = b by cofactors; also return det(a).
 
     A closed form: at 3x3, numpy's LAPACK call costs more than the arithmetic."""
-    a00, a01, a02 = float(a[0, 0]), float(a[0, 1]), float(a[0, 2])
-    a11, a12, a22 = float(a[1, 1]), float(a[1, 2]), float(a[2, 2])
+    (a00, a01, a02), (_, a11, a12), (_, _, a22) = a.tolist()
     c00 = a11 * a22 - a12 * a12
     c01 = a02 * a12 - a01 * a22
     c02 = a01 * a12 - a02 * a11
@@ -55,10 +54,10 @@ def _solve_sym3(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, float]:
     det = a00 * c00 + a01 * c01 + a02 * c02
     if det == 0.0:
         return np.zeros(3), 0.0
-    b0, b1, b2 = float(b[0]), float(b[1]), float(b[2])
-    y = np.array([c00 * b0 + c01 * b1 + c02 * b2,
-                  c01 * b0 + c11 * b1 + c12 * b2,
-                  c02 * b0 + c12 * b1 + c22 * b2]) / det
+    b0, b1, b2 = b.tolist()
+    y = np.array([(c00 * b0 + c01 * b1 + c02 * b2) / det,
+                  (c01 * b0 + c11 * b1 + c12 * b2) / det,
+                  (c02 * b0 + c12 * b1 + c22 * b2) / det])
     return y, det
 
 
@@ -88,11 +87,12 @@ class DlsController(Controller):
 
     def compute(self, inp: ControlInput) -> ControlOutput:
         jac = inp.ee_jacobian                                      # (3, 7)
-        lower, upper = self.position_limit.velocity_bounds(inp.q_rad, inp.timestep_s)
+        low_list, high_list = self.position_limit.velocity_bound_lists(inp.q_rad, inp.timestep_s)
         qd = dls_solve(jac, inp.v_des_world, self.params)
-        if _within(qd, lower, upper):
+        if _within(qd, low_list, high_list):
             qd, scale = self.speed_limit.scale(qd)
             return ControlOutput(qd, speed_scale=scale)
+        lower, upper = np.array(low_list), np.array(high_list)
         locked = np.zeros(self.spec.num_joints, dtype=bool)
         for _ in range(self.spec.num_joints):
             # Position limits: clamp the joints whose damper binds and re-solve the others.
@@ -109,6 +109,6 @@ class DlsController(Controller):
         return ControlOutput(qd, speed_scale=scale)
 
 
-def _within(qd: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> bool:
+def _within(qd: np.ndarray, lower: list[float], upper: list[float]) -> bool:
     """Whether lower <= qd <= upper elementwise (NaN counts as within, as numpy's < does)."""
-    return not any(v < lo or v > hi for v, lo, hi in zip(qd.tolist(), lower.tolist(), upper.tolist()))
+    return not any(v < lo or v > hi for v, lo, hi in zip(qd.tolist(), lower, upper))

@@ -120,6 +120,8 @@ class QpController(Controller):
         self._p_base[n, n] = p.slack_weight
         self._p_mat = self._p_base.copy()                          # (n + 1, n + 1)
         self._q_vec = np.zeros(n + 1)                              # (n + 1,)
+        self._regularisation = self._p_base[:n, :n].copy()         # (n, n) lambda I
+        self._p_qd, self._q_qd = self._p_mat[:n, :n], self._q_vec[:n]   # views: the qd block
         self._lb = np.zeros(n + 1)                                 # (n + 1,) qd, then sigma
         self._ub = np.zeros(n + 1)
         self._ub[n] = p.slack_max
@@ -171,10 +173,9 @@ class QpController(Controller):
         jac = inp.ee_jacobian                                      # (3, n)
         g_qd, h = self.constraint_rows(inp)
         self._fill_bounds(inp)
-        np.matmul(jac.T, jac, out=self._p_mat[:n, :n])
-        self._p_mat[:n, :n] += self._p_base[:n, :n]
-        np.matmul(jac.T, inp.v_des_world, out=self._q_vec[:n])
-        np.negative(self._q_vec[:n], out=self._q_vec[:n])
+        np.add(jac.T @ jac, self._regularisation, out=self._p_qd)   # J^T J + lambda I
+        np.matmul(inp.v_des_world, jac, out=self._q_qd)
+        np.negative(self._q_qd, out=self._q_qd)                         # -J^T v_des
         start = time.perf_counter()
         z, reason = self._solver.solve(self._p_mat, self._q_vec, g_qd, h, self._lb, self._ub)
         self.counters.solve_times_s.append(time.perf_counter() - start)

@@ -7,6 +7,7 @@ Both solve  min 1/2 z^T P z + q^T z  s.t.  G z[:n] - z[n] <= h,  lb <= z <= ub, 
 
 from __future__ import annotations
 
+import math
 from abc import ABC, abstractmethod
 from typing import Any
 
@@ -63,9 +64,9 @@ class DaqpSolver(QpSolver):
             z, _, exitflag, _ = self._daqp.solve(p_mat, q_vec, a, bu, bl, self._sense[:n + m])
         except Exception as exc:  # noqa: BLE001 - a solver failure is a safe stop, not a crash
             return None, f"QP solver error: {type(exc).__name__}: {exc}"
-        if exitflag <= 0 or not np.all(np.isfinite(z)):
+        if exitflag <= 0 or not math.isfinite(float(z @ z)):
             return None, INFEASIBLE
-        return np.asarray(z), ""
+        return z, ""
 
 
 class QpsolversSolver(QpSolver):

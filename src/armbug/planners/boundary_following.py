@@ -79,8 +79,8 @@ class BoundaryFollowingParams(PlannerParams):
 
 def cross3(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """a x b for 3-vectors (np.cross costs ~10x more at this size)."""
-    a0, a1, a2 = float(a[0]), float(a[1]), float(a[2])
-    b0, b1, b2 = float(b[0]), float(b[1]), float(b[2])
+    a0, a1, a2 = a.tolist()
+    b0, b1, b2 = b.tolist()
     return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
 
 
@@ -94,6 +94,7 @@ class BoundaryFollowingPlanner(Planner):
 
     name = "boundary-following"
     Params = BoundaryFollowingParams
+    params: BoundaryFollowingParams
 
     def __init__(self, goal_world: np.ndarray, d_min: float, params: BoundaryFollowingParams | None = None,
                  robot_base_world: np.ndarray | None = None) -> None:
@@ -109,6 +110,7 @@ class BoundaryFollowingPlanner(Planner):
         self.goal_distance_at_entry = math.inf   # |x_tau - x_goal| [m]
         self.plane_normal_world = np.zeros(3)
         self.plane_offset_from_obstacle = np.zeros(3)   # a point of the plane, relative to the centre
+        self._plane_offset_list = [0.0, 0.0, 0.0]
 
     # -- guards -----------------------------------------------------------------------------
     def _blocked(self, x: np.ndarray, to_goal: np.ndarray, obstacle: Obstacle) -> tuple[bool, np.ndarray]:
@@ -158,6 +160,7 @@ class BoundaryFollowingPlanner(Planner):
         self.goal_distance_at_entry = math.sqrt(float((x - self.goal_world) @ (x - self.goal_world)))
         self.plane_normal_world = self._choose_plane(n, to_goal, obstacle)
         self.plane_offset_from_obstacle = x - obstacle.center_world
+        self._plane_offset_list = self.plane_offset_from_obstacle.tolist()
 
     def _may_leave(self, x: np.ndarray, to_goal: np.ndarray, n: np.ndarray) -> bool:
         eps = self.params.fat_guard
@@ -200,21 +203,36 @@ class BoundaryFollowingPlanner(Planner):
         return out
 
     def _follow(self, x: np.ndarray, d: float, n: np.ndarray, obstacle: Obstacle) -> PlannerOutput:
+        """Velocity along the boundary in the following plane [m/s].
+
+        Element-wise arithmetic runs on Python floats (the same IEEE operations numpy would do,
+        in the same order, without its per-call cost); dot products stay numpy's."""
         p = self.params
         plane_n = self.plane_normal_world
         tangent, norm = _unit(cross3(plane_n, n))      # in the plane, perpendicular to n
         if norm <= PARALLEL_EPS:                         # n along the plane normal: re-plan
             self.plane_normal_world = plane_n = self._choose_plane(n, self.goal_world - x, obstacle)
             tangent = _unit(cross3(plane_n, n))[0]
+        t0, t1, t2 = tangent.tolist()
+        n0, n1, n2 = n.tolist()
         excess = d - self.d_min
         if excess > 0.0:
             # Head along the tangent from x to the boundary (ball of radius R round the centre).
             radius = obstacle.curvature_radius_m + self.d_min
             sin_a = radius / (radius + excess)
-            direction = sin_a * tangent - math.sqrt(max(0.0, 1.0 - sin_a * sin_a)) * n
-            v = p.max_speed * direction
+            cos_a = math.sqrt(max(0.0, 1.0 - sin_a * sin_a))
+            speed = p.max_speed
+            v0, v1, v2 = (speed * (sin_a * t0 - cos_a * n0), speed * (sin_a * t1 - cos_a * n1),
+                          speed * (sin_a * t2 - cos_a * n2))
         else:
-            v = p.max_speed * tangent - p.radial_gain * excess * n
-        plane_point = obstacle.center_world + self.plane_offset_from_obstacle
-        v = v - p.plane_gain * float(plane_n @ (x - plane_point)) * plane_n
+            radial = p.radial_gain * excess
+            v0, v1, v2 = (p.max_speed * t0 - radial * n0, p.max_speed * t1 - radial * n1,
+                          p.max_speed * t2 - radial * n2)
+        c0, c1, c2 = obstacle.center_world.tolist()
+        o0, o1, o2 = self._plane_offset_list
+        x0, x1, x2 = x.tolist()
+        off_plane = float(plane_n @ np.array([x0 - (c0 + o0), x1 - (c1 + o1), x2 - (c2 + o2)]))
+        pull = p.plane_gain * off_plane
+        q0, q1, q2 = plane_n.tolist()
+        v = np.array([v0 - pull * q0, v1 - pull * q1, v2 - pull * q2])
         return PlannerOutput(cap_speed(v, p.max_speed), Mode.FOLLOW_BOUNDARY, tangent, n)

@@ -18,7 +18,7 @@ from ..core.proximity import LinkProximity
 from ._pybullet import pb
 from .base import Simulation
 from .bodies import D_MIN_SPHERE_RGBA, create_obstacle_body
-from .link_capsules import CapsuleArm
+from .link_capsules import CapsuleArm, split_pairs
 
 GRAVITY_M_S2 = 9.81
 CLOSEST_POINTS_QUERY_M = 5.0
@@ -196,9 +196,7 @@ class ArmSimulation(Simulation):
         `within_m` if larger. Whatever moved, the answer is exact: if the closest pair is now
         nearer it is inside the radius, and a query that finds nothing is repeated over the
         whole workspace."""
-        found_all: list[tuple[object, ...]] = []
-        obstacle_index: list[int] = []
-        offsets: list[float] = []
+        rows: list[tuple[float, ...]] = []
         cid, robot = self._cid, self.robot_id
         for k, body in enumerate(self.obstacle_ids):
             offset_m = self.contact_distances_m[k]
@@ -208,13 +206,8 @@ class ArmSimulation(Simulation):
                 found = pb.getClosestPoints(robot, body, CLOSEST_POINTS_QUERY_M, physicsClientId=cid)
             self._query_radius_m[k] = min([CLOSEST_POINTS_QUERY_M, *[c[8] for c in found]]) \
                 + PROXIMITY_MOTION_MARGIN_M
-            found_all.extend(found)
-            obstacle_index.extend([k] * len(found))
-            offsets.extend([offset_m] * len(found))
-        distance = np.array([c[8] for c in found_all], dtype=float) + np.array(offsets, dtype=float)
-        return (np.array([c[3] for c in found_all], dtype=int), np.array(obstacle_index, dtype=int),
-                distance, np.array([c[5] for c in found_all], dtype=float).reshape(-1, 3),
-                np.array([c[6] for c in found_all], dtype=float).reshape(-1, 3))
+            rows.extend([(c[3], k, c[8], *c[5], *c[6]) for c in found])
+        return split_pairs(rows, self.contact_distances_m)
 
     # -- stepping -------------------------------------------------------------------------
     def step(self, command: np.ndarray) -> None:

@@ -125,6 +125,17 @@ def capsule_urdf_path() -> str:
     return path
 
 
+def split_pairs(rows: list[tuple[float, ...]], offsets_m: Sequence[float]) -> tuple[
+        np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """(link, obstacle, PyBullet distance, point on link (3), point on obstacle (3)) rows as
+    the proximity arrays: links (m,), obstacles (m,), surface distances (m,) [m] (PyBullet's
+    plus the obstacle's contact offset), points (m, 3), (m, 3) [m]."""
+    table = np.array(rows, dtype=float).reshape(-1, 9)                        # (m, 9)
+    obstacles = table[:, 1].astype(int)
+    distance = table[:, 2] + np.asarray(offsets_m, dtype=float)[obstacles]
+    return table[:, 0].astype(int), obstacles, distance, table[:, 3:6], table[:, 6:9]
+
+
 class CapsuleArm:
     """The capsule model in its own (never stepped) PyBullet client, with the obstacles."""
 
@@ -138,14 +149,14 @@ class CapsuleArm:
         self.obstacle_ids = [create_obstacle_body(pb, self._cid, o, visual=False) for o in self.obstacles]
         self._offsets = list(contact_distances_m)
         self._joint_indices = list(iiwa.JOINT_INDICES)
+        self._moving = [(body, o) for body, o in zip(self.obstacle_ids, self.obstacles) if o.moving]
 
     def sync(self, q_rad: np.ndarray) -> None:
         """Put the capsules at q [rad] and the obstacle bodies where the obstacles are now."""
         pb.resetJointStatesMultiDof(self.robot_id, self._joint_indices, targetValues=[[v] for v in q_rad.tolist()],
                                     physicsClientId=self._cid)
-        for body, obstacle in zip(self.obstacle_ids, self.obstacles):
-            if obstacle.moving:
-                pb.resetBasePositionAndOrientation(body, obstacle.center_world.tolist(),
+        for body, obstacle in self._moving:
+            pb.resetBasePositionAndOrientation(body, obstacle.center_world.tolist(),
                                                    obstacle.orientation_xyzw.tolist(), physicsClientId=self._cid)
 
     def proximity_arrays(self, q_rad: np.ndarray, within_m: float) -> tuple[np.ndarray, np.ndarray, np.ndarray,
@@ -154,18 +165,13 @@ class CapsuleArm:
         link indices (m,), obstacle indices (m,), surface distances (m,) [m], points on the
         capsules (m, 3) and on the obstacles (m, 3) [m] (as ArmSimulation.arm_proximity_arrays)."""
         self.sync(q_rad)
-        found_all: list[tuple[object, ...]] = []
-        obstacle_index: list[int] = []
-        offsets: list[float] = []
+        rows: list[tuple[float, ...]] = []
+        cid, robot = self._cid, self.robot_id
         for k, body in enumerate(self.obstacle_ids):
-            found = pb.getClosestPoints(self.robot_id, body, within_m - self._offsets[k], physicsClientId=self._cid)
-            found_all.extend(found)
-            obstacle_index.extend([k] * len(found))
-            offsets.extend([self._offsets[k]] * len(found))
-        distance = np.array([c[8] for c in found_all], dtype=float) + np.array(offsets, dtype=float)
-        return (np.array([c[3] for c in found_all], dtype=int), np.array(obstacle_index, dtype=int),
-                distance, np.array([c[5] for c in found_all], dtype=float).reshape(-1, 3),
-                np.array([c[6] for c in found_all], dtype=float).reshape(-1, 3))
+            offset = self._offsets[k]
+            rows.extend([(c[3], k, c[8], *c[5], *c[6]) for c in
+                         pb.getClosestPoints(robot, body, within_m - offset, physicsClientId=cid)])
+        return split_pairs(rows, self._offsets)
 
     def close(self) -> None:
         """Disconnect this model's client."""
