@@ -86,6 +86,7 @@ class DlsController(Controller):
         self.speed_limit = JointSpeedLimit(spec)
 
     def compute(self, inp: ControlInput) -> ControlOutput:
+        """qd [rad/s]: DLS, joints at their position dampers clamped, then speed-scaled."""
         jac = inp.ee_jacobian                                      # (3, 7)
         low_list, high_list = self.position_limit.velocity_bound_lists(inp.q_rad, inp.timestep_s)
         qd = dls_solve(jac, inp.v_des_world, self.params)

@@ -169,6 +169,8 @@ class QpController(Controller):
             ub.fill(np.inf)
 
     def compute(self, inp: ControlInput) -> ControlOutput:
+        """Gather every constraint's rows and bounds into the preallocated arrays; one solve.
+        qd [rad/s], or a safe stop (qd = 0) with the reason when the QP is infeasible."""
         n = self.spec.num_joints
         jac = inp.ee_jacobian                                      # (3, n)
         g_qd, h = self.constraint_rows(inp)

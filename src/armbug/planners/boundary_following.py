@@ -64,6 +64,8 @@ AWAY_WEIGHT = 0.5
 
 @dataclass(frozen=True)
 class BoundaryFollowingParams(PlannerParams):
+    """Fat guard eps [m], tangent plane choice, look-ahead L [m], radial and plane gains [1/s]."""
+
     fat_guard: float = 0.01        # eps [m]
     tangent: str = "up"            # seed | goal | up
     lookahead: float = 0.1         # L [m]; 0 is the write-up's automaton exactly
