@@ -125,6 +125,7 @@ def measure(controller: str, suite: str, steps: int, trials: int) -> dict[str, A
     return {"controller": controller, "suite": suite, "planner_name": "boundary-following",
             "sim": "dynamic", "steps": steps, "step_us": statistics.median(step) / 1000.0,
             "step_mean_us": statistics.fmean(step) / 1000.0, "parts": parts, "cores": cores,
+            "usable_cores": len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else cores,
             "trials": trials, "trials_per_s": rates}
 
 
