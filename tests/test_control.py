@@ -7,11 +7,12 @@ import pytest
 from hypothesis import assume, event, given, settings
 from hypothesis import strategies as st
 
-from armbug.control import ControlInput, make_controller
+from armbug.control import ControlInput, ControlOutput, make_controller
 from armbug.control.dls import DlsController, DlsParams, dls_solve
 from armbug.control.limits import POSITION_MARGIN_RAD, SPEED_LIMIT_SAFETY, position_damper_bounds
 from armbug.core import iiwa
 from armbug.core.errors import InputError
+from armbug.robots import ArmSimulation
 
 SETTINGS = settings(max_examples=60, deadline=None)
 DT = 1.0 / 240.0
@@ -23,17 +24,17 @@ LIMIT = iiwa.JOINT_SPEED_LIMIT_RAD_S
 seeds = st.integers(0, 2**32 - 1)
 
 
-def manipulability(jac):
+def manipulability(jac: np.ndarray) -> float:
     return float(np.sqrt(max(np.linalg.det(jac @ jac.T), 0.0)))
 
 
-def implied_damping_sq(jac, v, qd):
+def implied_damping_sq(jac: np.ndarray, v: np.ndarray, qd: np.ndarray) -> float:
     """lambda^2 recovered from the output alone: qd = J^T y with (J J^T + lambda^2 I) y = v."""
     y = np.linalg.lstsq(jac.T, qd, rcond=None)[0]
     return float((v - jac @ jac.T @ y) @ y / (y @ y))
 
 
-def q_strategy(shrink=0.95):
+def q_strategy(shrink: float = 0.95) -> st.SearchStrategy[np.ndarray]:
     return st.tuples(*[st.floats(-shrink, shrink)] * iiwa.NUM_JOINTS).map(
         lambda u: np.array(u) * iiwa.JOINT_UPPER_RAD)
 
@@ -42,7 +43,7 @@ def q_strategy(shrink=0.95):
 
 @SETTINGS
 @given(seed=seeds)
-def test_dls_solve_is_the_pseudo_inverse_when_well_conditioned(seed):
+def test_dls_solve_is_the_pseudo_inverse_when_well_conditioned(seed: int) -> None:
     rng = np.random.default_rng(seed)
     jac = rng.normal(size=(3, 7))
     v = rng.normal(size=3)
@@ -56,7 +57,7 @@ def test_dls_solve_is_the_pseudo_inverse_when_well_conditioned(seed):
 
 @SETTINGS
 @given(seed=seeds, scale=st.floats(0.01, 0.12))
-def test_dls_damping_follows_the_manipulability(seed, scale):
+def test_dls_damping_follows_the_manipulability(seed: int, scale: float) -> None:
     rng = np.random.default_rng(seed)
     base = rng.normal(size=(3, 7))
     base /= manipulability(base) ** (1 / 3)                 # manipulability 1
@@ -71,7 +72,7 @@ def test_dls_damping_follows_the_manipulability(seed, scale):
         assert implied_damping_sq(jac, v, got) == pytest.approx(lam2, rel=1e-6)
 
 
-def test_dls_damping_grows_as_manipulability_falls():
+def test_dls_damping_grows_as_manipulability_falls() -> None:
     rng = np.random.default_rng(4)
     base = rng.normal(size=(3, 7))
     base /= manipulability(base) ** (1 / 3)
@@ -87,7 +88,7 @@ def test_dls_damping_grows_as_manipulability_falls():
 
 @SETTINGS
 @given(seed=seeds)
-def test_dls_rank_deficient_jacobian_gives_a_finite_bounded_answer(seed):
+def test_dls_rank_deficient_jacobian_gives_a_finite_bounded_answer(seed: int) -> None:
     rng = np.random.default_rng(seed)
     jac = np.outer(rng.normal(size=3), rng.normal(size=7)) + np.outer(rng.normal(size=3), rng.normal(size=7))
     v = rng.normal(size=3)
@@ -101,19 +102,20 @@ def test_dls_rank_deficient_jacobian_gives_a_finite_bounded_answer(seed):
     np.testing.assert_allclose(null @ qd, 0.0, atol=1e-9)
 
 
-def test_dls_zero_jacobian_gives_zero():
+def test_dls_zero_jacobian_gives_zero() -> None:
     assert np.array_equal(dls_solve(np.zeros((3, 7)), np.ones(3), PARAMS), np.zeros(7))
 
 
 # -- DlsController ------------------------------------------------------------------------------
 
-def _compute(q, jac, v, dt=DT):
+def _compute(q: np.ndarray, jac: np.ndarray, v: np.ndarray, dt: float = DT) -> ControlOutput:
     return DlsController().compute(ControlInput(q_rad=q, ee_jacobian=jac, v_des_world=v, timestep_s=dt))
 
 
 @SETTINGS
 @given(q=q_strategy(), direction=st.tuples(*[st.floats(-1, 1)] * 3), speed=st.floats(0.5, 100.0))
-def test_controller_never_exceeds_the_joint_speed_limits(kin_sim, q, direction, speed):
+def test_controller_never_exceeds_the_joint_speed_limits(kin_sim: ArmSimulation, q: np.ndarray,
+                                                         direction: tuple[float, ...], speed: float) -> None:
     v = np.array(direction)
     if np.linalg.norm(v) < 1e-3:
         v = np.array([1.0, 0.0, 0.0])
@@ -127,7 +129,8 @@ def test_controller_never_exceeds_the_joint_speed_limits(kin_sim, q, direction, 
 
 @SETTINGS
 @given(q=q_strategy(0.6), direction=st.tuples(*[st.floats(-1, 1)] * 3), fill=st.floats(0.3, 0.99))
-def test_speed_scaling_keeps_the_direction(kin_sim, q, direction, fill):
+def test_speed_scaling_keeps_the_direction(kin_sim: ArmSimulation, q: np.ndarray, direction: tuple[float, ...],
+                                           fill: float) -> None:
     """When no position limit binds, the output is the plain DLS solution scaled down as a whole."""
     v_dir = np.array(direction)
     if np.linalg.norm(v_dir) < 1e-3:
@@ -159,7 +162,8 @@ def test_speed_scaling_keeps_the_direction(kin_sim, q, direction, fill):
 @SETTINGS
 @given(q=q_strategy(0.9), joint=st.integers(0, 6), side=st.sampled_from([-1.0, 1.0]),
        room=st.floats(0.0, 0.05), v=st.tuples(*[st.floats(-5, 5)] * 3), dt=st.sampled_from([DT, 0.05, 0.5]))
-def test_near_a_position_limit_one_step_stays_inside(kin_sim, q, joint, side, room, v, dt):
+def test_near_a_position_limit_one_step_stays_inside(kin_sim: ArmSimulation, q: np.ndarray, joint: int,
+                                                     side: float, room: float, v: float, dt: float) -> None:
     q = q.copy()
     limit = iiwa.JOINT_UPPER_RAD[joint] if side > 0 else iiwa.JOINT_LOWER_RAD[joint]
     q[joint] = limit - side * (POSITION_MARGIN_RAD + room)   # `room` inside the margin
@@ -173,7 +177,7 @@ def test_near_a_position_limit_one_step_stays_inside(kin_sim, q, joint, side, ro
     assert np.all(np.abs(out.qd_rad_s) <= LIMIT)
 
 
-def test_joint_beyond_the_margin_may_only_move_back():
+def test_joint_beyond_the_margin_may_only_move_back() -> None:
     q = iiwa.HOME_Q_RAD.copy()
     q[3] = iiwa.JOINT_UPPER_RAD[3] - POSITION_MARGIN_RAD / 2       # already past the margin
     lower, upper = position_damper_bounds(q, DT)
@@ -181,7 +185,7 @@ def test_joint_beyond_the_margin_may_only_move_back():
     assert np.all(lower <= 0.0) and np.all(upper >= 0.0)
 
 
-def test_controller_registry_and_parameter_checks():
+def test_controller_registry_and_parameter_checks() -> None:
     assert isinstance(make_controller("dls"), DlsController)
     with pytest.raises(InputError, match="controller"):
         make_controller("qp-nope")
@@ -191,7 +195,7 @@ def test_controller_registry_and_parameter_checks():
 
 @given(st.integers(0, 2**32 - 1), st.floats(1e-3, 0.1))
 @settings(max_examples=50, deadline=None)
-def test_joint_position_limit_matches_the_damper_bounds(seed, dt):
+def test_joint_position_limit_matches_the_damper_bounds(seed: int, dt: float) -> None:
     """The constraint object's bounds are the velocity damper's, bit for bit."""
     from armbug.control.constraints import JointPositionLimit
 
@@ -206,7 +210,7 @@ def test_joint_position_limit_matches_the_damper_bounds(seed, dt):
 
 @given(st.integers(0, 2**32 - 1), st.floats(0.01, 20.0))
 @settings(max_examples=50, deadline=None)
-def test_joint_speed_limit_scale_matches_scale_to_speed_limits(seed, size):
+def test_joint_speed_limit_scale_matches_scale_to_speed_limits(seed: int, size: float) -> None:
     """JointSpeedLimit.scale keeps the direction, stays within safety x limit, and equals
     limits.scale_to_speed_limits bit for bit."""
     from armbug.control.constraints import JointSpeedLimit
@@ -219,7 +223,7 @@ def test_joint_speed_limit_scale_matches_scale_to_speed_limits(seed, size):
     assert np.all(np.abs(scaled) <= SPEED_LIMIT_SAFETY * iiwa.JOINT_SPEED_LIMIT_RAD_S * (1 + 1e-12))
 
 
-def test_dls_counters_are_typed_and_empty():
+def test_dls_counters_are_typed_and_empty() -> None:
     """DLS solves no optimisation: its typed counters stay empty."""
     controller = DlsController()
     controller.compute(ControlInput(iiwa.HOME_Q_RAD, np.eye(3, 7), np.zeros(3), 1 / 240))

@@ -9,7 +9,7 @@ from armbug import run_trial, seed_scenario, wide_scenario
 from armbug.control import ControlInput, make_controller
 from armbug.control.qp import QpController, QpParams
 from armbug.core import iiwa
-from armbug.core.obstacles import PointObstacle, SphereObstacle
+from armbug.core.obstacles import Obstacle, PointObstacle, SphereObstacle
 from armbug.robots import ArmSimulation
 from armbug.robots.ik import raise_arm_clearance, solve_position_ik
 
@@ -24,12 +24,13 @@ def _distance(sim: ArmSimulation, q: np.ndarray, link: int, obstacle_index: int)
 
 @pytest.mark.parametrize("obstacle", [PointObstacle(np.array([-0.25, 0.05, 0.75])),
                                       SphereObstacle(np.array([-0.2, -0.1, 0.6]), radius_m=0.05)])
-def test_constraint_rows_are_the_distance_gradient(obstacle):
+def test_constraint_rows_are_the_distance_gradient(obstacle: Obstacle) -> None:
     """Each row of G (G qd <= h) is -d'(q) for its link-obstacle pair: checked against central
     finite differences of PyBullet's distance, one joint at a time."""
     controller = QpController(QpParams(arm_clearance=0.1, influence_margin=1.0))   # constrain every link
     rng = np.random.default_rng(7)
-    with ArmSimulation([obstacle], mode="kinematic") as sim:
+    sim = ArmSimulation([obstacle], mode="kinematic")
+    with sim:
         for _ in range(3):
             q = iiwa.HOME_Q_RAD + rng.uniform(-0.4, 0.4, iiwa.NUM_JOINTS)
             sim.reset(q)
@@ -53,12 +54,13 @@ def test_constraint_rows_are_the_distance_gradient(obstacle):
             assert checked >= 4
 
 
-def test_qp_step_respects_speed_limits_and_clearance_rate():
+def test_qp_step_respects_speed_limits_and_clearance_rate() -> None:
     """A huge v_des: the answer stays within the joint speed limits and every clearance
     constraint holds to the solver's tolerance (up to the bounded slack)."""
     controller = QpController()
     obstacle = PointObstacle(np.array([-0.3, 0.0, 0.55]))
-    with ArmSimulation([obstacle], mode="kinematic") as sim:
+    sim = ArmSimulation([obstacle], mode="kinematic")
+    with sim:
         sim.reset(iiwa.HOME_Q_RAD)
         proximities = sim.arm_proximities(5.0)
         inp = ControlInput(iiwa.HOME_Q_RAD, sim.ee_jacobian_world(), np.array([5.0, -5.0, 5.0]),
@@ -72,10 +74,11 @@ def test_qp_step_respects_speed_limits_and_clearance_rate():
     assert 0.0 <= out.slack <= controller.params.slack_max + 1e-9
 
 
-def test_unconstrained_qp_matches_regularised_least_squares():
+def test_unconstrained_qp_matches_regularised_least_squares() -> None:
     """No obstacle nearby and a small v_des: the QP's answer is (J^T J + lambda I)^-1 J^T v."""
     controller = QpController()
-    with ArmSimulation([PointObstacle(np.array([3.0, 3.0, 3.0]))], mode="kinematic") as sim:
+    sim = ArmSimulation([PointObstacle(np.array([3.0, 3.0, 3.0]))], mode="kinematic")
+    with sim:
         sim.reset(iiwa.HOME_Q_RAD)
         jac = sim.ee_jacobian_world()
         v = np.array([0.01, -0.02, 0.015])
@@ -86,10 +89,11 @@ def test_unconstrained_qp_matches_regularised_least_squares():
     np.testing.assert_allclose(out.qd_rad_s, expected, atol=1e-6)
 
 
-def test_impossible_clearance_is_a_safe_stop_not_an_exception():
+def test_impossible_clearance_is_a_safe_stop_not_an_exception() -> None:
     """A link already deep inside d_s with the allowed slack too small: infeasible -> qd = 0."""
     controller = QpController(QpParams(arm_clearance=0.5, slack_max=0.0))
-    with ArmSimulation([PointObstacle(np.array([-0.3, 0.0, 0.55]))], mode="kinematic") as sim:
+    sim = ArmSimulation([PointObstacle(np.array([-0.3, 0.0, 0.55]))], mode="kinematic")
+    with sim:
         sim.reset(iiwa.HOME_Q_RAD)
         inp = ControlInput(iiwa.HOME_Q_RAD, sim.ee_jacobian_world(), np.array([0.1, 0.0, 0.0]),
                            sim.timestep_s, sim.arm_proximities(5.0), sim.point_jacobians_at_world, [np.zeros(3)])
@@ -99,7 +103,7 @@ def test_impossible_clearance_is_a_safe_stop_not_an_exception():
     assert controller.safe_stops == 1
 
 
-def test_trial_with_no_way_round_ends_in_safe_stops_and_a_deadlock():
+def test_trial_with_no_way_round_ends_in_safe_stops_and_a_deadlock() -> None:
     """An arm clearance no configuration can give: the trial records safe stops and why,
     ends (deadlock), and raises nothing."""
     result = run_trial(seed_scenario(0), sim="kinematic", controller="qp",
@@ -114,7 +118,7 @@ def test_trial_with_no_way_round_ends_in_safe_stops_and_a_deadlock():
     np.testing.assert_array_equal(traj.qd[stopped + 1], 0.0)
 
 
-def test_qp_keeps_the_whole_arm_clear_where_dls_does_not():
+def test_qp_keeps_the_whole_arm_clear_where_dls_does_not() -> None:
     """Seed 3 with the write-up's random tangent plane: DLS sweeps a link through the obstacle
     point; the QP keeps every link >= d_s - 1 cm and still reaches."""
     scenario = seed_scenario(3)
@@ -127,11 +131,12 @@ def test_qp_keeps_the_whole_arm_clear_where_dls_does_not():
     assert qp.metrics["max_joint_speed_ratio"] <= 1.0
 
 
-def test_raise_arm_clearance_keeps_the_ee_and_clears_the_links():
+def test_raise_arm_clearance_keeps_the_ee_and_clears_the_links() -> None:
     """wide-1's plain IK start has link 4 about 2 cm from the obstacle point; the null-space
     search brings every link past 0.1 m while the end effector stays within 0.1 mm."""
     scenario = wide_scenario(1)
-    with ArmSimulation(scenario.obstacles, mode="kinematic") as sim:
+    sim = ArmSimulation(scenario.obstacles, mode="kinematic")
+    with sim:
         q0 = solve_position_ik(sim, scenario.start, "start")
         sim.reset(q0)
         before = min(p.distance_m for p in sim.arm_proximities(5.0) if 0 <= p.link_index < iiwa.EE_LINK_INDEX)
@@ -144,13 +149,13 @@ def test_raise_arm_clearance_keeps_the_ee_and_clears_the_links():
     assert np.all(q1 > iiwa.JOINT_LOWER_RAD) and np.all(q1 < iiwa.JOINT_UPPER_RAD)
 
 
-def test_qp_trials_are_deterministic():
+def test_qp_trials_are_deterministic() -> None:
     a = run_trial(seed_scenario(1), sim="kinematic", controller="qp")
     b = run_trial(seed_scenario(1), sim="kinematic", controller="qp")
     np.testing.assert_array_equal(a.trajectory.q, b.trajectory.q)
 
 
-def test_unknown_controller_parameter_is_bad_input():
+def test_unknown_controller_parameter_is_bad_input() -> None:
     from armbug import InputError
 
     with pytest.raises(InputError, match="qp.nope"):
@@ -173,7 +178,7 @@ def _step_input(sim: ArmSimulation, q: np.ndarray, d_min: float | None = None) -
                         ee_angular_jacobian=sim.ee_angular_jacobian_world(), ee_position_world=x)
 
 
-def test_link_clearance_fast_rows_match_the_point_jacobians_and_finite_differences():
+def test_link_clearance_fast_rows_match_the_point_jacobians_and_finite_differences() -> None:
     """The rows from the EE's linear and angular Jacobians equal n^T J_p from the per-point
     Jacobians, and -row is the distance gradient (central differences of PyBullet's distance)."""
     from armbug.control.constraints import LinkClearance, RowBuffer
@@ -181,7 +186,8 @@ def test_link_clearance_fast_rows_match_the_point_jacobians_and_finite_differenc
     obstacle = SphereObstacle(np.array([-0.2, -0.1, 0.6]), radius_m=0.05)
     clearance = LinkClearance(0.1, 0.02, 1.0, 0.5)
     rng = np.random.default_rng(3)
-    with ArmSimulation([obstacle], mode="kinematic") as sim:
+    sim = ArmSimulation([obstacle], mode="kinematic")
+    with sim:
         for _ in range(3):
             q = iiwa.HOME_Q_RAD + rng.uniform(-0.4, 0.4, iiwa.NUM_JOINTS)
             fast, slow = RowBuffer(iiwa.NUM_JOINTS, 2), RowBuffer(iiwa.NUM_JOINTS)
@@ -192,7 +198,9 @@ def test_link_clearance_fast_rows_match_the_point_jacobians_and_finite_differenc
             clearance.add_rows(inp, slow)
             np.testing.assert_allclose(fast.rows()[0], slow.rows()[0], atol=1e-12)
             np.testing.assert_allclose(fast.rows()[1], slow.rows()[1], atol=1e-12)
-            links, _, distance, _, _ = inp.proximity_arrays()
+            arrays = inp.proximity_arrays()
+            assert arrays is not None
+            links, _, distance, _, _ = arrays
             kept = [(int(link), d) for link, d in zip(links, distance) if link >= 0]
             assert fast.count == len(kept) >= 4
             for row, (link, d) in zip(fast.rows()[0], kept):
@@ -203,14 +211,15 @@ def test_link_clearance_fast_rows_match_the_point_jacobians_and_finite_differenc
                 np.testing.assert_allclose(-row, grad, atol=2e-3)
 
 
-def test_daqp_direct_and_the_qpsolvers_fallback_agree():
+def test_daqp_direct_and_the_qpsolvers_fallback_agree() -> None:
     """The same steps solved by daqp directly and through qpsolvers give the same command."""
     obstacle = PointObstacle(np.array([-0.3, 0.0, 0.55]))
     direct, fallback = QpController(QpParams()), QpController(QpParams())
     from armbug.control.solvers import QpsolversSolver
     fallback._solver = QpsolversSolver("daqp")
     rng = np.random.default_rng(5)
-    with ArmSimulation([obstacle], mode="kinematic") as sim:
+    sim = ArmSimulation([obstacle], mode="kinematic")
+    with sim:
         for _ in range(5):
             inp = _step_input(sim, iiwa.HOME_Q_RAD + rng.uniform(-0.3, 0.3, iiwa.NUM_JOINTS), d_min=0.2)
             a, b = direct.compute(inp), fallback.compute(inp)
@@ -219,13 +228,14 @@ def test_daqp_direct_and_the_qpsolvers_fallback_agree():
     assert len(direct.counters.solve_times_s) == 5 and direct.counters.safe_stops == 0
 
 
-def test_qp_takes_its_limits_from_the_robot_spec():
+def test_qp_takes_its_limits_from_the_robot_spec() -> None:
     """A spec with half the speed limits halves the QP's bounds (no module globals)."""
     from dataclasses import replace
 
     slow = replace(iiwa.IIWA14, joint_speed_limit_rad_s=iiwa.JOINT_SPEED_LIMIT_RAD_S / 2)
     controller = QpController(spec=slow)
-    with ArmSimulation([PointObstacle(np.array([-0.3, 0.0, 0.55]))], mode="kinematic") as sim:
+    sim = ArmSimulation([PointObstacle(np.array([-0.3, 0.0, 0.55]))], mode="kinematic")
+    with sim:
         inp = _step_input(sim, iiwa.HOME_Q_RAD)
         inp.v_des_world = np.array([0.0, 50.0, 0.0])
         qd = controller.compute(inp).qd_rad_s
@@ -233,7 +243,7 @@ def test_qp_takes_its_limits_from_the_robot_spec():
     assert np.max(np.abs(qd) / slow.joint_speed_limit_rad_s) > 0.9
 
 
-def test_capsule_model_is_never_farther_than_the_mesh():
+def test_capsule_model_is_never_farther_than_the_mesh() -> None:
     """At many random configurations, every link's capsule distance to every obstacle (point,
     sphere, box) is at most PyBullet's mesh distance: the model is conservative."""
     from armbug.core.obstacles import BoxObstacle
@@ -243,7 +253,8 @@ def test_capsule_model_is_never_farther_than_the_mesh():
                  BoxObstacle(np.array([-0.2, -0.3, 0.6]), half_extents_m=np.array([0.03, 0.05, 0.04]))]
     rng = np.random.default_rng(11)
     worst = -np.inf
-    with ArmSimulation(obstacles, mode="kinematic") as sim:
+    sim = ArmSimulation(obstacles, mode="kinematic")
+    with sim:
         for _ in range(200):
             sim.reset(rng.uniform(iiwa.JOINT_LOWER_RAD, iiwa.JOINT_UPPER_RAD))
             mesh_links, mesh_obs, mesh_d, _, _ = sim.arm_proximity_arrays(5.0)
@@ -259,7 +270,7 @@ def test_capsule_model_is_never_farther_than_the_mesh():
 
 
 @pytest.mark.parametrize("seed", range(5))
-def test_fit_capsule_holds_every_vertex(seed):
+def test_fit_capsule_holds_every_vertex(seed: int) -> None:
     """Random elongated point clouds: every point lies at least the pad inside its capsule."""
     from armbug.robots.link_capsules import fit_capsule
 
@@ -272,7 +283,7 @@ def test_fit_capsule_holds_every_vertex(seed):
     assert gap.min() == pytest.approx(0.002, abs=1e-9)     # inside by the pad, and tight
 
 
-def test_qp_with_the_capsule_model_keeps_the_mesh_clearance():
+def test_qp_with_the_capsule_model_keeps_the_mesh_clearance() -> None:
     """Seed trials with the default (capsule) QP: the mesh-measured arm clearance stays above
     0.09 m with arm_clearance 0.1, and every trial reaches."""
     for seed in range(3):

@@ -34,6 +34,7 @@ class PotentialFieldPlanner(Planner):
 
     name = "potential-field"
     Params = PotentialFieldParams
+    params: PotentialFieldParams
 
     def __init__(self, goal_world: np.ndarray, d_min: float, params: PotentialFieldParams | None = None,
                  robot_base_world: np.ndarray | None = None) -> None:
