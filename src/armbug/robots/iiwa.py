@@ -18,7 +18,7 @@ from ..core.proximity import LinkProximity
 from ._pybullet import pb
 from .base import Simulation
 from .bodies import D_MIN_SPHERE_RGBA, create_obstacle_body
-from .link_capsules import CapsuleArm, split_pairs
+from .link_capsules import CapsuleArm, link_capsules, split_pairs
 
 GRAVITY_M_S2 = 9.81
 CLOSEST_POINTS_QUERY_M = 5.0
@@ -183,7 +183,8 @@ class ArmSimulation(Simulation):
         (robots.link_capsules: never farther than the mesh distance), every pair nearer than
         `within_m` [m]; far cheaper than the mesh query. The base is not modelled."""
         if self._capsules is None:
-            self._capsules = CapsuleArm(self.obstacles, self.contact_distances_m)
+            self._capsules = CapsuleArm(self.obstacles, self.contact_distances_m,
+                                        link_capsules(self._cid, self.robot_id))
         return self._capsules.proximity_arrays(self._q, within_m)
 
     def arm_proximity_arrays(self, within_m: float = 0.0) -> tuple[np.ndarray, np.ndarray, np.ndarray,

@@ -13,12 +13,13 @@ still come from the mesh distances.
 
 from __future__ import annotations
 
+import atexit
 import math
 import os
 import re
+import shutil
 import tempfile
 from collections.abc import Sequence
-from functools import cache
 
 import numpy as np
 import pybullet_data  # type: ignore[import-untyped, unused-ignore]
@@ -33,6 +34,10 @@ CAPSULE_PAD_M = 0.002
 convex hull of the mesh (its collision margin), which the pad covers."""
 QUERY_MAX_M = 5.0
 """getClosestPoints radius that every link answers [m] (larger than the workspace)."""
+CAPSULES_PER_LINK = 1
+"""Capsules per link, each round one slab of the link's hull. Two per link gained little on
+the iiwa (its links are elbows: the cross-section sets the radius; clutter 13/30 reached
+instead of 12/30) and cost ~1.7x the query, so one."""
 STL_HEADER_BYTES = 80
 STL_TRIANGLE_BYTES = 50
 
@@ -47,11 +52,15 @@ def read_stl_vertices(path: str) -> np.ndarray:
     return np.asarray(triangles["v"].reshape(-1, 3), dtype=float)
 
 
-def fit_capsule(vertices: np.ndarray, pad_m: float = CAPSULE_PAD_M) -> tuple[np.ndarray, np.ndarray, float]:
-    """A capsule (end points a (3,), b (3,) [m], radius [m]) holding every vertex (k, 3)."""
-    centre = vertices.mean(axis=0)
-    _, _, vt = np.linalg.svd(vertices - centre, full_matrices=False)
-    axis = vt[0]                                                    # principal direction
+def fit_capsule(vertices: np.ndarray, pad_m: float = CAPSULE_PAD_M, axis: np.ndarray | None = None,
+                centre: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, float]:
+    """A capsule (end points a (3,), b (3,) [m], radius [m]) holding every vertex (k, 3), its
+    axis the line through `centre` along `axis` (unit (3,); default the vertices' centroid and
+    principal direction)."""
+    if centre is None:
+        centre = vertices.mean(axis=0)
+    if axis is None:
+        axis = np.linalg.svd(vertices - centre, full_matrices=False)[2][0]   # principal direction
     t = (vertices - centre) @ axis                                  # (k,) along the axis
     radial = np.sqrt(np.maximum(np.sum((vertices - centre) ** 2, axis=1) - t * t, 0.0))
     tight = float(radial.max())                                     # every vertex within `tight`
@@ -61,6 +70,49 @@ def fit_capsule(vertices: np.ndarray, pad_m: float = CAPSULE_PAD_M) -> tuple[np.
     if t_a > t_b:                                                   # a ball is enough
         t_a = t_b = 0.5 * (t_a + t_b)
     return centre + t_a * axis, centre + t_b * axis, tight + pad_m      # the pad all round
+
+
+def slab_points(vertices: np.ndarray, axis: np.ndarray, t_low: float, t_high: float) -> np.ndarray:
+    """Points (k, 3) whose convex hull holds conv(vertices) cut to the slab t_low <= t <= t_high
+    along `axis` (t = vertices @ axis): the vertices inside the slab, and where every segment
+    between two vertices crosses one of its planes (a superset of the hull's edges)."""
+    t = vertices @ axis
+    inside = (t >= t_low) & (t <= t_high)
+    points = [vertices[inside]]
+    for plane in (t_low, t_high):
+        below, above = vertices[t < plane], vertices[t > plane]
+        if below.size and above.size:
+            t_below, t_above = below @ axis, above @ axis                 # (i,), (j,)
+            frac = (plane - t_below)[:, None] / (t_above[None, :] - t_below[:, None])   # (i, j)
+            cut = below[:, None, :] + frac[:, :, None] * (above[None, :, :] - below[:, None, :])
+            points.append(cut.reshape(-1, 3))
+    return np.vstack(points)
+
+
+def fit_capsules(vertices: np.ndarray, pieces: int, pad_m: float = CAPSULE_PAD_M) -> list[
+        tuple[np.ndarray, np.ndarray, float]]:
+    """`pieces` capsules whose union holds conv(vertices): the hull cut into equal slabs along
+    one axis, one capsule round each slab's part; of the candidate axes (the principal
+    directions and the frame axes) the one giving the smallest largest radius."""
+    centre = vertices.mean(axis=0)
+    candidates = [*np.linalg.svd(vertices - centre, full_matrices=False)[2], *np.eye(3)]
+    best: list[tuple[np.ndarray, np.ndarray, float]] = []
+    best_volume = math.inf
+    for axis in candidates:
+        t = (vertices - centre) @ axis
+        cuts = float(centre @ axis) + np.linspace(float(t.min()), float(t.max()), pieces + 1)
+        capsules = [fit_capsule(slab_points(vertices, axis, float(lo), float(hi)), pad_m, axis, centre)
+                    for lo, hi in zip(cuts[:-1], cuts[1:])]
+        volume = max(c[2] for c in capsules)             # the largest radius decides, then volume
+        volume += 1e-3 * sum(_capsule_volume_m3(*c) for c in capsules)
+        if volume < best_volume:
+            best, best_volume = capsules, volume
+    return best
+
+
+def _capsule_volume_m3(a: np.ndarray, b: np.ndarray, radius: float) -> float:
+    """pi r^2 |b - a| + 4/3 pi r^3 [m^3]."""
+    return math.pi * radius * radius * float(np.linalg.norm(b - a)) + 4.0 / 3.0 * math.pi * radius ** 3
 
 
 def _capsule_collision_xml(a: np.ndarray, b: np.ndarray, radius: float) -> str:
@@ -87,42 +139,49 @@ def collision_hull_vertices(client_id: int, robot_id: int, link_index: int) -> n
     return out
 
 
-@cache
-def link_capsules() -> tuple[tuple[np.ndarray, np.ndarray, float], ...]:
-    """Per moving link (PyBullet link index 0..6 = meshes link_1..link_7): the capsule in the
-    link's URDF frame holding both the mesh's vertices and PyBullet's hull of it (computed
-    once per process)."""
-    root = os.path.join(pybullet_data.getDataPath(), "kuka_iiwa", "meshes")
-    cid = pb.connect(pb.DIRECT)
-    try:
-        robot = pb.loadURDF(os.path.join(pybullet_data.getDataPath(), iiwa.URDF_PATH), useFixedBase=True,
-                            physicsClientId=cid)
-        return tuple(fit_capsule(np.vstack([read_stl_vertices(os.path.join(root, f"link_{k + 1}.stl")),
-                                            collision_hull_vertices(cid, robot, k)]))
-                     for k in range(iiwa.NUM_JOINTS))
-    finally:
-        pb.disconnect(physicsClientId=cid)
+Capsules = tuple[tuple[tuple[np.ndarray, np.ndarray, float], ...], ...]
+_capsules_cache: list[Capsules] = []
+"""The fitted capsules, once per process (data only: no PyBullet client is kept)."""
 
 
-@cache
-def capsule_urdf_path() -> str:
+def link_capsules(client_id: int, robot_id: int) -> Capsules:
+    """Per moving link (PyBullet link index 0..6 = meshes link_1..link_7): CAPSULES_PER_LINK
+    capsules in the link's URDF frame whose union holds the mesh's vertices and PyBullet's
+    hull of them, from the iiwa loaded as `robot_id` in `client_id` (fitted once per process)."""
+    if not _capsules_cache:
+        root = os.path.join(pybullet_data.getDataPath(), "kuka_iiwa", "meshes")
+        _capsules_cache.append(tuple(
+            tuple(fit_capsules(np.vstack([read_stl_vertices(os.path.join(root, f"link_{k + 1}.stl")),
+                                          collision_hull_vertices(client_id, robot_id, k)]), CAPSULES_PER_LINK))
+            for k in range(iiwa.NUM_JOINTS)))
+    return _capsules_cache[0]
+
+
+def capsule_urdf_path(capsules: Capsules) -> str:
     """A URDF file (in a per-process temporary directory) of the iiwa with each link's
-    collision mesh replaced by its capsule and the base's removed."""
+    collision mesh replaced by its capsules and the base's removed (written once)."""
+    if _urdf_path_cache:
+        return _urdf_path_cache[0]
     with open(os.path.join(pybullet_data.getDataPath(), iiwa.URDF_PATH)) as fh:
         text = fh.read()
-    capsules = link_capsules()
 
     def replace(match: re.Match[str]) -> str:
         mesh = re.search(r"link_(\d)\.stl", match.group(0))
         index = int(mesh.group(1)) if mesh else 0
-        return "" if index == 0 else _capsule_collision_xml(*capsules[index - 1])
+        return "" if index == 0 else "".join(_capsule_collision_xml(*c) for c in capsules[index - 1])
 
     text = re.sub(r"<collision>.*?</collision>", replace, text, flags=re.S)
     text = re.sub(r"<visual>.*?</visual>", "", text, flags=re.S)
-    path = os.path.join(tempfile.mkdtemp(prefix="armbug-capsules-"), "iiwa_capsules.urdf")
+    folder = tempfile.mkdtemp(prefix="armbug-capsules-")
+    atexit.register(shutil.rmtree, folder, True)                  # removed when the process ends
+    path = os.path.join(folder, "iiwa_capsules.urdf")
     with open(path, "w") as fh:
         fh.write(text)
+    _urdf_path_cache.append(path)
     return path
+
+
+_urdf_path_cache: list[str] = []
 
 
 def split_pairs(rows: list[tuple[float, ...]], offsets_m: Sequence[float]) -> tuple[
@@ -137,13 +196,15 @@ def split_pairs(rows: list[tuple[float, ...]], offsets_m: Sequence[float]) -> tu
 
 
 class CapsuleArm:
-    """The capsule model in its own (never stepped) PyBullet client, with the obstacles."""
+    """The capsule model (`link_capsules`) in its own (never stepped) PyBullet client, with
+    the obstacles."""
 
-    def __init__(self, obstacles: Sequence[Obstacle], contact_distances_m: Sequence[float]) -> None:
+    def __init__(self, obstacles: Sequence[Obstacle], contact_distances_m: Sequence[float],
+                 capsules: Capsules) -> None:
         self._cid = pb.connect(pb.DIRECT)
         if self._cid < 0:
             raise RuntimeError("could not connect to PyBullet")
-        self.robot_id = pb.loadURDF(capsule_urdf_path(), [0.0, 0.0, 0.0], useFixedBase=True,
+        self.robot_id = pb.loadURDF(capsule_urdf_path(capsules), [0.0, 0.0, 0.0], useFixedBase=True,
                                     physicsClientId=self._cid)
         self.obstacles = list(obstacles)
         self.obstacle_ids = [create_obstacle_body(pb, self._cid, o, visual=False) for o in self.obstacles]
