@@ -14,10 +14,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..core import iiwa
 from ..core.errors import InputError
+from ..core.iiwa import IIWA14, RobotSpec
 from .base import ControlInput, Controller, ControlOutput
-from .limits import position_damper_bounds, scale_to_speed_limits
+from .constraints import JointPositionLimit, JointSpeedLimit
 
 DAMPING_MAX_M = 0.05
 """lambda_max [m]."""
@@ -28,6 +28,8 @@ IDENTITY_3 = np.eye(3)
 
 @dataclass(frozen=True)
 class DlsParams:
+    """lambda_max [m] and the manipulability w_0 [m^3] below which damping starts."""
+
     damping_max: float = DAMPING_MAX_M
     manipulability_threshold: float = MANIPULABILITY_THRESHOLD_M3
 
@@ -42,8 +44,7 @@ def _solve_sym3(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, float]:
     """Solve the symmetric 3x3 system a y = b by cofactors; also return det(a).
 
     A closed form: at 3x3, numpy's LAPACK call costs more than the arithmetic."""
-    a00, a01, a02 = float(a[0, 0]), float(a[0, 1]), float(a[0, 2])
-    a11, a12, a22 = float(a[1, 1]), float(a[1, 2]), float(a[2, 2])
+    (a00, a01, a02), (_, a11, a12), (_, _, a22) = a.tolist()
     c00 = a11 * a22 - a12 * a12
     c01 = a02 * a12 - a01 * a22
     c02 = a01 * a12 - a02 * a11
@@ -53,10 +54,10 @@ def _solve_sym3(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, float]:
     det = a00 * c00 + a01 * c01 + a02 * c02
     if det == 0.0:
         return np.zeros(3), 0.0
-    b0, b1, b2 = float(b[0]), float(b[1]), float(b[2])
-    y = np.array([c00 * b0 + c01 * b1 + c02 * b2,
-                  c01 * b0 + c11 * b1 + c12 * b2,
-                  c02 * b0 + c12 * b1 + c22 * b2]) / det
+    b0, b1, b2 = b.tolist()
+    y = np.array([(c00 * b0 + c01 * b1 + c02 * b2) / det,
+                  (c01 * b0 + c11 * b1 + c12 * b2) / det,
+                  (c02 * b0 + c12 * b1 + c22 * b2) / det])
     return y, det
 
 
@@ -68,23 +69,33 @@ def dls_solve(jac: np.ndarray, v: np.ndarray, params: DlsParams) -> np.ndarray:
     w0 = params.manipulability_threshold
     if w < w0:
         y, _ = _solve_sym3(jjt + params.damping_max**2 * (1.0 - (w / w0) ** 2) * IDENTITY_3, v)
-    return jac.T @ y
+    qd: np.ndarray = jac.T @ y
+    return qd
 
 
 class DlsController(Controller):
-    """See the module docstring."""
+    """See the module docstring. Limits from `spec` (default the iiwa 14)."""
 
     name = "dls"
 
-    def __init__(self, params: DlsParams | None = None) -> None:
+    def __init__(self, params: DlsParams | None = None, spec: RobotSpec = IIWA14) -> None:
+        super().__init__()
         self.params = DlsParams() if params is None else params
+        self.spec = spec
+        self.position_limit = JointPositionLimit(spec)
+        self.speed_limit = JointSpeedLimit(spec)
 
     def compute(self, inp: ControlInput) -> ControlOutput:
+        """qd [rad/s]: DLS, joints at their position dampers clamped, then speed-scaled."""
         jac = inp.ee_jacobian                                      # (3, 7)
-        lower, upper = position_damper_bounds(inp.q_rad, inp.timestep_s)
+        low_list, high_list = self.position_limit.velocity_bound_lists(inp.q_rad, inp.timestep_s)
         qd = dls_solve(jac, inp.v_des_world, self.params)
-        locked = np.zeros(iiwa.NUM_JOINTS, dtype=bool)
-        for _ in range(iiwa.NUM_JOINTS):
+        if _within(qd, low_list, high_list):
+            qd, scale = self.speed_limit.scale(qd)
+            return ControlOutput(qd, speed_scale=scale)
+        lower, upper = np.array(low_list), np.array(high_list)
+        locked = np.zeros(self.spec.num_joints, dtype=bool)
+        for _ in range(self.spec.num_joints):
             # Position limits: clamp the joints whose damper binds and re-solve the others.
             outside = ((qd < lower) | (qd > upper)) & ~locked
             if not outside.any():
@@ -94,7 +105,11 @@ class DlsController(Controller):
             residual = inp.v_des_world - jac @ qd_locked
             free_jac = jac * ~locked                               # locked columns zeroed
             qd = qd_locked + dls_solve(free_jac, residual, self.params)
-        if locked.any():
-            qd = np.clip(qd, lower, upper)
-        qd, scale = scale_to_speed_limits(qd)
+        qd = np.clip(qd, lower, upper)
+        qd, scale = self.speed_limit.scale(qd)
         return ControlOutput(qd, speed_scale=scale)
+
+
+def _within(qd: np.ndarray, lower: list[float], upper: list[float]) -> bool:
+    """Whether lower <= qd <= upper elementwise (NaN counts as within, as numpy's < does)."""
+    return not any(v < lo or v > hi for v, lo, hi in zip(qd.tolist(), lower, upper))

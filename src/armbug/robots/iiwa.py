@@ -9,7 +9,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import numpy as np
-import pybullet_data
+import pybullet_data  # type: ignore[import-untyped, unused-ignore]
 
 from ..core import iiwa
 from ..core.errors import InputError
@@ -18,6 +18,7 @@ from ..core.proximity import LinkProximity
 from ._pybullet import pb
 from .base import Simulation
 from .bodies import D_MIN_SPHERE_RGBA, create_obstacle_body
+from .link_capsules import CapsuleArm, link_capsules, split_pairs
 
 GRAVITY_M_S2 = 9.81
 CLOSEST_POINTS_QUERY_M = 5.0
@@ -57,6 +58,7 @@ class ArmSimulation(Simulation):
         self._ee_point_in_link = [0.0, 0.0, 0.0]
         self.obstacle_ids = [self._add_obstacle_body(o) for o in self.obstacles]
         self._query_radius_m = [CLOSEST_POINTS_QUERY_M] * len(self.obstacles)
+        self._capsules: CapsuleArm | None = None
         self.reset(iiwa.HOME_Q_RAD if q_init_rad is None else q_init_rad)
 
     # -- set-up ---------------------------------------------------------------------------
@@ -74,15 +76,15 @@ class ArmSimulation(Simulation):
         """A visual-only sphere (no collision), e.g. the translucent d_min boundary."""
         visual = pb.createVisualShape(pb.GEOM_SPHERE, radius=radius_m, rgbaColor=rgba,
                                       physicsClientId=self._cid)
-        return pb.createMultiBody(baseMass=0.0, baseCollisionShapeIndex=-1,
-                                  baseVisualShapeIndex=visual,
-                                  basePosition=np.asarray(center_world).tolist(),
-                                  physicsClientId=self._cid)
+        return int(pb.createMultiBody(baseMass=0.0, baseCollisionShapeIndex=-1,
+                                      baseVisualShapeIndex=visual,
+                                      basePosition=np.asarray(center_world).tolist(),
+                                      physicsClientId=self._cid))
 
     @property
     def client_id(self) -> int:
         """The PyBullet client this simulation owns."""
-        return self._cid
+        return int(self._cid)
 
     def reset(self, q_rad: np.ndarray, qd_rad_s: np.ndarray | None = None) -> None:
         """Teleport the arm to q [rad] with velocities qd [rad/s] (default zero)."""
@@ -127,6 +129,11 @@ class ArmSimulation(Simulation):
     def ee_jacobian_world(self) -> np.ndarray:
         return self._ee_kinematics()[1].copy()
 
+    def ee_angular_jacobian_world(self) -> np.ndarray:
+        """Angular Jacobian (3, 7) of the EE link at the current q: its columns are the joint
+        axes in the world frame [rad/s per rad/s]."""
+        return self._ee_kinematics()[2].copy()
+
     def point_jacobian_world(self, link_index: int, point_in_link: Sequence[float]) -> np.ndarray:
         """Linear Jacobian (3, 7) at the current q of a point fixed to a link, given in the link's
         URDF frame [m]."""
@@ -138,7 +145,8 @@ class ArmSimulation(Simulation):
     def point_jacobian_at_world(self, link_index: int, point_world: np.ndarray) -> np.ndarray:
         """Linear Jacobian (3, 7) at the current q of the point of link `link_index` that is now
         at `point_world` [m] (e.g. a closest point from `arm_proximities`)."""
-        return self.point_jacobians_at_world(np.array([link_index]), np.asarray(point_world)[None])[0]
+        jac: np.ndarray = self.point_jacobians_at_world(np.array([link_index]), np.asarray(point_world)[None])[0]
+        return jac
 
     def point_jacobians_at_world(self, link_indices: np.ndarray, points_world: np.ndarray) -> np.ndarray:
         """Linear Jacobians (m, 3, 7) of m points (m, 3) [m], each fixed to its link (m,).
@@ -153,7 +161,8 @@ class ArmSimulation(Simulation):
                                        a[:, 2] * r[:, 0] - a[:, 0] * r[:, 2],
                                        a[:, 0] * r[:, 1] - a[:, 1] * r[:, 0]], axis=1)
         moves = np.arange(iiwa.NUM_JOINTS)[None, :] <= np.asarray(link_indices)[:, None]   # (m, 7)
-        return jac * moves[:, None, :]
+        out: np.ndarray = jac * moves[:, None, :]
+        return out
 
     def forward_position_world(self, q_rad: np.ndarray) -> np.ndarray:
         """End-effector position [m] at configuration q, leaving the arm there."""
@@ -162,29 +171,44 @@ class ArmSimulation(Simulation):
 
     def arm_proximities(self, within_m: float = 0.0) -> list[LinkProximity]:
         """Every link's closest pair with every obstacle that is nearer than `within_m` [m],
-        and at least each obstacle's closest pair.
+        and at least each obstacle's closest pair (see `arm_proximity_arrays`)."""
+        links, obstacles, distance, on_link, on_obstacle = self.arm_proximity_arrays(within_m)
+        return [LinkProximity(link_index=int(links[i]), obstacle_index=int(obstacles[i]),
+                              distance_m=float(distance[i]), point_on_link_world=on_link[i].copy(),
+                              point_on_obstacle_world=on_obstacle[i].copy()) for i in range(links.size)]
+
+    def capsule_proximity_arrays(self, within_m: float) -> tuple[np.ndarray, np.ndarray, np.ndarray,
+                                                                  np.ndarray, np.ndarray]:
+        """As `arm_proximity_arrays`, from the conservative capsule model of the links
+        (robots.link_capsules: never farther than the mesh distance), every pair nearer than
+        `within_m` [m]; far cheaper than the mesh query. The base is not modelled."""
+        if self._capsules is None:
+            self._capsules = CapsuleArm(self.obstacles, self.contact_distances_m,
+                                        link_capsules(self._cid, self.robot_id))
+        return self._capsules.proximity_arrays(self._q, within_m)
+
+    def arm_proximity_arrays(self, within_m: float = 0.0) -> tuple[np.ndarray, np.ndarray, np.ndarray,
+                                                                    np.ndarray, np.ndarray]:
+        """`arm_proximities` as arrays: link indices (m,) int, obstacle indices (m,) int, surface
+        distances (m,) [m], points on the links (m, 3) and on the obstacles (m, 3) [m].
 
         PyBullet culls pairs beyond its query radius cheaply, so each obstacle is queried only
         as far as needed: its closest distance last time plus PROXIMITY_MOTION_MARGIN_M, or
         `within_m` if larger. Whatever moved, the answer is exact: if the closest pair is now
         nearer it is inside the radius, and a query that finds nothing is repeated over the
         whole workspace."""
-        out: list[LinkProximity] = []
+        rows: list[tuple[float, ...]] = []
+        cid, robot = self._cid, self.robot_id
         for k, body in enumerate(self.obstacle_ids):
             offset_m = self.contact_distances_m[k]
             radius = max(self._query_radius_m[k], within_m - offset_m)
-            found = pb.getClosestPoints(self.robot_id, body, radius, physicsClientId=self._cid)
+            found = pb.getClosestPoints(robot, body, radius, physicsClientId=cid)
             if not found and radius < CLOSEST_POINTS_QUERY_M:
-                found = pb.getClosestPoints(self.robot_id, body, CLOSEST_POINTS_QUERY_M, physicsClientId=self._cid)
-            nearest = CLOSEST_POINTS_QUERY_M
-            for c in found:
-                nearest = min(nearest, c[8])
-                out.append(LinkProximity(link_index=c[3], obstacle_index=k,
-                                         distance_m=c[8] + offset_m,
-                                         point_on_link_world=np.array(c[5]),
-                                         point_on_obstacle_world=np.array(c[6])))
-            self._query_radius_m[k] = nearest + PROXIMITY_MOTION_MARGIN_M
-        return out
+                found = pb.getClosestPoints(robot, body, CLOSEST_POINTS_QUERY_M, physicsClientId=cid)
+            self._query_radius_m[k] = min([CLOSEST_POINTS_QUERY_M, *[c[8] for c in found]]) \
+                + PROXIMITY_MOTION_MARGIN_M
+            rows.extend([(c[3], k, c[8], *c[5], *c[6]) for c in found])
+        return split_pairs(rows, self.contact_distances_m)
 
     # -- stepping -------------------------------------------------------------------------
     def step(self, command: np.ndarray) -> None:
@@ -206,6 +230,9 @@ class ArmSimulation(Simulation):
         self.time_s += self.timestep_s
 
     def close(self) -> None:
+        if self._capsules is not None:
+            self._capsules.close()
+            self._capsules = None
         if self._cid >= 0:
             pb.disconnect(physicsClientId=self._cid)
             self._cid = -1

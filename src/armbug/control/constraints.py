@@ -1,0 +1,240 @@
+"""Control constraints as objects: each adds its joint-velocity bounds or its inequality rows
+(G qd <= h) for one step, and a controller composes them with one solve (after mink's Limits).
+
+    JointSpeedLimit     |qd_i| <= safety x datasheet speed            bounds [rad/s]
+    JointPositionLimit  velocity damper towards the position limits   bounds [rad/s]
+    LinkClearance       velocity damper per link-obstacle pair        rows, slack-relaxed
+    EeClearance         the EE point's own d_min damper               rows, slack-relaxed
+"""
+
+from __future__ import annotations
+
+import math
+from abc import ABC
+
+import numpy as np
+
+from ..core.iiwa import IIWA14, RobotSpec
+from .base import ControlInput, ProximityArrays
+from .limits import POSITION_DAMPER_GAIN_1_S, POSITION_MARGIN_RAD, SPEED_LIMIT_SAFETY
+
+INITIAL_ROWS = 32
+"""Rows preallocated by a RowBuffer; it doubles when a step needs more."""
+TOUCH_EPS_M = 1e-9
+"""Closer than this [m] a link touches the obstacle: no normal direction, the slack takes it."""
+
+
+class RowBuffer:
+    """Preallocated inequality rows G qd <= h: g (capacity, n) [dimensionless per rad/s],
+    h (capacity,) [m/s]; `count` rows are in use this step."""
+
+    def __init__(self, num_joints: int, capacity: int = INITIAL_ROWS) -> None:
+        self.g = np.zeros((capacity, num_joints))
+        self.h = np.zeros(capacity)
+        self.count = 0
+
+    def clear(self) -> None:
+        """Start a new step with no rows."""
+        self.count = 0
+
+    def take(self, k: int) -> tuple[np.ndarray, np.ndarray]:
+        """Views of the next k rows of g (k, n) and h (k,), to be filled by the caller."""
+        end = self.count + k
+        if end > self.h.size:
+            grow = max(end, 2 * self.h.size)
+            g, h = np.zeros((grow, self.g.shape[1])), np.zeros(grow)
+            g[:self.count], h[:self.count] = self.g[:self.count], self.h[:self.count]
+            self.g, self.h = g, h
+        start, self.count = self.count, end
+        return self.g[start:end], self.h[start:end]
+
+    def rows(self) -> tuple[np.ndarray, np.ndarray]:
+        """The rows in use: G (count, n), h (count,) (views)."""
+        return self.g[:self.count], self.h[:self.count]
+
+
+class Constraint(ABC):  # noqa: B024 - every method has a do-nothing default; subclasses pick
+    """One constraint on the joint velocity qd (n,) [rad/s] for one control step.
+
+    A subclass overrides `bounds` (box bounds on qd), `add_rows` (rows of G qd <= h), or both."""
+
+    def bounds(self, inp: ControlInput) -> tuple[np.ndarray, np.ndarray] | None:
+        """Lower (n,), upper (n,) bounds on qd [rad/s] this step; None if none."""
+        return None
+
+    def add_rows(self, inp: ControlInput, rows: RowBuffer) -> None:
+        """Append this step's rows of G qd <= h to `rows` (none by default)."""
+
+
+class JointSpeedLimit(Constraint):
+    """|qd_i| <= safety x the spec's datasheet speed [rad/s]."""
+
+    def __init__(self, spec: RobotSpec = IIWA14, safety: float = SPEED_LIMIT_SAFETY) -> None:
+        self.limit_rad_s = spec.joint_speed_limit_rad_s           # (n,) datasheet [rad/s]
+        self.safety = safety
+        self._upper = self.limit_rad_s * safety
+        self._lower = -self._upper
+        self._limit_list = self.limit_rad_s.tolist()
+
+    def bounds(self, inp: ControlInput) -> tuple[np.ndarray, np.ndarray]:
+        return self._lower, self._upper
+
+    def scale(self, qd_rad_s: np.ndarray) -> tuple[np.ndarray, float]:
+        """qd scaled as a whole (direction kept) so no joint exceeds safety x its limit; and
+        the scale (1 when already inside)."""
+        ratio = max([abs(v) / s for v, s in zip(qd_rad_s.tolist(), self._limit_list)]) / self.safety
+        if ratio <= 1.0:
+            return qd_rad_s, 1.0
+        return qd_rad_s / ratio, 1.0 / ratio
+
+
+class JointPositionLimit(Constraint):
+    """Velocity damper: towards a position limit (minus `margin_rad`) the speed is at most
+    `gain_1_s` x the remaining room [rad/s], and one step of timestep_s cannot cross it.
+    Always lower <= 0 <= upper, so a joint already outside the margin may only move back."""
+
+    def __init__(self, spec: RobotSpec = IIWA14, margin_rad: float = POSITION_MARGIN_RAD,
+                 gain_1_s: float = POSITION_DAMPER_GAIN_1_S) -> None:
+        self._low_rad = spec.joint_lower_rad + margin_rad          # (n,)
+        self._high_rad = spec.joint_upper_rad - margin_rad         # (n,)
+        self._low_list, self._high_list = self._low_rad.tolist(), self._high_rad.tolist()
+        self.gain_1_s = gain_1_s
+
+    def velocity_bounds(self, q_rad: np.ndarray, timestep_s: float) -> tuple[np.ndarray, np.ndarray]:
+        """Lower (n,), upper (n,) joint-velocity bounds [rad/s] at q [rad]."""
+        rate = min(self.gain_1_s, 1.0 / timestep_s)
+        lower = np.minimum(-rate * (q_rad - self._low_rad), 0.0)
+        upper = np.maximum(rate * (self._high_rad - q_rad), 0.0)
+        return lower, upper
+
+    def velocity_bound_lists(self, q_rad: np.ndarray, timestep_s: float) -> tuple[list[float], list[float]]:
+        """`velocity_bounds` as lists of floats [rad/s] (the same arithmetic, without numpy's
+        per-call cost at n = 7)."""
+        rate = min(self.gain_1_s, 1.0 / timestep_s)
+        lower = [min(-rate * (q - low), 0.0) for q, low in zip(q_rad.tolist(), self._low_list)]
+        upper = [max(rate * (high - q), 0.0) for q, high in zip(q_rad.tolist(), self._high_list)]
+        return lower, upper
+
+    def bounds(self, inp: ControlInput) -> tuple[np.ndarray, np.ndarray]:
+        return self.velocity_bounds(inp.q_rad, inp.timestep_s)
+
+
+class LinkClearance(Constraint):
+    """Per link-obstacle pair within the influence distance: n^T J_p qd >= -xi (d - d_s) /
+    (d_i - d_s) + n^T v_obs (relaxed by the slack), i.e. the row -n^T J_p qd <= ..., with n the
+    unit normal from the obstacle to the link's closest point p and J_p (3, n) p's linear
+    Jacobian. The EE link uses its own d_s (`ee_link_clearance_m`); the fixed base is skipped."""
+
+    def __init__(self, arm_clearance_m: float, ee_link_clearance_m: float, influence_margin_m: float,
+                 approach_gain_m_s: float, spec: RobotSpec = IIWA14) -> None:
+        self.arm_clearance_m = arm_clearance_m
+        self.ee_link_clearance_m = ee_link_clearance_m
+        self.influence_margin_m = influence_margin_m
+        self.approach_gain_m_s = approach_gain_m_s
+        self.ee_link_index = spec.ee_link_index
+        n = spec.num_joints
+        # moves[l, j]: joint j moves link l (links beyond the EE clip to it); row -1 is the base.
+        self._moves = np.arange(n)[None, :] <= np.arange(n + 1)[:, None]     # (n + 1, n)
+        self._moves = np.vstack([self._moves[:n], np.zeros((1, n), dtype=bool)])
+        self._minus_moves = -self._moves.astype(float)                     # (n + 1, n)
+
+    def influence_radius_m(self) -> float:
+        """Pairs nearer than this [m] can be constrained."""
+        return max(self.arm_clearance_m, self.ee_link_clearance_m) + self.influence_margin_m
+
+    def add_rows(self, inp: ControlInput, rows: RowBuffer) -> None:
+        arrays = inp.proximity_arrays()
+        if arrays is None:
+            return
+        if inp.ee_angular_jacobian is None or inp.ee_position_world is None:
+            self._add_rows_from_point_jacobians(inp, arrays, rows)
+            return
+        links, obstacles, distance, on_link, on_obstacle = arrays
+        x_ee = inp.ee_position_world.tolist()
+        velocities = [v.tolist() for v in inp.obstacle_velocities]
+        stacked, kept_links, h_rows = self._pair_terms(
+            links.tolist(), obstacles.tolist(), distance.tolist(), on_link.tolist(), on_obstacle.tolist(),
+            x_ee, velocities)
+        if not kept_links:
+            return
+        g, h = rows.take(len(kept_links))
+        jac_6 = np.concatenate((inp.ee_jacobian, inp.ee_angular_jacobian))        # (6, n)
+        np.matmul(np.array(stacked), jac_6, out=g)                                # (m, n) n^T J_p
+        g *= self._minus_moves[kept_links]                                        # mask, negate
+        h[:] = h_rows
+
+    def _pair_terms(self, links: list[int], obstacles: list[int], distance: list[float],
+                    on_link: list[list[float]], on_obstacle: list[list[float]], x_ee: list[float],
+                    velocities: list[list[float]]) -> tuple[list[tuple[float, ...]], list[int], list[float]]:
+        """For every pair within its influence distance (the base and touching pairs left out):
+        (n, (p - x_ee) x n) (6,) with n the unit normal obstacle -> link point p, the link, and
+        the row's right-hand side xi (d - d_s) / margin - n^T v_obs [m/s].
+
+        With the EE's linear Jacobian J_ee and joint axes a_j (the angular Jacobian's columns),
+        joint j moves p at J_ee[:, j] + a_j x (p - x_ee), so n^T J_p = [n, (p - x_ee) x n]^T
+        [J_ee; A], masked to the joints before p's link."""
+        stacked: list[tuple[float, ...]] = []
+        kept_links: list[int] = []
+        h_rows: list[float] = []
+        x0, x1, x2 = x_ee
+        gain = self.approach_gain_m_s / self.influence_margin_m
+        for i, (link, d) in enumerate(zip(links, distance)):
+            d_s = self.ee_link_clearance_m if link == self.ee_link_index else self.arm_clearance_m
+            if link < 0 or d >= d_s + self.influence_margin_m:
+                continue
+            (p0, p1, p2), o = on_link[i], on_obstacle[i]
+            n0, n1, n2 = p0 - o[0], p1 - o[1], p2 - o[2]
+            length = math.sqrt(n0 * n0 + n1 * n1 + n2 * n2)
+            if length <= TOUCH_EPS_M:
+                continue
+            n0, n1, n2 = n0 / length, n1 / length, n2 / length
+            r0, r1, r2 = p0 - x0, p1 - x1, p2 - x2
+            stacked.append((n0, n1, n2, r1 * n2 - r2 * n1, r2 * n0 - r0 * n2, r0 * n1 - r1 * n0))
+            kept_links.append(link)
+            v = velocities[obstacles[i]] if velocities else (0.0, 0.0, 0.0)
+            h_rows.append(gain * (d - d_s) - (n0 * v[0] + n1 * v[1] + n2 * v[2]))
+        return stacked, kept_links, h_rows
+
+    def _add_rows_from_point_jacobians(self, inp: ControlInput, arrays: ProximityArrays,
+                                       rows: RowBuffer) -> None:
+        """The same rows from ControlInput.point_jacobians (m, 3, n) (no angular Jacobian given)."""
+        if inp.point_jacobians is None:
+            raise ValueError("LinkClearance needs ee_angular_jacobian or point_jacobians")
+        links, obstacles, distance, on_link, on_obstacle = arrays
+        d_s = np.where(links == self.ee_link_index, self.ee_link_clearance_m, self.arm_clearance_m)
+        normal = on_link - on_obstacle                                            # (m, 3)
+        length = np.sqrt(np.sum(normal * normal, axis=1))
+        keep = (links >= 0) & (distance < d_s + self.influence_margin_m) & (length > TOUCH_EPS_M)
+        if not keep.any():
+            return
+        normal = normal[keep] / length[keep, None]
+        jac = inp.point_jacobians(links[keep], on_link[keep])                    # (m, 3, n)
+        g, h = rows.take(int(keep.sum()))
+        g[:] = -np.einsum("ij,ijk->ik", normal, jac)
+        h[:] = self.approach_gain_m_s * (distance[keep] - d_s[keep]) / self.influence_margin_m
+        if inp.obstacle_velocities:
+            h -= np.sum(normal * np.asarray(inp.obstacle_velocities)[obstacles[keep]], axis=1)
+
+
+class EeClearance(Constraint):
+    """The EE point's damper against each obstacle surface (ControlInput.ee_clearances):
+    within d_min + `influence_m` it approaches at most at xi (d - d_hard) / (d_i - d_hard) and
+    never closer than d_hard = d_min - `hard_margin_m` (relaxed by the slack)."""
+
+    def __init__(self, influence_m: float, hard_margin_m: float, approach_gain_m_s: float) -> None:
+        self.influence_m = influence_m
+        self.hard_margin_m = hard_margin_m
+        self.approach_gain_m_s = approach_gain_m_s
+
+    def add_rows(self, inp: ControlInput, rows: RowBuffer) -> None:
+        if inp.d_min is None or not inp.ee_clearances:
+            return
+        d_hard = inp.d_min - self.hard_margin_m
+        d_i = inp.d_min + self.influence_m
+        for k, (distance, normal) in enumerate(inp.ee_clearances):
+            if distance < d_i:
+                g, h = rows.take(1)
+                g[0] = normal @ inp.ee_jacobian
+                np.negative(g[0], out=g[0])
+                v_obs = float(normal @ inp.obstacle_velocities[k]) if inp.obstacle_velocities else 0.0
+                h[0] = self.approach_gain_m_s * (distance - d_hard) / (d_i - d_hard) - v_obs
