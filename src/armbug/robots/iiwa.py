@@ -106,10 +106,10 @@ class ArmSimulation(Simulation):
         self._qd = np.array([s[1] for s in states])
 
     def joint_positions_rad(self) -> np.ndarray:
-        return self._q.copy()
+        return np.copy(self._q)
 
     def joint_velocities_rad_s(self) -> np.ndarray:
-        return self._qd.copy()
+        return np.copy(self._qd)
 
     def _ee_kinematics(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """EE position (3,) [m], linear (3, 7) and angular (3, 7) Jacobians at the current q,
@@ -124,15 +124,15 @@ class ArmSimulation(Simulation):
         return self._ee_cache
 
     def ee_position_world(self) -> np.ndarray:
-        return self._ee_kinematics()[0].copy()
+        return np.copy(self._ee_kinematics()[0])
 
     def ee_jacobian_world(self) -> np.ndarray:
-        return self._ee_kinematics()[1].copy()
+        return np.copy(self._ee_kinematics()[1])
 
     def ee_angular_jacobian_world(self) -> np.ndarray:
         """Angular Jacobian (3, 7) of the EE link at the current q: its columns are the joint
         axes in the world frame [rad/s per rad/s]."""
-        return self._ee_kinematics()[2].copy()
+        return np.copy(self._ee_kinematics()[2])
 
     def point_jacobian_world(self, link_index: int, point_in_link: Sequence[float]) -> np.ndarray:
         """Linear Jacobian (3, 7) at the current q of a point fixed to a link, given in the link's
