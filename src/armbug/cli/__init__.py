@@ -5,13 +5,14 @@ from __future__ import annotations
 
 import argparse
 import os
+import signal
 import sys
 from collections.abc import Sequence
 
 from ..core.errors import InputError
 from ..core.version import __version__
 from . import bench, plot, report, run, sweep, video
-from .common import EXIT_BAD_INPUT, EXIT_INTERNAL, Parser
+from .common import EXIT_BAD_INPUT, EXIT_INTERNAL, SIGNAL_EXIT_BASE, Interrupted, Parser
 
 __all__ = ["build_parser", "main"]
 
@@ -34,9 +35,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     except InputError as exc:
         print(f"armbug {args.command}: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
-    except KeyboardInterrupt:
-        print("armbug: interrupted", file=sys.stderr)
-        return 130
+    except KeyboardInterrupt as exc:
+        code = exc.exit_code if isinstance(exc, Interrupted) else SIGNAL_EXIT_BASE + int(signal.SIGINT)
+        print(f"armbug {args.command}: interrupted", file=sys.stderr)
+        return code
     except Exception as exc:  # noqa: BLE001 - the CLI's last line of defence
         if os.environ.get("ARMBUG_DEBUG"):
             raise

@@ -6,26 +6,31 @@ import argparse
 import os
 from typing import Any
 
-from ..core.config import SCENARIO_OPTIONS
+from ..core.config import PLANNER_NAMES, SCENARIO_OPTIONS
 from ..core.errors import InputError
 from ..core.validate import check_output_dir
-from .common import EXIT_OK, add_config_options, config_from_args, non_negative_int, positive_int
+from .common import EXIT_OK, add_command_option, add_config_options, add_quiet, config_from_args, stop_on_signals
 
 DEFAULT_PLANNERS = "go-to-goal,potential-field,boundary-following"
 
 
 def register(sub: Any) -> None:
     """Add the `bench` subcommand."""
-    bench = sub.add_parser("bench", help="the write-up's experiment for every planner")
-    bench.add_argument("--planners", default=DEFAULT_PLANNERS, help="comma-separated planner names")
-    bench.add_argument("--trials", type=non_negative_int, default=50, help="seed-suite trials per planner")
-    bench.add_argument("--wide", type=non_negative_int, default=10, help="wide-suite trials per planner")
-    bench.add_argument("--suite", choices=list(SCENARIO_OPTIONS["suite"].choices), default=None,
-                       help="instead of seed + wide: --trials trials of this suite")
-    bench.add_argument("--workers", type=positive_int, default=None, help="processes (default: all cores)")
+    bench = sub.add_parser("bench", help="the write-up's experiment for every planner",
+                            description="The write-up's experiment: every planner on N seed-suite and M wide-suite "
+                                        "scenarios (about 1 minute with the defaults on 2 cores).")
+    bench.add_argument("--planners", default=DEFAULT_PLANNERS, metavar="A,B,...",
+                       help=f"comma-separated planner names, any of {', '.join(PLANNER_NAMES)} "
+                            f"(default {DEFAULT_PLANNERS})")
+    add_command_option(bench, "trials", 50)
+    add_command_option(bench, "wide", 10)
+    suites = list(SCENARIO_OPTIONS["suite"].choices)
+    bench.add_argument("--suite", choices=suites, default=None, metavar="{" + ",".join(suites) + "}",
+                       help="instead of seed + wide: --trials trials of this suite (default: seed + wide)")
+    add_command_option(bench, "workers", None, "all cores")
     bench.add_argument("--out", metavar="DIR", help="write results.csv, summary.json, results.sqlite and "
-                                                    "trajectories/ here")
-    bench.add_argument("--quiet", action="store_true", help="no progress bar")
+                                                    "trajectories/ here (default: nowhere, the table only)")
+    add_quiet(bench)
     add_config_options(bench, skip={"planner"})
     bench.set_defaults(func=cmd_bench)
 
@@ -44,6 +49,7 @@ def _planners(text: str) -> list[str]:
 def cmd_bench(args: argparse.Namespace) -> int:
     """Run the bench, print its table; with --out, write its files."""
     from ..experiments.bench import bench_specs, run_bench, summarize, table_rows, write_outputs
+    from ..experiments.executor import effective_workers
     from ..experiments.summary import BENCH_HEADER, print_table
     from ..planners import planner_class
 
@@ -57,10 +63,13 @@ def cmd_bench(args: argparse.Namespace) -> int:
     if not specs:
         raise InputError("--trials", "with --wide 0 there is nothing to run")
     out_dir = check_output_dir(args.out)
-    workers = args.workers or os.cpu_count() or 1
-    rows = run_bench(specs, workers, out_dir, progress=not args.quiet)
+    workers = effective_workers(args.workers, len(specs))
+    with stop_on_signals():
+        rows = run_bench(specs, workers, out_dir, progress=not args.quiet)
     summary = summarize(rows)
-    print_table("armbug bench", BENCH_HEADER, table_rows(summary))
+    full = (f"the full table is in {out_dir / 'summary.json'}" if out_dir is not None
+            else "--out DIR writes the full table (results.csv, summary.json)")
+    print_table("armbug bench", BENCH_HEADER, table_rows(summary), full_in=full)
     if out_dir is not None:
         meta = {"trials": args.trials, "wide": 0 if args.suite else args.wide, "suite": args.suite,
                 "trials_per_suite": counts, "workers": workers, "planners": planners,

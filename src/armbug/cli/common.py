@@ -5,17 +5,53 @@ from __future__ import annotations
 
 import argparse
 import importlib
-from collections.abc import Callable, Collection
+import signal
+from collections.abc import Callable, Collection, Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass
 from types import ModuleType
 from typing import Any, NoReturn
 
-from ..core.config import SCENARIO_OPTIONS, Option, TrialConfig, scalar_options
+from ..core.config import COMMAND_OPTIONS, MAX_ARM_CLEARANCE_M, SCENARIO_OPTIONS, Option, TrialConfig, scalar_options
 from ..core.errors import InputError
 from ..core.scenario import Scenario
 from ..core.validate import parse_integer_text, parse_number_text
 
 EXIT_OK, EXIT_INTERNAL, EXIT_BAD_INPUT = 0, 1, 2
+SIGNAL_EXIT_BASE = 128
+"""A command stopped by signal N exits with 128 + N (SIGINT 130, SIGTERM 143), as shells do."""
+
+
+class Interrupted(KeyboardInterrupt):
+    """SIGINT or SIGTERM arrived: unwinds like Ctrl-C, so the workers are stopped and the store closed."""
+
+    def __init__(self, signum: int) -> None:
+        super().__init__(signal.Signals(signum).name)
+        self.signum = signum
+
+    @property
+    def exit_code(self) -> int:
+        """128 + the signal number."""
+        return SIGNAL_EXIT_BASE + self.signum
+
+
+@contextmanager
+def stop_on_signals() -> Iterator[None]:
+    """SIGINT and SIGTERM raise Interrupted in the main thread; a second one during the clean-up is
+    ignored (so the clean-up finishes). The previous handlers come back afterwards."""
+    names = (signal.SIGINT, signal.SIGTERM)
+
+    def handler(signum: int, frame: object) -> None:
+        for sig in names:
+            signal.signal(sig, signal.SIG_IGN)
+        raise Interrupted(signum)
+
+    previous = {sig: signal.signal(sig, handler) for sig in names}
+    try:
+        yield
+    finally:
+        for sig, old in previous.items():
+            signal.signal(sig, old)
 
 
 class Parser(argparse.ArgumentParser):
@@ -36,9 +72,11 @@ def _converter(name: str, opt: Option) -> Callable[[str], Any]:
     def convert(text: str) -> Any:
         try:
             if opt.kind == "float":
-                return parse_number_text(text, name, opt.minimum, opt.strict, opt.allow_inf, opt.unit)
+                return parse_number_text(text, name, opt.minimum, opt.strict, opt.allow_inf, opt.unit,
+                                         opt.maximum, opt.reason)
             if opt.kind == "int":
-                return parse_integer_text(text, name, int(opt.minimum or 0))
+                return parse_integer_text(text, name, int(opt.minimum or 0),
+                                          None if opt.maximum is None else int(opt.maximum))
             return opt.check(text, name)
         except InputError as exc:
             raise argparse.ArgumentTypeError(exc.problem) from None    # argparse names the flag
@@ -47,9 +85,11 @@ def _converter(name: str, opt: Option) -> Callable[[str], Any]:
     return convert
 
 
-def add_option(p: argparse.ArgumentParser, name: str, opt: Option, default: Any) -> None:
-    """One config option as a flag: type, default, allowed values and help from its Option."""
-    kwargs: dict[str, Any] = {"dest": name, "default": default, "help": opt.describe(default),
+def add_option(p: argparse.ArgumentParser, name: str, opt: Option, default: Any, shown: str | None = None) -> None:
+    """One config option as a flag: type, default, allowed values and help from its Option (`shown`
+    words a default that is not a value, e.g. "all cores")."""
+    kwargs: dict[str, Any] = {"dest": name, "default": default,
+                              "help": opt.describe(default if shown is None else shown),
                               "type": _converter(name, opt)}
     if opt.choices:
         kwargs["choices"] = list(opt.choices)
@@ -76,7 +116,7 @@ PARAM_SHORTCUTS = (
                          choices=("seed", "goal", "up"))),
     ParamShortcut("--arm-clearance", "controller_params", "arm_clearance", "qp",
                   Option("float", "qp: distance every link keeps from every obstacle", unit="m", minimum=0.0,
-                         metavar="D")),
+                         maximum=MAX_ARM_CLEARANCE_M, reason="the arm's reach is about 1.2 m", metavar="D")),
 )
 
 
@@ -87,7 +127,8 @@ def add_config_options(p: argparse.ArgumentParser, skip: Collection[str] = ()) -
         if name not in skip:
             add_option(p, name, opt, getattr(defaults, name))
     p.add_argument("--param", action="append", default=[], metavar="NAME=VALUE",
-                   help="planner parameter, e.g. fat_guard=0.02 (repeatable; a number or a word)")
+                   help="planner parameter, e.g. fat_guard=0.02 (repeatable; a number or a word; "
+                        "default: the planner's own)")
     for cut in PARAM_SHORTCUTS:
         p.add_argument(cut.flag, dest=cut.param, default=None, type=_converter(cut.flag, cut.option),
                        choices=list(cut.option.choices) or None, metavar=cut.option.metavar,
@@ -98,7 +139,19 @@ def add_scenario_options(p: argparse.ArgumentParser) -> None:
     """--seed, --suite (from core.config's SCENARIO_OPTIONS) and --scenario FILE.json."""
     for name, opt in SCENARIO_OPTIONS.items():
         add_option(p, name, opt, "seed" if name == "suite" else 0)
-    p.add_argument("--scenario", metavar="FILE.json", help="read the scenario from a JSON file")
+    p.add_argument("--scenario", metavar="FILE.json",
+                   help="read the scenario from a JSON file instead of --suite/--seed (default: none)")
+
+
+def add_command_option(p: argparse.ArgumentParser, name: str, default: Any, shown: str | None = None) -> None:
+    """One of core.config's COMMAND_OPTIONS as a flag (bounded, with unit and default in its help)."""
+    add_option(p, name, COMMAND_OPTIONS[name], default, shown)
+
+
+def add_quiet(p: argparse.ArgumentParser) -> None:
+    """--quiet: no progress bar or progress lines."""
+    p.add_argument("--quiet", action="store_true",
+                   help="no progress (default: a bar on a terminal, else a plain line every 10 s)")
 
 
 def _param_value(text: str) -> Any:
@@ -115,6 +168,9 @@ def planner_params(args: argparse.Namespace) -> dict[str, Any]:
         name, sep, value = item.partition("=")
         if not sep or not name.strip():
             raise InputError("--param", f"expected NAME=VALUE, got {item!r}")
+        if name.strip() in params and params[name.strip()] != _param_value(value.strip()):
+            raise InputError("--param", f"sets {name.strip()} twice ({params[name.strip()]} and {value.strip()}); "
+                                        "give one")
         params[name.strip()] = _param_value(value.strip())
     return params
 
@@ -131,6 +187,8 @@ def config_from_args(args: argparse.Namespace, **override: Any) -> TrialConfig:
         owner = values.get("controller") if cut.table == "controller_params" else None
         if owner is not None and owner != cut.owner:
             raise InputError(cut.flag, f"applies to --controller {cut.owner} only")
+        if cut.param in tables[cut.table]:
+            raise InputError(cut.flag, f"and --param {cut.param}=... both set {cut.param}; give one")
         tables[cut.table][cut.param] = value
     return TrialConfig(**{**values, **tables})
 
@@ -140,6 +198,9 @@ def scenario_from_args(args: argparse.Namespace) -> Scenario:
     from ..core.scenario import make_scenario
 
     if args.scenario:
+        if args.suite != "seed":
+            raise InputError("--scenario", f"names the whole scenario, so --suite {args.suite} would be ignored; "
+                                           "give one of them (--seed still seeds the sensing noise)")
         return Scenario.from_json(args.scenario)
     return make_scenario(args.suite, args.seed)
 
@@ -150,6 +211,20 @@ def viz_module(module: str) -> ModuleType:
         return importlib.import_module(f"armbug.viz.{module}")
     except ImportError as exc:
         raise InputError("viz", f"needs the viz extra ({exc.name} is missing): pip install 'armbug[viz]'") from None
+
+
+VIZ_LIBRARIES = ("matplotlib", "PIL", "plotly")
+"""The third-party libraries of the viz extra (pyproject's [viz])."""
+
+
+def require_viz(module: str) -> ModuleType:
+    """armbug.viz.<module> after checking every viz library imports; else bad input with the install hint."""
+    for name in VIZ_LIBRARIES:
+        try:
+            importlib.import_module(name)
+        except ImportError:
+            raise InputError("viz", f"needs the viz extra ({name} is missing): pip install 'armbug[viz]'") from None
+    return viz_module(module)
 
 
 def positive_int(text: str) -> int:

@@ -14,8 +14,10 @@ from .common import EXIT_OK, viz_module
 def register(sub: Any) -> None:
     """Add the `plot` subcommand."""
     plot = sub.add_parser("plot", help="PNG and SVG plots of a run folder, bench folder or store")
-    plot.add_argument("path", metavar="RUN_DIR|BENCH_DIR|STORE")
-    plot.add_argument("--out", metavar="DIR")
+    plot.add_argument("path", metavar="RUN_DIR|BENCH_DIR|STORE",
+                      help="a run --out folder, a bench --out folder or a results store")
+    plot.add_argument("--out", metavar="DIR", help="where the PNG and SVG files go (default: PATH/plots for a "
+                                                   "folder, <STORE name>-plots beside a store)")
     plot.set_defaults(func=cmd_plot)
 
 
@@ -25,8 +27,8 @@ def cmd_plot(args: argparse.Namespace) -> int:
     if not path.exists():
         raise InputError("PATH", f"{path} does not exist")
     plots = viz_module("plots")
-    out = check_output_dir(args.out) if args.out else (
-        path / "plots" if path.is_dir() else path.with_name(path.stem + "-plots"))
+    out = check_output_dir(args.out if args.out else (
+        path / "plots" if path.is_dir() else path.with_name(path.stem + "-plots")), "--out")
     for made in plots.plot_path(path, out):
         print(made)
     return EXIT_OK

@@ -14,7 +14,7 @@ from typing import Any
 
 from ..core.errors import InputError
 from ..core.validate import check_output_file, write_text_atomic
-from .common import EXIT_OK, viz_module
+from .common import EXIT_OK, require_viz, viz_module
 
 HOW_TO_RECORD = ("record it with `armbug bench --out DIR` or `save_trajectories = true` in the sweep "
                  "config's [sweep] section")
@@ -23,11 +23,12 @@ HOW_TO_RECORD = ("record it with `armbug bench --out DIR` or `save_trajectories 
 def register(sub: Any) -> None:
     """Add the `report` subcommand."""
     report = sub.add_parser("report", help="tables of a results store or bench folder; --html page")
-    report.add_argument("store", metavar="STORE|BENCH_DIR")
-    report.add_argument("--md", metavar="FILE", help="also write the table as Markdown")
-    report.add_argument("--html", metavar="FILE", help="a self-contained page: tables, plots, 3-D replays")
+    report.add_argument("store", metavar="STORE|BENCH_DIR", help="a results store or a bench --out folder")
+    report.add_argument("--md", metavar="FILE", help="also write the full table as Markdown (default: no file)")
+    report.add_argument("--html", metavar="FILE", help="a self-contained page: tables, plots, 3-D replays; needs "
+                                                       "the viz extra (default: no page)")
     report.add_argument("--replay", action="append", default=[], metavar="PLANNER:SUITE:SEED|KEY",
-                        help="a recorded trial to replay in 3-D in the HTML page (repeatable; default: the "
+                        help="with --html: a recorded trial to replay in 3-D (repeatable; default: the "
                              "first recorded trial)")
     report.set_defaults(func=cmd_report)
 
@@ -42,21 +43,41 @@ def _open_store(path: Path) -> Any:
     return ResultsStore.open_existing(path)
 
 
-def _bench_markdown(path: Path) -> str:
-    from ..experiments.bench import markdown_table
+GROUP_FIELDS = ("planner", "suite", "n", "rate", "rate_ci", "collision", "deadlock", "timeout", "error")
+"""What every group of a bench folder's summary.json must have for the report's table."""
 
+
+def _bench_groups(path: Path) -> list[dict[str, Any]]:
+    """The groups of a bench folder's summary.json (the same statistics a store's rows give), or bad
+    input naming the file and the problem."""
     summary_file = path / "summary.json"
     if not summary_file.is_file():
         raise InputError("STORE", f"{path} holds no summary.json (not a bench folder)")
-    return markdown_table(json.loads(summary_file.read_text())["groups"]) + "\n"
+    try:
+        data = json.loads(summary_file.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, ValueError, RecursionError) as exc:
+        raise InputError("STORE", f"{summary_file} is not valid JSON: {type(exc).__name__}") from None
+    groups = data.get("groups") if isinstance(data, dict) else None
+    if not isinstance(groups, list) or not all(isinstance(g, dict) for g in groups):
+        raise InputError("STORE", f"{summary_file}: `groups` must be a list of objects")
+    for k, group in enumerate(groups):
+        missing = [f for f in GROUP_FIELDS if f not in group]
+        if missing:
+            raise InputError("STORE", f"{summary_file}: groups[{k}] lacks {', '.join(missing)}")
+    return groups
 
 
-def _store_markdown(rows: list[dict[str, Any]], path: Path) -> str:
-    from ..experiments.report import REPORT_HEADER, group_rows, markdown_report, report_cells
+def _table(groups: list[dict[str, Any]], path: Path, md: Path | None) -> str:
+    """Print the one report table (stores and bench folders alike); its Markdown."""
+    from ..experiments.report import REPORT_HEADER, markdown_report, report_cells
     from ..experiments.summary import print_table
 
-    groups = group_rows(rows)
-    print_table(f"armbug report {path}", REPORT_HEADER, report_cells(groups), width=240)
+    full = f"the full table: armbug report {path} --md FILE" if md is None else f"the full table is in {md}"
+    try:
+        cells = report_cells(groups)
+    except (KeyError, TypeError, ValueError) as exc:
+        raise InputError("STORE", f"{path}: a group cannot be tabulated ({type(exc).__name__}: {exc})") from None
+    print_table(f"armbug report {path}", REPORT_HEADER, cells, full_in=full)
     return markdown_report(groups)
 
 
@@ -107,22 +128,30 @@ def replay_records(store: Any, items: list[str]) -> list[Any]:
 
 def cmd_report(args: argparse.Namespace) -> int:
     """Print the table; --md writes it; --html writes the page with the recorded replays."""
+    from ..experiments.report import group_rows
+
     path = Path(args.store)
+    if args.replay and not args.html:
+        raise InputError("--replay", "only chooses the replays of the HTML page: add --html FILE")
     md = check_output_file(args.md, "--md") if args.md else None
     html = check_output_file(args.html, "--html") if args.html else None
-    if path.is_dir():
-        markdown = _bench_markdown(path)
-        print(markdown, end="")
+    html_report = require_viz("report") if html is not None else None     # before any work
+    if not path.exists():
+        raise InputError("STORE", f"{path} does not exist")
     store = _open_store(path)
     try:
-        if not path.is_dir():
-            markdown = _store_markdown(list(store.rows()), path)
+        groups = _bench_groups(path) if path.is_dir() else group_rows(store.rows())
+        markdown = _table(groups, path, md)
         replays = replay_records(store, args.replay) if html else []
     finally:
         if store is not None:
             store.close()
     if md is not None:
         write_text_atomic(md, markdown, "--md")
-    if html is not None:
-        print(viz_module("report").write_html_report(path, html, replay_results=replays))
+    if html is not None and html_report is not None:
+        try:
+            print(html_report.write_html_report(path, html, replay_results=replays))
+        except ImportError as exc:
+            raise InputError("--html", f"needs the viz extra ({exc.name} is missing): "
+                                       "pip install 'armbug[viz]'") from None
     return EXIT_OK

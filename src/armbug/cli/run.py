@@ -4,8 +4,11 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
+import sys
 from typing import Any
 
+from ..core.errors import InputError
 from ..core.validate import check_output_dir, write_atomic, write_text_atomic
 from .common import EXIT_OK, add_config_options, add_scenario_options, config_from_args, scenario_from_args
 
@@ -15,9 +18,12 @@ def register(sub: Any) -> None:
     run = sub.add_parser("run", help="run one trial")
     add_scenario_options(run)
     add_config_options(run)
-    run.add_argument("--out", metavar="DIR", help="write scenario.json, trajectory.npz, result.json here")
-    run.add_argument("--gui", action="store_true", help="PyBullet GUI with the live debug drawing")
-    run.add_argument("--json", action="store_true", help="print the result JSON instead of a summary")
+    run.add_argument("--out", metavar="DIR",
+                     help="write scenario.json, trajectory.npz, result.json here (default: nowhere)")
+    run.add_argument("--gui", action="store_true", help="PyBullet GUI with the live debug drawing, in real time; "
+                                                        "needs a display (default: off, headless)")
+    run.add_argument("--json", action="store_true",
+                     help="print the result JSON instead of a summary line (default: off)")
     run.set_defaults(func=cmd_run)
 
     scen = sub.add_parser("scenario", help="print a scenario's JSON")
@@ -29,6 +35,8 @@ def cmd_run(args: argparse.Namespace) -> int:
     """One trial: a summary line (or the result JSON); with --out, the three files."""
     from ..trial import TrialObserver, run_trial_config
 
+    if args.gui:
+        check_display()
     scenario = scenario_from_args(args)
     config = config_from_args(args)
     out_dir = check_output_dir(args.out)
@@ -47,6 +55,14 @@ def cmd_run(args: argparse.Namespace) -> int:
         write_text_atomic(out_dir / "result.json", json.dumps(result_dict, indent=2) + "\n", "--out")
     print(json.dumps(result_dict, indent=2) if args.json else result.summary_line())
     return EXIT_OK
+
+
+def check_display() -> None:
+    """--gui needs a display: on Linux (X11 or Wayland) an unset DISPLAY is bad input, said in one line
+    with the way to get a virtual one, before PyBullet prints its own output and fails."""
+    if sys.platform.startswith("linux") and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+        raise InputError("--gui", "needs a display and DISPLAY is not set; run it under a virtual one: "
+                                  "xvfb-run -a armbug run --gui ...")
 
 
 def cmd_scenario(args: argparse.Namespace) -> int:

@@ -3,43 +3,75 @@
 from __future__ import annotations
 
 import argparse
+import signal
+import sys
 from pathlib import Path
 from typing import Any
 
 from ..core.errors import InputError
-from .common import EXIT_OK, positive_int
+from ..core.validate import check_output_dir, check_output_file
+from .common import EXIT_OK, SIGNAL_EXIT_BASE, Interrupted, add_command_option, add_quiet, stop_on_signals
 
 
 def register(sub: Any) -> None:
     """Add the `sweep` and `export` subcommands."""
     sweep = sub.add_parser("sweep", help="a grid of trials into a results store (resumable)")
-    sweep.add_argument("config", metavar="CONFIG.toml")
-    sweep.add_argument("--store", metavar="PATH", help="SQLite results store (default: CONFIG.sqlite)")
-    sweep.add_argument("--workers", type=positive_int, default=None, help="local processes (default: all cores)")
-    sweep.add_argument("--scheduler", metavar="tcp://HOST:PORT", help="run on this Dask cluster instead")
-    sweep.add_argument("--max-trials", type=positive_int, default=None, help="refuse larger grids")
-    sweep.add_argument("--quiet", action="store_true", help="no progress bar")
+    sweep.add_argument("config", metavar="CONFIG.toml", help="the grid (see examples/quick_sweep.toml)")
+    sweep.add_argument("--store", metavar="PATH", help="SQLite results store (default: <CONFIG name>.sqlite in the "
+                                                       "current directory)")
+    add_command_option(sweep, "workers", None, "all cores")
+    sweep.add_argument("--scheduler", metavar="tcp://HOST:PORT",
+                       help="run on this Dask cluster instead of local processes (default: local)")
+    add_command_option(sweep, "max_trials", None, "the config's [sweep] max_trials, else 100000")
+    sweep.add_argument("--keep-errors", action="store_true",
+                       help="do not retry the trials stored as `error` (default: a resume retries them)")
+    add_quiet(sweep)
     sweep.set_defaults(func=cmd_sweep)
 
     export = sub.add_parser("export", help="a results store as CSV or Parquet, one row per trial")
-    export.add_argument("store", metavar="STORE")
-    export.add_argument("--csv", metavar="FILE")
-    export.add_argument("--parquet", metavar="FILE")
+    export.add_argument("store", metavar="STORE", help="a results store (.sqlite) of `armbug sweep` or bench --out")
+    export.add_argument("--csv", metavar="FILE", help="write the trials as CSV (default: no CSV)")
+    export.add_argument("--parquet", metavar="FILE", help="write the trials as Parquet, needs the parquet extra "
+                                                          "(default: no Parquet)")
     export.set_defaults(func=cmd_export)
 
 
+def default_store(config_path: str | Path) -> Path:
+    """The store of CONFIG.toml when --store is not given: <CONFIG name>.sqlite in the current directory
+    (never beside the config, which may be in the source tree)."""
+    return Path(Path(config_path).stem + ".sqlite")
+
+
 def cmd_sweep(args: argparse.Namespace) -> int:
-    """Validate the grid, then run what the store lacks."""
+    """Validate the grid, the scheduler and the store's folder, then run what the store lacks (and
+    retry its `error` rows unless --keep-errors). Ctrl-C / SIGTERM: stop the workers, keep what
+    finished, say how to resume, exit 130 / 143."""
+    from ..experiments.executor import check_scheduler
     from ..experiments.store import ResultsStore
     from ..experiments.sweep import run_sweep
     from ..experiments.sweep_config import load_sweep_config
 
     config = load_sweep_config(args.config, max_trials=args.max_trials)   # validated before anything runs
-    store_path = Path(args.store) if args.store else Path(args.config).with_suffix(".sqlite")
+    if args.scheduler is not None:
+        check_scheduler(args.scheduler)
+    store_path = Path(args.store) if args.store else default_store(args.config)
+    check_output_file(store_path, "--store") if store_path.parent.is_dir() else check_output_dir(
+        store_path.parent, "--store")
+    resume = f"armbug sweep {args.config}" + (f" --store {store_path}" if args.store else "")
     with ResultsStore(store_path) as store:
-        summary = run_sweep(list(config.specs), store, workers=args.workers, scheduler=args.scheduler,
-                            timeout_s=config.trial_timeout, save_trajectories=config.save_trajectories,
-                            progress=not args.quiet)
+        if config.save_trajectories:
+            check_output_dir(store.trajectory_dir, "trajectories")
+        try:
+            with stop_on_signals():
+                summary = run_sweep(list(config.specs), store, workers=args.workers, scheduler=args.scheduler,
+                                    timeout_s=config.trial_timeout, save_trajectories=config.save_trajectories,
+                                    progress=not args.quiet, retry_errors=not args.keep_errors)
+        except KeyboardInterrupt as exc:
+            code = exc.exit_code if isinstance(exc, Interrupted) else SIGNAL_EXIT_BASE + int(signal.SIGINT)
+            name = signal.Signals(code - SIGNAL_EXIT_BASE).name
+            print(f"armbug sweep: stopped by {name}: {store.count()} of {len(config.specs)} trials are in "
+                  f"{store_path}; resume with: {resume}", file=sys.stderr)
+            return code
     print(summary.line(store_path))
     return EXIT_OK
 
@@ -50,6 +82,9 @@ def cmd_export(args: argparse.Namespace) -> int:
 
     if not args.csv and not args.parquet:
         raise InputError("export", "name an output: --csv FILE and/or --parquet FILE")
+    for flag, out in (("--csv", args.csv), ("--parquet", args.parquet)):
+        if out:
+            check_output_file(out, flag)                      # before reading anything
     with ResultsStore.open_existing(args.store) as store:
         if args.csv:
             print(f"{export_csv(store, args.csv)} rows -> {args.csv}")

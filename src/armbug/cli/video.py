@@ -5,14 +5,12 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-from ..core.errors import InputError
 from .common import (
     EXIT_OK,
+    add_command_option,
     add_config_options,
     add_scenario_options,
     config_from_args,
-    finite_float,
-    positive_int,
     scenario_from_args,
     viz_module,
 )
@@ -25,14 +23,15 @@ def register(sub: Any) -> None:
     video = sub.add_parser("video", help="render a trial headless to MP4 or GIF with the debug drawing")
     add_scenario_options(video)
     add_config_options(video)
-    video.add_argument("--out", required=True, metavar="FILE.mp4|FILE.gif")
-    video.add_argument("--gif", action="store_true", help="with an .mp4: also a small GIF beside it")
-    video.add_argument("--fps", type=finite_float, default=30.0, help="frames per second [1/s] (default 30)")
-    video.add_argument("--width", type=positive_int, default=640, help="pixels (default 640)")
-    video.add_argument("--height", type=positive_int, default=480, help="pixels (default 480)")
-    video.add_argument("--camera", choices=list(CAMERAS), default="side", help="camera preset (default side)")
-    video.add_argument("--hold", type=finite_float, default=0.0, metavar="SECONDS",
-                       help="repeat the last frame this long [s] (default 0)")
+    video.add_argument("--out", required=True, metavar="FILE.mp4|FILE.gif",
+                       help="the video file, .mp4 or .gif (required)")
+    video.add_argument("--gif", action="store_true", help="with an .mp4: also a small GIF beside it (default: off)")
+    add_command_option(video, "fps", 30.0)
+    add_command_option(video, "width", 640)
+    add_command_option(video, "height", 480)
+    video.add_argument("--camera", choices=list(CAMERAS), default="side", metavar="{" + ",".join(CAMERAS) + "}",
+                       help=f"camera preset (one of {', '.join(CAMERAS)}; default side)")
+    add_command_option(video, "hold", 0.0)
     video.set_defaults(func=cmd_video)
 
 
@@ -42,10 +41,6 @@ def cmd_video(args: argparse.Namespace) -> int:
 
     camera, encode, video = viz_module("camera"), viz_module("encode"), viz_module("video")
     out = encode.check_video_path(args.out)             # a bad suffix is bad input before any work
-    if not args.fps > 0:
-        raise InputError("--fps", f"must be > 0, got {args.fps}")
-    if args.hold < 0:
-        raise InputError("--hold", f"must be >= 0 [s], got {args.hold}")
     result = run_trial_config(scenario_from_args(args), config_from_args(args), seed=args.seed)
     info = video.render_trial_video(result, out, fps=args.fps, width=args.width, height=args.height,
                                     camera=camera.camera_preset(args.camera), gif=args.gif, hold_s=args.hold)

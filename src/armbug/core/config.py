@@ -35,22 +35,34 @@ DEADLOCK_SPEED_M_S = 0.001
 DEADLOCK_TIME_S = 2.0
 """... and standing still this long [s] away from the goal ends the trial as a deadlock."""
 STATUSES = ("reached", "timeout", "deadlock", "collision")
+MAX_NOISE_M = 0.1
+"""Sensing noise above 10 cm [m] is half the seed's d_min: no planner is meant to work there."""
+MAX_SIM_TIME_S = 3600.0
+"""An hour of simulated time [s] (120x the seed's 30 s): the trajectory is allocated for it up front."""
+MAX_FILTER_TIME_S = 10.0
+"""A sensing filter slower than this [s] lags the whole trial."""
+MAX_SEED_VALUE = 2**32 - 1
+"""numpy's SeedSequence takes any integer; 32 bits are plenty and keep the store's INTEGER column exact."""
 
 
 @dataclass(frozen=True)
 class Option:
     """How one configuration field is typed, checked and explained.
 
-    `kind`: "str" (one of `choices`), "float" (>= or > `minimum`; `allow_inf` admits infinity),
-    "int" (>= `minimum`) or "params" (a NAME -> value table owned by `owner`, "planner" or
+    `kind`: "str" (one of `choices`), "float" (>= or > `minimum`, <= `maximum`; `allow_inf` admits
+    infinity), "int" (>= `minimum`, <= `maximum`) or "params" (a NAME -> value table owned by `owner`, "planner" or
     "controller"). `flag`, `grid_key`: the CLI flag and the sweep [grid] key (derived from the name
-    when empty). `unit` is an SI unit such as "m" or "s" (empty: none)."""
+    when empty). `unit` is an SI unit such as "m" or "s" (empty: none). Every number has a `maximum`
+(in `unit`) with its `reason`: what makes physical sense, so that a typo such as 1e308 is bad input
+rather than NaN metrics or an 18 GiB allocation."""
 
     kind: str
     help: str
     unit: str = ""
     choices: tuple[str, ...] = ()
     minimum: float | None = None
+    maximum: float | None = None
+    reason: str = ""
     strict: bool = False
     allow_inf: bool = False
     flag: str = ""
@@ -63,9 +75,11 @@ class Option:
         if self.kind == "str":
             return check_choice(value, name, self.choices)
         if self.kind == "float":
-            return check_number(value, name, self.minimum, self.strict, self.allow_inf, self.unit)
+            return check_number(value, name, self.minimum, self.strict, self.allow_inf, self.unit,
+                                self.maximum, self.reason)
         if self.kind == "int":
-            return check_integer(value, name, int(self.minimum or 0))
+            return check_integer(value, name, int(self.minimum or 0),
+                                 None if self.maximum is None else int(self.maximum))
         return check_params(value, name)
 
     def describe(self, default: Any) -> str:
@@ -73,7 +87,12 @@ class Option:
         parts = [self.help]
         if self.unit:
             parts.append(f"[{self.unit}]")
-        if self.choices:
+        if self.maximum is not None and self.minimum is not None:
+            low = ">" if self.strict else ">="
+            inf = " or inf" if self.allow_inf else ""
+            parts.append(f"({low} {self.minimum:g}, <= {self.maximum:g}{inf};")
+            parts.append(f"default {default})")
+        elif self.choices:
             parts.append(f"(one of {', '.join(self.choices)};")
             parts.append(f"default {default})")
         else:
@@ -126,14 +145,16 @@ class TrialConfig:
     planner_params: dict[str, Any] = params_option("planner", "planner parameters NAME=VALUE")
     controller_params: dict[str, Any] = params_option("controller", "controller parameters NAME=VALUE")
     noise: float = option(0.0, "float", "sensing noise std dev on EE and obstacle positions", unit="m",
-                          minimum=0.0, metavar="SIGMA")
+                          minimum=0.0, maximum=MAX_NOISE_M, reason="half the seed's d_min", metavar="SIGMA")
     max_time: float = option(MAX_TIME_S, "float", "simulated time before the trial times out", unit="s",
-                             minimum=0.0, strict=True)
+                             minimum=0.0, strict=True, maximum=MAX_SIM_TIME_S,
+                             reason="the trajectory is allocated for it")
     deadlock_time: float = option(DEADLOCK_TIME_S, "float", "standstill away from the goal that ends the "
                                   "trial as a deadlock (inf: never)", unit="s", minimum=0.0, strict=True,
-                                  allow_inf=True)
+                                  allow_inf=True, maximum=MAX_SIM_TIME_S, reason="use inf for never")
     sensing_filter: float = option(FILTER_TIME_S, "float", "time constant of the noisy-sensing filter "
-                                   "(0: raw measurements)", unit="s", minimum=0.0)
+                                   "(0: raw measurements)", unit="s", minimum=0.0, maximum=MAX_FILTER_TIME_S,
+                                   reason="a slower filter lags the whole trial")
 
     def __post_init__(self) -> None:
         for name, opt in config_options():
@@ -173,7 +194,8 @@ def scalar_options() -> list[tuple[str, Option]]:
 
 SCENARIO_OPTIONS: dict[str, Option] = {
     "suite": Option(kind="str", help="scenario suite", choices=tuple(SUITES), grid_key="suites"),
-    "seed": Option(kind="int", help="scenario and trial seed", minimum=0, grid_key="seeds"),
+    "seed": Option(kind="int", help="scenario and trial seed", minimum=0, maximum=MAX_SEED_VALUE,
+                   reason="32-bit seeds", grid_key="seeds"),
 }
 """The scenario's identity in a TrialSpec: which suite, which seed."""
 
@@ -235,3 +257,41 @@ class TrialSpec:
     def trial_config(self) -> TrialConfig:
         """The trial's configuration (without the scenario)."""
         return self.config
+
+
+MAX_TRIALS_PER_SUITE = 100_000
+"""`bench --trials/--wide` above this [trials] is refused before any spec is built."""
+MAX_GRID_TRIALS = 10**9
+"""The largest `max_trials` a sweep may raise its limit to [trials]."""
+MAX_WORKERS = 1024
+"""`--workers` above this is refused; below it, it is capped at the number of trials and cores."""
+MAX_FPS = 240.0
+"""The simulation records 240 samples per second [1/s]: more frames would only repeat samples."""
+MAX_HOLD_S = 60.0
+"""The last frame is held at most this long [s]."""
+MAX_FRAME_PX = 4096
+"""Frame width and height up to 4K [px]."""
+MAX_TRIAL_TIMEOUT_S = 86_400.0
+"""A trial's wall-clock budget up to a day [s]."""
+MAX_ARM_CLEARANCE_M = 0.5
+"""Whole-arm clearance [m] beyond half a metre leaves the arm no room in its ~1.2 m reach."""
+
+COMMAND_OPTIONS: dict[str, Option] = {
+    "trials": Option("int", "seed-suite trials per planner (with --suite: that suite's)", minimum=0,
+                     maximum=MAX_TRIALS_PER_SUITE, reason="a larger run is a sweep", metavar="N"),
+    "wide": Option("int", "wide-suite trials per planner", minimum=0, maximum=MAX_TRIALS_PER_SUITE,
+                   reason="a larger run is a sweep", metavar="M"),
+    "workers": Option("int", "local worker processes, capped at the number of trials and of cores", minimum=1,
+                      maximum=MAX_WORKERS, reason="one process per core is the most that helps", metavar="N"),
+    "max_trials": Option("int", "refuse a grid with more trials than this", minimum=1, maximum=MAX_GRID_TRIALS,
+                         reason="a bigger grid does not fit in memory", metavar="N"),
+    "trial_timeout": Option("float", "wall-clock budget of one trial before it is stored as an error", unit="s",
+                            minimum=1e-3, maximum=MAX_TRIAL_TIMEOUT_S, reason="a day"),
+    "fps": Option("float", "frames per second of the video", unit="1/s", minimum=0.0, strict=True,
+                  maximum=MAX_FPS, reason="the simulation records 240 samples per second"),
+    "hold": Option("float", "repeat the last frame this long", unit="s", minimum=0.0, maximum=MAX_HOLD_S,
+                   reason="a minute", metavar="SECONDS"),
+    "width": Option("int", "frame width", unit="px", minimum=16, maximum=MAX_FRAME_PX, reason="4K"),
+    "height": Option("int", "frame height", unit="px", minimum=16, maximum=MAX_FRAME_PX, reason="4K"),
+}
+"""The commands' own numeric flags (bench, sweep, video), bounded like the trial options."""

@@ -60,6 +60,9 @@ MOVING_CROSSING_SPEED_M_S = 0.3
 MAX_COORDINATE_M = 10.0
 """Any coordinate beyond this [m] is rejected as bad input (the arm reaches ~1.2 m)."""
 
+MAX_SCENARIO_BYTES = 10_000_000
+"""A scenario file over this size [bytes] is refused unread."""
+
 _SCENARIO_KEYS = {"name", "seed", "start", "target", "d_min", "obstacles"}
 _OBSTACLE_KEYS = {"point": {"type", "center", "velocity"},
                   "sphere": {"type", "center", "radius", "velocity"},
@@ -134,28 +137,42 @@ class Scenario:
         """Read and validate a scenario.json file; InputError naming the field and the problem."""
         path = Path(path)
         try:
-            text = path.read_text()
+            raw = path.read_bytes()
         except OSError as exc:
             raise InputError("scenario", f"cannot read {path}: {exc.strerror}") from None
+        if len(raw) > MAX_SCENARIO_BYTES:
+            raise InputError("scenario", f"{path} is over {MAX_SCENARIO_BYTES // 1_000_000} MB: not a scenario")
+        try:
+            text = raw.decode("utf-8")
+        except UnicodeDecodeError:
+            raise InputError("scenario", f"{path} is not UTF-8 text (a scenario is a JSON file)") from None
         try:
             data = json.loads(text)
         except json.JSONDecodeError as exc:
             raise InputError("scenario", f"{path} is not valid JSON: {exc.msg} at line {exc.lineno}") from None
+        except RecursionError:
+            raise InputError("scenario", f"{path} is nested too deeply to be a scenario") from None
         return cls.from_dict(data)
 
 
 def _finite_float(value: Any, field: str) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise InputError(field, f"must be a number, got {type(value).__name__}")
-    if not math.isfinite(value):
-        raise InputError(field, f"must be finite, got {value}")
-    return float(value)
+    try:
+        out = float(value)
+    except OverflowError:
+        raise InputError(field, f"must be finite, got a {len(str(abs(value)))}-digit integer") from None
+    if not math.isfinite(out):
+        raise InputError(field, f"must be finite, got {out}")
+    return out
 
 
-def _positive_float(value: Any, field: str) -> float:
+def _positive_float(value: Any, field: str, maximum: float = MAX_COORDINATE_M) -> float:
     out = _finite_float(value, field)
     if out <= 0.0:
         raise InputError(field, f"must be > 0, got {out}")
+    if out > maximum:
+        raise InputError(field, f"must be <= {maximum:g} m (the arm reaches about 1.2 m), got {out:g}")
     return out
 
 

@@ -5,11 +5,22 @@ executor API (`distributed.Client.get_executor`). Each job is the spec's compact
 dicts). A trial that raises is a result with status `error` and its message; a worker process
 that dies breaks the local pool: the trials that were in flight are re-run one at a time in a
 fresh process, so the one that kills its worker again is an `error` and the others are not lost.
+
+Stopping: when the run ends by an exception (Ctrl-C, SIGTERM turned into `Interrupted` by the CLI,
+an internal error), results that already arrived are handed to the sink, then the local workers are
+terminated and joined: none is left behind. Each local worker ignores SIGINT (the parent stops it)
+and dies with its parent if that is killed outright (SIGKILL): PR_SET_PDEATHSIG on Linux, and a
+watchdog thread polling os.getppid() everywhere. The wall-clock timeout is the same on both paths:
+SIGALRM in a local worker's main thread, a watched trial thread in a Dask worker's thread.
 """
 
 from __future__ import annotations
 
+import ctypes
+import importlib.util
+import os
 import signal
+import sys
 import threading
 import time
 from collections import deque
@@ -37,8 +48,65 @@ ResultSink = Callable[[TrialSpec, dict[str, Any], int], None]
 """(spec, result row {status, metrics, error, wall_time [s]}, attempts) -> None."""
 
 
+PARENT_POLL_S = 0.5
+"""A worker checks this often [s] whether its parent is still alive."""
+PR_SET_PDEATHSIG = 1
+"""Linux prctl(2) option: the signal a process receives when its parent dies."""
+ORPHAN_EXIT_CODE = 1
+STOP_JOIN_S = 5.0
+"""How long [s] a terminated worker may take to exit before it is killed."""
+
+
 class TrialTimeoutError(Exception):
     """The trial ran past its wall-clock budget."""
+
+
+def effective_workers(requested: int | None, trials: int) -> int:
+    """Local worker processes: as requested (default: every core), capped at the number of trials and
+    of cores (1000 workers for 2 trials would fork 1000 processes for nothing); at least 1."""
+    cores = os.cpu_count() or 1
+    return max(1, min(requested or cores, cores, trials))
+
+
+def _watch_parent(parent_pid: int) -> None:
+    while True:
+        time.sleep(PARENT_POLL_S)
+        if os.getppid() != parent_pid:
+            os._exit(ORPHAN_EXIT_CODE)
+
+
+def worker_init(parent_pid: int) -> None:
+    """A local worker's start: ignore SIGINT (the parent stops its workers), take the default SIGTERM
+    (a fork inherits the parent's handler), and exit when the parent is gone."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    if sys.platform.startswith("linux"):
+        try:
+            ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, int(signal.SIGKILL))
+        except (OSError, AttributeError):     # pragma: no cover - no libc prctl: the watchdog remains
+            pass
+    if os.getppid() != parent_pid:              # the parent died before prctl took effect
+        os._exit(ORPHAN_EXIT_CODE)
+    threading.Thread(target=_watch_parent, args=(parent_pid,), daemon=True, name="armbug-parent-watchdog").start()
+
+
+def _local_pool(workers: int) -> ProcessPoolExecutor:
+    return ProcessPoolExecutor(max_workers=workers, initializer=worker_init, initargs=(os.getpid(),))
+
+
+def stop_pool(executor: ProcessPoolExecutor) -> None:
+    """Terminate and join every worker process of a local pool (none is left running)."""
+    processes = list((getattr(executor, "_processes", None) or {}).values())   # the pool's own table
+    for process in processes:
+        if process.is_alive():
+            process.terminate()
+    deadline = time.monotonic() + STOP_JOIN_S
+    for process in processes:
+        process.join(max(0.0, deadline - time.monotonic()))
+        if process.is_alive():
+            process.kill()
+            process.join(STOP_JOIN_S)
+    executor.shutdown(wait=False, cancel_futures=True)
 
 
 def run_armbug_trial(spec: TrialSpec) -> tuple[str, dict[str, Any], Any]:
@@ -69,6 +137,36 @@ def _wall_clock_limit(seconds: float) -> Iterator[None]:
         signal.signal(signal.SIGALRM, previous)
 
 
+def _in_watched_thread(trial_fn: TrialFunction, spec: TrialSpec, seconds: float) -> tuple[str, dict[str, Any], Any]:
+    """trial_fn(spec) in a daemon thread joined for `seconds` [s]: the wall-clock limit where SIGALRM
+    cannot be used (a Dask worker's thread). A trial past it is abandoned (it stops at its max_time)."""
+    box: dict[str, Any] = {}
+
+    def target() -> None:
+        try:
+            box["value"] = trial_fn(spec)
+        except BaseException as exc:  # noqa: BLE001 - handed to the caller's thread
+            box["error"] = exc
+
+    thread = threading.Thread(target=target, daemon=True, name="armbug-trial")
+    thread.start()
+    thread.join(seconds)
+    if thread.is_alive():
+        raise TrialTimeoutError(f"wall-clock timeout after {seconds:g} s")
+    if "error" in box:
+        raise box["error"]
+    value: tuple[str, dict[str, Any], Any] = box["value"]
+    return value
+
+
+def _run_limited(trial_fn: TrialFunction, spec: TrialSpec, seconds: float) -> tuple[str, dict[str, Any], Any]:
+    """trial_fn(spec) within `seconds` [s] of wall clock, else TrialTimeoutError (both execution paths)."""
+    if threading.current_thread() is threading.main_thread() and hasattr(signal, "setitimer"):
+        with _wall_clock_limit(seconds):
+            return trial_fn(spec)
+    return _in_watched_thread(trial_fn, spec, seconds)
+
+
 def execute_payload(payload: dict[str, Any], timeout_s: float, trajectory_dir: str | None,
                     trial_fn: TrialFunction = run_armbug_trial) -> dict[str, Any]:
     """Run one trial in a worker from its payload (TrialSpec.to_payload); never raises for the
@@ -76,8 +174,7 @@ def execute_payload(payload: dict[str, Any], timeout_s: float, trajectory_dir: s
     start = time.perf_counter()
     try:
         spec = TrialSpec.from_payload(payload)
-        with _wall_clock_limit(timeout_s):
-            status, metrics, trajectory = trial_fn(spec)
+        status, metrics, trajectory = _run_limited(trial_fn, spec, timeout_s)
         if trajectory_dir is not None and trajectory is not None:
             write_atomic(Path(trajectory_dir) / f"{spec.key}.npz", trajectory.save_npz, "trajectory")
         return {"status": status, "metrics": metrics, "error": None, "wall_time": time.perf_counter() - start}
@@ -94,29 +191,41 @@ class Workers:
         self._client: Any = None
         self.renewable = scheduler is None
         if scheduler is None:
-            self.executor: Executor = ProcessPoolExecutor(max_workers=workers)
+            self.executor: Executor = _local_pool(workers)
             return
         self._client = _dask_client(scheduler)
         self.executor = self._client.get_executor()
 
     def renew(self) -> None:
         """Shut the broken local pool down and start a fresh one."""
-        self.executor.shutdown(wait=False, cancel_futures=True)
-        self.executor = ProcessPoolExecutor(max_workers=self.count)
+        if isinstance(self.executor, ProcessPoolExecutor):
+            stop_pool(self.executor)
+        self.executor = _local_pool(self.count)
 
-    def close(self) -> None:
-        """Stop the pool (and disconnect from the cluster)."""
+    def close(self, stop: bool = False) -> None:
+        """Stop the pool (and disconnect from the cluster); `stop`: terminate the local workers now."""
         if self._client is not None:
             self.executor.shutdown(wait=False)          # Dask's executor has no cancel_futures
             self._client.close()
+        elif stop and isinstance(self.executor, ProcessPoolExecutor):
+            stop_pool(self.executor)
         else:
             self.executor.shutdown(wait=False, cancel_futures=True)
 
 
+def check_scheduler(scheduler: str) -> None:
+    """A scheduler address of the form tcp://HOST:PORT with Dask installed, or InputError (checked
+    before a store is created)."""
+    host, sep, port = scheduler.removeprefix("tcp://").rpartition(":")
+    if not scheduler.startswith("tcp://") or not sep or not host or not port.isdigit():
+        raise InputError("--scheduler", f"must be tcp://HOST:PORT, got {scheduler!r}")
+    if importlib.util.find_spec("distributed") is None:
+        raise InputError("--scheduler", "needs Dask: pip install 'armbug[dask]'")
+
+
 def _dask_client(scheduler: str) -> Any:
     """A Dask client of the cluster at tcp://HOST:PORT, or InputError."""
-    if not scheduler.startswith("tcp://"):
-        raise InputError("--scheduler", f"must be tcp://HOST:PORT, got {scheduler!r}")
+    check_scheduler(scheduler)
     try:
         from distributed import Client
     except ImportError:
@@ -178,18 +287,31 @@ class _Run:
         self.pending.clear()
         self.pool.renew()
         for spec, attempt in suspects:
-            with ProcessPoolExecutor(max_workers=1) as solo:
-                try:
-                    self.sink(spec, solo.submit(*self._args(spec)).result(), attempt + 1)
-                except BrokenProcessPool:
-                    self.died(spec, attempt + 1, f"worker process died running this trial ({attempt + 1} attempts)")
+            solo = _local_pool(1)
+            try:
+                self.sink(spec, solo.submit(*self._args(spec)).result(), attempt + 1)
+            except BrokenProcessPool:
+                self.died(spec, attempt + 1, f"worker process died running this trial ({attempt + 1} attempts)")
+            finally:
+                stop_pool(solo)
+
+    def drain(self) -> None:
+        """Hand every result that has already arrived to the sink (before stopping the workers)."""
+        for future, (spec, attempt) in list(self.pending.items()):
+            if future.done() and not future.cancelled() and future.exception() is None:
+                self.sink(spec, future.result(), attempt)
+                del self.pending[future]
 
 
 def execute_specs(specs: list[TrialSpec], sink: ResultSink, workers: int, scheduler: str | None = None,
                   timeout_s: float = DEFAULT_TRIAL_TIMEOUT_S, trajectory_dir: str | Path | None = None,
                   trial_fn: TrialFunction = run_armbug_trial) -> None:
     """Run every spec on `workers` processes (or the Dask cluster at `scheduler`), handing each
-    result to `sink` as it arrives; `timeout_s` [s] is each trial's wall-clock budget."""
+    result to `sink` as it arrives; `timeout_s` [s] is each trial's wall-clock budget. Local workers
+    are capped at the number of trials and cores (effective_workers). On any exception (Ctrl-C,
+    SIGTERM) the arrived results are stored and every worker is stopped before it propagates."""
+    if scheduler is None:
+        workers = effective_workers(workers, len(specs))
     pool = Workers(workers, scheduler)
     traj_dir = None if trajectory_dir is None else str(trajectory_dir)
     run = _Run(pool, timeout_s, traj_dir, trial_fn, sink)
@@ -200,5 +322,10 @@ def execute_specs(specs: list[TrialSpec], sink: ResultSink, workers: int, schedu
             suspects = run.collect()
             if (suspects or not healthy) and pool.renewable:
                 run.recover(suspects)
-    finally:
-        pool.close()
+    except BaseException:
+        try:
+            run.drain()
+        finally:
+            pool.close(stop=True)
+        raise
+    pool.close()

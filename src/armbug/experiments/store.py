@@ -62,24 +62,65 @@ def spec_columns(spec: TrialSpec) -> dict[str, Any]:
     return row
 
 
+REQUIRED_COLUMNS = ("key", "suite", "seed", "planner", "params", "status", "metrics")
+"""A table without these is not an armbug store; other missing columns (an older version's) read as NULL."""
+
+
 class ResultsStore:
     """A results store at `path` (created with its folder if missing); trajectories beside it in
-    `trajectory_dir` (default: <stem>-trajectories/)."""
+    `trajectory_dir` (default: <stem>-trajectories/). `readonly`: open an existing store for reading
+    only (SQLite `mode=ro`; `immutable=1` on a read-only mount), changing nothing in the file."""
 
-    def __init__(self, path: str | Path, trajectory_dir: str | Path | None = None) -> None:
+    def __init__(self, path: str | Path, trajectory_dir: str | Path | None = None, readonly: bool = False) -> None:
         self.path = Path(path)
         if self.path.exists() and not self.path.is_file():
             raise InputError("--store", f"{self.path} is not a file")
         self._trajectory_dir = Path(trajectory_dir) if trajectory_dir is not None else None
-        self.path.parent.mkdir(parents=True, exist_ok=True)
+        self.readonly = readonly
+        if readonly:
+            self._db = self._connect_readonly()
+            self._columns = self._check_schema()
+            return
+        try:
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise InputError("--store", f"cannot create the folder of {self.path}: {exc.strerror}") from None
         try:
             self._db = sqlite3.connect(self.path, timeout=BUSY_TIMEOUT_S)
             self._db.execute("PRAGMA journal_mode=WAL")
             self._db.execute("PRAGMA synchronous=NORMAL")
             self._db.executescript(_schema())
             self._add_missing_columns()
+            self._columns = self._check_schema()
         except sqlite3.DatabaseError as exc:
             raise InputError("--store", f"{self.path} is not an armbug results store: {exc}") from None
+
+    def _connect_readonly(self) -> sqlite3.Connection:
+        """A read-only connection; a WAL store on a read-only mount (no -shm possible) opens immutable."""
+        uri = self.path.resolve().as_uri()
+        last: sqlite3.Error | None = None
+        for mode in ("mode=ro", "mode=ro&immutable=1"):
+            try:
+                db = sqlite3.connect(f"{uri}?{mode}", uri=True, timeout=BUSY_TIMEOUT_S)
+                db.execute("SELECT COUNT(*) FROM sqlite_master").fetchone()
+                return db
+            except sqlite3.Error as exc:
+                last = exc
+        raise InputError("STORE", f"{self.path} cannot be read as SQLite: {last}")
+
+    def _check_schema(self) -> set[str]:
+        """The trials table's columns; a file without an armbug `trials` table is bad input naming it."""
+        try:
+            have = {row[1] for row in self._db.execute("PRAGMA table_info(trials)")}
+        except sqlite3.DatabaseError as exc:
+            raise InputError("STORE", f"{self.path} is not an armbug results store: {exc}") from None
+        if not have:
+            raise InputError("STORE", f"{self.path} is not an armbug results store (it has no `trials` table)")
+        missing = [c for c in REQUIRED_COLUMNS if c not in have]
+        if missing:
+            raise InputError("STORE", f"{self.path} is not an armbug results store: its `trials` table lacks "
+                                      f"the columns {', '.join(missing)}")
+        return have
 
     def _add_missing_columns(self) -> None:
         """A store written before an option existed gains its column (NULL for the old rows)."""
@@ -91,10 +132,10 @@ class ResultsStore:
 
     @classmethod
     def open_existing(cls, path: str | Path, trajectory_dir: str | Path | None = None) -> ResultsStore:
-        """An existing store (for export and report): a missing file is bad input."""
+        """An existing store, read-only (for export, report, plot): a missing file is bad input."""
         if not Path(path).is_file():
             raise InputError("STORE", f"{path} does not exist")
-        return cls(path, trajectory_dir)
+        return cls(path, trajectory_dir, readonly=True)
 
     def close(self) -> None:
         """Close the database connection."""
@@ -117,9 +158,14 @@ class ResultsStore:
         """The saved trajectory of the trial with this key (it may not exist)."""
         return self.trajectory_dir / f"{key}.npz"
 
-    def finished_keys(self) -> set[str]:
-        """Keys of every stored trial."""
-        return {row[0] for row in self._db.execute("SELECT key FROM trials")}
+    def finished_keys(self, retry_errors: bool = False) -> set[str]:
+        """Keys of every stored trial (`retry_errors`: but those stored as `error`)."""
+        where = " WHERE status != 'error'" if retry_errors else ""
+        return {row[0] for row in self._db.execute(f"SELECT key FROM trials{where}")}
+
+    def error_keys(self) -> set[str]:
+        """Keys of the trials stored as `error` (a resume retries them)."""
+        return {row[0] for row in self._db.execute("SELECT key FROM trials WHERE status = 'error'")}
 
     def write(self, spec: TrialSpec, status: str, metrics: dict[str, Any], wall_time: float,
               error: str | None = None, attempts: int = 1) -> None:
@@ -134,16 +180,34 @@ class ResultsStore:
                              tuple(row.values()))
 
     def rows(self) -> Iterator[dict[str, Any]]:
-        """Every trial as a flat dict: the base columns and every metric."""
-        cursor = self._db.execute(f"SELECT {', '.join(BASE_COLUMNS)}, metrics FROM trials ORDER BY rowid")
-        for values in cursor:
-            row = dict(zip(BASE_COLUMNS, values[:-1]))
-            row.update(json.loads(values[-1]))
-            yield row
+        """Every trial as a flat dict: the base columns and every metric (a column an older store lacks
+        is None); a metrics cell that is not a JSON object is bad input naming the file and the trial."""
+        select = ", ".join(c if c in self._columns else f"NULL AS {c}" for c in BASE_COLUMNS)
+        try:
+            cursor = self._db.execute(f"SELECT {select}, metrics FROM trials ORDER BY rowid")
+            for values in cursor:
+                row = dict(zip(BASE_COLUMNS, values[:-1]))
+                row.update(self._metrics(row["key"], values[-1]))
+                yield row
+        except sqlite3.DatabaseError as exc:
+            raise InputError("STORE", f"{self.path} cannot be read: {exc}") from None
+
+    def _metrics(self, key: Any, text: Any) -> dict[str, Any]:
+        try:
+            metrics = json.loads(text) if isinstance(text, (str, bytes)) else None
+        except (ValueError, RecursionError):
+            metrics = None
+        if not isinstance(metrics, dict):
+            raise InputError("STORE", f"{self.path}: the metrics of trial {str(key)[:12]} are not a JSON object")
+        return metrics
 
     def count(self) -> int:
         """The number of stored trials."""
         return int(self._db.execute("SELECT COUNT(*) FROM trials").fetchone()[0])
+
+    def integrity_ok(self) -> bool:
+        """SQLite's `PRAGMA integrity_check` passes."""
+        return bool(self._db.execute("PRAGMA integrity_check").fetchone()[0] == "ok")
 
 
 def _json_safe(value: Any) -> Any:

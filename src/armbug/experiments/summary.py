@@ -148,24 +148,69 @@ def report_cells(groups: list[dict[str, Any]]) -> list[tuple[str, ...]]:
     return cells
 
 
+def _md_cell(text: str) -> str:
+    """A Markdown table cell: HTML and pipes escaped, newlines as spaces (a name cannot inject markup)."""
+    escaped = text.replace("&", "&amp;").replace("<", "&lt;").replace(">", "&gt;").replace("|", "\\|")
+    return " ".join(escaped.split("\n")).replace("\r", " ")
+
+
 def markdown(header: Sequence[str], cells: Iterable[Sequence[str]]) -> str:
-    """A Markdown table (one trailing newline)."""
-    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
-    lines += ["| " + " | ".join(c) + " |" for c in cells]
+    """A Markdown table (one trailing newline); every cell escaped."""
+    lines = ["| " + " | ".join(_md_cell(h) for h in header) + " |", "|" + "---|" * len(header)]
+    lines += ["| " + " | ".join(_md_cell(c) for c in row) + " |" for row in cells]
     return "\n".join(lines) + "\n"
 
 
-def print_table(title: str, header: Sequence[str], cells: Iterable[Sequence[str]],
-                width: int = 200) -> None:
-    """A table on stdout (rich), at least `width` characters wide even when stdout is no terminal."""
-    from rich.console import Console
+TEXT_COLUMNS = ("planner", "suite", "controller", "sim")
+"""Columns that never wrap; the rest (numbers, params) may wrap or be dropped to fit."""
+MIN_COLUMNS = 2
+"""A table keeps at least this many columns (the group's planner and suite, say)."""
+
+
+def _rich_table(title: str, header: Sequence[str], cells: list[tuple[str, ...]], keep: list[int]) -> Any:
     from rich.markup import escape
     from rich.table import Table
 
     table = Table(title=escape(title))
-    for name in header:
-        text_column = name in ("planner", "suite", "params", "controller", "sim")
-        table.add_column(escape(name), justify="left" if text_column else "right", no_wrap=text_column)
+    for k in keep:
+        name = header[k]
+        text_column = name in TEXT_COLUMNS or name == "params"
+        table.add_column(escape(name), justify="left" if text_column else "right", no_wrap=name in TEXT_COLUMNS,
+                         overflow="fold")
     for row in cells:
-        table.add_row(*(escape(c) for c in row))
-    Console(width=max(width, Console().width)).print(table)
+        table.add_row(*(escape(" ".join(row[k].split())) for k in keep))
+    return table
+
+
+def fit_columns(header: Sequence[str], cells: list[tuple[str, ...]], width: int, title: str = "") -> list[int]:
+    """The indices of the columns shown in `width` characters: all if the table fits (wrapping
+    headers and parameter labels), else the leading ones that fit (at least MIN_COLUMNS)."""
+    from rich.console import Console
+
+    measure = Console(width=10_000)
+    keep = list(range(len(header)))
+    while len(keep) > MIN_COLUMNS:
+        table = _rich_table(title, header, cells, keep)
+        if measure.measure(table).minimum <= width:
+            break
+        keep.pop()
+    return keep
+
+
+def print_table(title: str, header: Sequence[str], cells: Iterable[Sequence[str]], full_in: str = "",
+                width: int | None = None) -> list[str]:
+    """A table on stdout (rich) that fits the terminal (COLUMNS, else the terminal's width, else 80):
+    headers and labels wrap, and columns that still do not fit are dropped from the right, with a
+    note naming them and `full_in` (where the full table is). The dropped column names."""
+    from rich.console import Console
+
+    rows = [tuple(str(c) for c in row) for row in cells]
+    console = Console(width=width) if width else Console()
+    keep = fit_columns(header, rows, console.width, title)
+    console.print(_rich_table(title, header, rows, keep))
+    dropped = [header[k] for k in range(len(header)) if k not in keep]
+    if dropped:
+        where = f"; {full_in}" if full_in else ""
+        console.print(f"({len(dropped)} columns dropped to fit {console.width} columns: {', '.join(dropped)}{where})",
+                      markup=False, highlight=False)
+    return dropped

@@ -17,6 +17,7 @@ from .executor import (
     DEFAULT_TRIAL_TIMEOUT_S,
     TrialFunction,
     TrialTimeoutError,
+    effective_workers,
     execute_payload,
     execute_specs,
     run_armbug_trial,
@@ -37,12 +38,18 @@ class SweepSummary:
     errors: int
     reached: int
     wall_time_s: float
+    retried: int = 0
+    workers: int = 0
 
     def line(self, store_path: Path) -> str:
-        """One line for the terminal."""
+        """One line for the terminal: what ran, how fast, on how many workers, and where it went."""
+        if self.ran == 0:
+            return f"sweep: nothing to run: {self.total} trials already in the store {store_path}"
         rate = self.ran / self.wall_time_s if self.wall_time_s > 0 else 0.0
-        return (f"sweep: {self.total} trials ({self.skipped} already in the store, {self.ran} run): "
-                f"{self.reached} reached, {self.errors} errors, {self.wall_time_s:.1f} s, "
+        retried = f", {self.retried} of them retried after an error" if self.retried else ""
+        workers = f" on {self.workers} workers" if self.workers else ""
+        return (f"sweep: {self.total} trials ({self.skipped} already in the store, {self.ran} run{retried}): "
+                f"{self.reached} reached, {self.errors} errors, {self.wall_time_s:.1f} s{workers}, "
                 f"{rate:.1f} trials/s -> {store_path}")
 
 
@@ -64,17 +71,23 @@ class StoreSink:
 def run_sweep(specs: list[TrialSpec], store: ResultsStore, workers: int | None = None,
               scheduler: str | None = None, timeout_s: float = DEFAULT_TRIAL_TIMEOUT_S,
               save_trajectories: bool = False, trial_fn: TrialFunction = run_armbug_trial,
-              progress: bool = True) -> SweepSummary:
-    """Run every spec not yet in `store`; results are written as they arrive. `timeout_s` [s]."""
+              progress: bool = True, retry_errors: bool = True) -> SweepSummary:
+    """Run every spec not yet in `store` (`retry_errors`: and those stored as `error`, e.g. by an
+    environment fault since fixed); results are written as they arrive. `timeout_s` [s]."""
     start = time.perf_counter()
-    finished = store.finished_keys()
+    finished = store.finished_keys(retry_errors=retry_errors)
     todo = [s for s in specs if s.key not in finished]
+    errors_before = store.error_keys() if retry_errors else set()
+    retried = sum(s.key in errors_before for s in todo)
+    count = effective_workers(workers, len(todo)) if scheduler is None else (workers or os.cpu_count() or 1)
     bar = TrialProgress("sweep", len(todo), "errors", progress)
     sink = StoreSink(store, bar)
     try:
-        execute_specs(todo, sink, workers or os.cpu_count() or 1, scheduler, timeout_s,
-                      store.trajectory_dir if save_trajectories else None, trial_fn)
+        if todo:
+            execute_specs(todo, sink, count, scheduler, timeout_s,
+                          store.trajectory_dir if save_trajectories else None, trial_fn)
     finally:
         bar.close()
     return SweepSummary(total=len(specs), skipped=len(specs) - len(todo), ran=len(todo), errors=sink.errors,
-                        reached=sink.reached, wall_time_s=time.perf_counter() - start)
+                        reached=sink.reached, wall_time_s=time.perf_counter() - start, retried=retried,
+                        workers=count if todo and scheduler is None else 0)

@@ -25,12 +25,22 @@ Every problem raises InputError naming the field and, where there is a list, the
 from __future__ import annotations
 
 import itertools
+import math
 import sys
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from ..core.config import SCENARIO_OPTIONS, Option, TrialConfig, TrialSpec, check_params, scalar_options
+from ..core.config import (
+    COMMAND_OPTIONS,
+    MAX_GRID_TRIALS,
+    SCENARIO_OPTIONS,
+    Option,
+    TrialConfig,
+    TrialSpec,
+    check_params,
+    scalar_options,
+)
 from ..core.errors import InputError
 from ..core.validate import check_integer, check_number
 from .executor import DEFAULT_TRIAL_TIMEOUT_S
@@ -85,6 +95,17 @@ def _axis(grid: dict[str, Any], key: str, name: str, opt: Option) -> list[Any]:
     if len(set(items)) != len(items):
         raise InputError(where, "lists a value twice")
     return items
+
+
+def _seed_count(value: Any) -> int:
+    """How many seeds grid.seeds names, from its counts alone (nothing expanded)."""
+    if isinstance(value, dict):
+        if "count" not in value:
+            raise InputError("grid.seeds.count", "missing")
+        return check_integer(value["count"], "grid.seeds.count", 1, MAX_SEED)
+    if isinstance(value, list):
+        return len(value)
+    raise InputError("grid.seeds", "must be { start = N, count = M } or a non-empty list of integers")
 
 
 def _seeds(value: Any) -> list[int]:
@@ -145,9 +166,17 @@ def _param_grid(raw: Any, axes: dict[str, list[Any]]) -> dict[str, dict[str, lis
             raise InputError(where, "must be a non-empty list of values")
         for value in values:
             check_params({param: value}, f"params.{owner}")
+        normal = [_normal(v) for v in values]
+        if len(set(normal)) != len(normal):
+            raise InputError(where, f"lists a value twice ({values}: 0 and 0.0 are one value)")
         out.setdefault(owner, {})[param] = list(values)
     _check_param_combinations(out)
     return out
+
+
+def _normal(value: Any) -> Any:
+    """A parameter value as it is hashed: every non-bool number a float."""
+    return float(value) if isinstance(value, (int, float)) and not isinstance(value, bool) else value
 
 
 def _check_param_combinations(params: dict[str, dict[str, list[Any]]]) -> None:
@@ -170,6 +199,19 @@ def _combinations(params: dict[str, list[Any]]) -> list[dict[str, Any]]:
     return [dict(zip(names, values)) for values in itertools.product(*(params[n] for n in names))]
 
 
+def _config_count(axes: dict[str, list[Any]], params: dict[str, dict[str, list[Any]]]) -> int:
+    """How many TrialConfigs `_configs` would build, from the counts alone."""
+    def combos(owner: str) -> int:
+        return math.prod(len(v) for v in params.get(owner, {}).values())
+
+    total = 0
+    other = math.prod(len(v) for k, v in axes.items() if k not in ("planner", "controller"))
+    for planner in axes["planner"]:
+        for controller in axes["controller"]:
+            total += combos(planner) * combos(controller) * other
+    return total
+
+
 def _configs(axes: dict[str, list[Any]], params: dict[str, dict[str, list[Any]]]) -> list[TrialConfig]:
     """Every TrialConfig of the grid (the product of the axes and each owner's parameters)."""
     names = list(axes)
@@ -184,12 +226,14 @@ def _configs(axes: dict[str, list[Any]], params: dict[str, dict[str, list[Any]]]
 
 def _run_options(sweep: dict[str, Any], max_trials: int | None) -> tuple[float, bool, int]:
     """[sweep]'s trial_timeout [s], save_trajectories and the grid-size limit."""
-    timeout = check_number(sweep.get("trial_timeout", DEFAULT_TRIAL_TIMEOUT_S), "sweep.trial_timeout", 1e-3)
+    opt = COMMAND_OPTIONS["trial_timeout"]
+    timeout = check_number(sweep.get("trial_timeout", DEFAULT_TRIAL_TIMEOUT_S), "sweep.trial_timeout", opt.minimum,
+                           unit=opt.unit, maximum=opt.maximum, reason=opt.reason)
     save = sweep.get("save_trajectories", False)
     if not isinstance(save, bool):
         raise InputError("sweep.save_trajectories", f"must be true or false, got {save!r}")
     limit = max_trials if max_trials is not None else check_integer(
-        sweep.get("max_trials", DEFAULT_MAX_TRIALS), "sweep.max_trials", 1, 10**9)
+        sweep.get("max_trials", DEFAULT_MAX_TRIALS), "sweep.max_trials", 1, MAX_GRID_TRIALS)
     return timeout, save, limit
 
 
@@ -206,14 +250,14 @@ def parse_sweep_config(data: Any, source: str = "<config>", max_trials: int | No
     suites = (_axis(grid, "suites", "suite", SCENARIO_OPTIONS["suite"]) if "suites" in grid else ["seed"])
     if "seeds" not in grid:
         raise InputError("grid.seeds", "missing: { start = N, count = M } or a list")
-    seeds = _seeds(grid["seeds"])
     params = _param_grid(data.get("params", {}), axes)
     timeout, save, limit = _run_options(sweep, max_trials)
-    configs = _configs(axes, params)
-    size = len(configs) * len(suites) * len(seeds)
+    size = _config_count(axes, params) * len(suites) * _seed_count(grid["seeds"])   # before expanding anything
     if size > limit:
-        raise InputError("grid", f"has {size} trials, over the limit of {limit} (raise [sweep] max_trials "
+        raise InputError("grid", f"has {size:.3g} trials, over the limit of {limit} (raise [sweep] max_trials "
                                  "or --max-trials)")
+    seeds = _seeds(grid["seeds"])
+    configs = _configs(axes, params)
     specs: dict[str, TrialSpec] = {}
     for config, suite, seed in itertools.product(configs, suites, seeds):
         spec = TrialSpec(suite, seed, config)
@@ -234,4 +278,6 @@ def load_sweep_config(path: str | Path, max_trials: int | None = None) -> SweepC
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise InputError("config", f"{path} is not valid TOML: {exc}") from None
+    except RecursionError:
+        raise InputError("config", f"{path} is nested too deeply to be a sweep config") from None
     return parse_sweep_config(data, str(path), max_trials)

@@ -15,6 +15,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..core.errors import InputError
+from ..core.validate import write_atomic
 
 MP4_CODEC = "libx264"
 MP4_PIXEL_FORMAT = "yuv420p"
@@ -32,11 +33,9 @@ def check_video_path(path: str | Path) -> Path:
     path = Path(path)
     if path.suffix.lower() not in VIDEO_SUFFIXES:
         raise InputError("out", f"must end in one of {list(VIDEO_SUFFIXES)}, got {path.name!r}")
+    if path.exists() and not path.is_file():
+        raise InputError("--out", f"{path} exists and is not a regular file")
     return path
-
-
-def _tmp_path(path: Path) -> Path:
-    return path.with_name(f".{path.stem}.tmp{path.suffix}")
 
 
 def write_video(path: str | Path, frames: Iterable[NDArray[np.uint8]], fps: float) -> int:
@@ -45,15 +44,13 @@ def write_video(path: str | Path, frames: Iterable[NDArray[np.uint8]], fps: floa
     path = check_video_path(path)
     if not (np.isfinite(fps) and fps > 0):
         raise InputError("fps", f"must be a finite number > 0 [1/s], got {fps}")
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = _tmp_path(path)
-    try:
-        count = _write_mp4(tmp, frames, fps) if path.suffix.lower() == ".mp4" else _write_gif(tmp, frames, fps)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
-    tmp.replace(path)
-    return count
+    counted: list[int] = []
+
+    def write(tmp: Path) -> None:
+        counted.append(_write_mp4(tmp, frames, fps) if path.suffix.lower() == ".mp4" else _write_gif(tmp, frames, fps))
+
+    write_atomic(path, write, "--out")             # the one atomic writer: a temporary made by tempfile
+    return counted[0]
 
 
 def _write_mp4(path: Path, frames: Iterable[NDArray[np.uint8]], fps: float) -> int:

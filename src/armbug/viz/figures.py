@@ -14,6 +14,7 @@ from pathlib import Path
 from matplotlib.figure import Figure
 
 from ..core.errors import InputError
+from ..core.validate import write_atomic
 from ..planners import PLANNERS, Mode
 
 FORMATS = ("png", "svg")
@@ -50,10 +51,19 @@ def save_figure(fig: Figure, out_dir: str | Path, stem: str, formats: Sequence[s
         if fmt not in FORMATS:
             raise InputError("formats", f"unknown format {fmt!r}; use {list(FORMATS)}")
         path = out_dir / f"{stem}.{fmt}"
-        metadata = {"Date": None} if fmt == "svg" else None
-        fig.savefig(path, format=fmt, dpi=DPI, bbox_inches="tight", metadata=metadata)
+        _save_one(fig, path, fmt)
         paths.append(path)
     return paths
+
+
+def _save_one(fig: Figure, path: Path, fmt: str) -> None:
+    """One format through the one atomic writer: a full disk leaves no temporary and no 0-byte file."""
+    metadata = {"Date": None} if fmt == "svg" else None
+
+    def write(tmp: Path) -> None:
+        fig.savefig(tmp, format=fmt, dpi=DPI, bbox_inches="tight", metadata=metadata)
+
+    write_atomic(path, write, "--out")
 
 
 def figure_png_bytes(fig: Figure) -> bytes:
