@@ -26,7 +26,8 @@ def register(sub: Any) -> None:
     add_command_option(bench, "wide", 10)
     suites = list(SCENARIO_OPTIONS["suite"].choices)
     bench.add_argument("--suite", choices=suites, default=None, metavar="{" + ",".join(suites) + "}",
-                       help="instead of seed + wide: --trials trials of this suite (default: seed + wide)")
+                       help=f"instead of seed + wide: --trials trials of this suite (one of {', '.join(suites)}; "
+                            "default: seed + wide)")
     add_command_option(bench, "workers", None, "all cores")
     bench.add_argument("--out", metavar="DIR", help="write results.csv, summary.json, results.sqlite and "
                                                     "trajectories/ here (default: nowhere, the table only)")

@@ -24,7 +24,7 @@ def register(sub: Any) -> None:
     add_scenario_options(video)
     add_config_options(video)
     video.add_argument("--out", required=True, metavar="FILE.mp4|FILE.gif",
-                       help="the video file, .mp4 or .gif (required)")
+                       help="the video file, .mp4 or .gif (required: no default)")
     video.add_argument("--gif", action="store_true", help="with an .mp4: also a small GIF beside it (default: off)")
     add_command_option(video, "fps", 30.0)
     add_command_option(video, "width", 640)
