@@ -148,8 +148,8 @@ def test_default_store_is_in_the_current_directory_and_named(tmp_path, monkeypat
     assert "tiny.sqlite" in capsys.readouterr().out
 
 
-@pytest.mark.parametrize("name", ["quick_sweep.sqlite", "noise.sqlite-wal", "bench-out/results.csv", "runs/a/result.json",
-                                  "demo.mp4", "site/index.html", "quick_sweep-trajectories/k.npz",
+@pytest.mark.parametrize("name", ["quick_sweep.sqlite", "noise.sqlite-wal", "bench-out/results.csv",
+                                  "runs/a/result.json", "demo.mp4", "site/index.html", "quick_sweep-trajectories/k.npz",
                                   "examples/quick_sweep.sqlite"])
 def test_gitignore_covers_the_outputs(name):
     if not (REPO / ".git").exists():
@@ -598,3 +598,59 @@ def test_dask_enforces_the_per_trial_wall_clock_timeout_like_the_local_pool(tmp_
     assert summary.errors == 1
     assert rows[1]["status"] == "error" and "wall-clock timeout after 0.5 s" in rows[1]["error"]
     assert rows[0]["status"] == "reached"
+
+
+# -- 11: store plots with many groups ------------------------------------------------------------------
+
+def _many_group_store(path, groups=16):
+    noises = [k * 0.001 for k in range(groups // 2)]
+    specs = [TrialSpec("seed", seed, TrialConfig(planner=p, sim="point", noise=n))
+             for p in ("boundary-following", "potential-field") for n in noises for seed in range(2)]
+    _store(path, specs)
+
+
+def _overlaps(fig):
+    fig.canvas.draw()
+    renderer = fig.canvas.get_renderer()
+    out = []
+    for ax in fig.axes:
+        boxes = [t.get_window_extent(renderer) for t in ax.get_xticklabels() if t.get_text()]
+        out += [(a, b) for k, a in enumerate(boxes) for b in boxes[k + 1:] if a.overlaps(b)]
+    return out
+
+
+def test_store_plots_with_16_groups_have_no_overlapping_tick_labels(tmp_path):
+    pytest.importorskip("matplotlib")
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    from armbug.viz import plots_bench
+
+    store = tmp_path / "many.sqlite"
+    _many_group_store(store)
+    for name, fig in plots_bench.bench_figures(store).items():
+        FigureCanvasAgg(fig)
+        assert not _overlaps(fig), f"{name}: x tick labels overlap"
+
+
+# -- 12: tangent ticks only where the tangent is followed ------------------------------------------------
+
+def test_tangent_ticks_are_not_drawn_in_the_look_ahead_phase():
+    pytest.importorskip("PIL")
+    from armbug.core.scenario import seed_scenario
+    from armbug.planners import Mode
+    from armbug.trial import run_trial_config
+    from armbug.viz.camera import camera_preset
+    from armbug.viz.overlay import TrialOverlay
+    from armbug.viz.records import TrialRecord
+
+    scenario = seed_scenario(0)
+    result = run_trial_config(scenario, TrialConfig(sim="point"))
+    traj = result.trajectory
+    record = TrialRecord(scenario=scenario, trajectory=traj, planner="boundary-following", sim="point",
+                         status=result.status, metrics=result.metrics)
+    look_ahead = ((traj.mode == int(Mode.FOLLOW_BOUNDARY)) & (abs(traj.d_ee - scenario.d_min) > 0.01))
+    assert look_ahead.any(), "this trial has no look-ahead phase to test"
+    overlay = TrialOverlay(record, camera_preset("side"), 320, 240)
+    drawn = overlay._tangent_idx
+    assert len(drawn) > 0
+    assert not look_ahead[drawn].any(), "tangent ticks drawn where the EE is heading for the sphere"

@@ -21,6 +21,9 @@ TRAIL_EVERY_STEPS = 4
 """One trail segment per this many control steps (PyBullet's debug lines are not free)."""
 TANGENT_EVERY_STEPS = 12
 TANGENT_LENGTH_M = 0.06
+TANGENT_ON_SPHERE_M = 0.005
+"""A tangent tick is drawn only where the EE is this close [m] to the d_min sphere (really following it;
+not the look-ahead approach, where the planner is in FOLLOW_BOUNDARY but heads for the sphere)."""
 SWITCH_MARKER_M = 0.02
 """Half-length of the cross drawn at a switch point [m]."""
 LINE_WIDTH = 2.0
@@ -38,11 +41,13 @@ class DebugDrawer:
         self._step = 0
         self._last_trail: NDArray[np.float64] | None = None
         self._last_mode: Mode | None = None
+        self._scenario: Scenario | None = None
         self._wall_start_s = time.perf_counter()
 
     def on_start(self, sim: Simulation, scenario: Scenario) -> None:
         """Draw the d_min spheres and aim the camera; the real-time clock starts here."""
         self._wall_start_s = time.perf_counter()
+        self._scenario = scenario
         if not isinstance(sim, ArmSimulation):
             return
         self._cid = sim.client_id
@@ -67,13 +72,23 @@ class DebugDrawer:
             if self._last_trail is not None:
                 self._line(self._last_trail, x_world, TRAIL_RGB)
             self._last_trail = x_world.copy()
-        if out.tangent_world is not None and self._step % TANGENT_EVERY_STEPS == 0:
+        on_sphere = self._on_sphere(t_s, x_world)
+        if out.tangent_world is not None and on_sphere and self._step % TANGENT_EVERY_STEPS == 0:
             self._line(x_world, x_world + TANGENT_LENGTH_M * out.tangent_world, TANGENT_RGB)
         if self._last_mode is not None and out.mode != self._last_mode:
             for axis in np.eye(3):
                 self._line(x_world - SWITCH_MARKER_M * axis, x_world + SWITCH_MARKER_M * axis, SWITCH_RGB)
         self._last_mode = out.mode
         self._step += 1
+
+    def _on_sphere(self, t_s: float, x_world: NDArray[np.float64]) -> bool:
+        """The EE is on the d_min sphere (within TANGENT_ON_SPHERE_M): the tangent is really followed, not
+        the look-ahead approach."""
+        scenario = self._scenario
+        if scenario is None or any(o.moving for o in scenario.obstacles):    # (the trajectory's d_ee decides)
+            return True
+        clearance = min(o.surface_distance_m(x_world) for o in scenario.obstacles)
+        return bool(abs(clearance - scenario.d_min) <= TANGENT_ON_SPHERE_M)
 
     @staticmethod
     def pace(t_sim_s: float, wall_start_s: float) -> None:

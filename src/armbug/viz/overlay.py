@@ -11,6 +11,7 @@ drawing (viz/debug.py) where it has them.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -19,7 +20,15 @@ from PIL import Image, ImageDraw, ImageFont
 from ..planners import Mode
 from ..robots.bodies import D_MIN_SPHERE_RGBA
 from .camera import CameraSpec, project_world_to_pixels, projected_radius_px
-from .debug import SWITCH_MARKER_M, SWITCH_RGB, TANGENT_EVERY_STEPS, TANGENT_LENGTH_M, TANGENT_RGB, TRAIL_RGB
+from .debug import (
+    SWITCH_MARKER_M,
+    SWITCH_RGB,
+    TANGENT_EVERY_STEPS,
+    TANGENT_LENGTH_M,
+    TANGENT_ON_SPHERE_M,
+    TANGENT_RGB,
+    TRAIL_RGB,
+)
 from .records import TrialRecord, obstacle_centers_at, switch_indices
 
 RGB_MAX = 255
@@ -42,6 +51,16 @@ CAPTION_MARGIN_PX = 6
 CAPTION_BOX_RGBA = (255, 255, 255, 200)
 CAPTION_TEXT_RGB = (10, 10, 10)
 MIN_SCALED_PX = 1
+
+
+def tangent_followed(mode: NDArray[np.integer[Any]], tangent: NDArray[np.float64], d_ee: NDArray[np.float64],
+                     d_min: float) -> NDArray[np.bool_]:
+    """(T,) True where the tangent is really followed: FOLLOW_BOUNDARY, a tangent recorded, and the EE on
+    the d_min sphere (within TANGENT_ON_SPHERE_M). In the look-ahead approach the planner is in
+    FOLLOW_BOUNDARY heading for the sphere, not along the tangent: no tick is drawn there."""
+    followed: NDArray[np.bool_] = ((mode == int(Mode.FOLLOW_BOUNDARY)) & (np.linalg.norm(tangent, axis=1) > 0.0)
+                                   & (np.abs(d_ee - d_min) <= TANGENT_ON_SPHERE_M))
+    return followed
 
 
 def _to_rgb255(rgb_unit: tuple[float, ...]) -> tuple[int, int, int]:
@@ -82,8 +101,7 @@ class TrialOverlay:
         self._scale = height_px / REFERENCE_HEIGHT_PX
         traj = record.trajectory
         self.ee_px = project_world_to_pixels(traj.x, camera, width_px, height_px)          # (T, 2)
-        following = np.flatnonzero((traj.mode == int(Mode.FOLLOW_BOUNDARY))
-                                   & (np.linalg.norm(traj.tangent, axis=1) > 0.0))
+        following = np.flatnonzero(tangent_followed(traj.mode, traj.tangent, traj.d_ee, record.scenario.d_min))
         self._tangent_idx = following[following % TANGENT_EVERY_STEPS == 0]
         tips = traj.x[self._tangent_idx] + TANGENT_LENGTH_M * traj.tangent[self._tangent_idx]
         self._tangent_tip_px = project_world_to_pixels(tips, camera, width_px, height_px)

@@ -84,6 +84,21 @@ def _bench_width(data: BenchData) -> float:
     return max(BENCH_FIGSIZE_IN[0], GROUP_WIDTH_IN * len(data.groups()))
 
 
+ROTATE_ABOVE_GROUPS = 6
+"""With more groups than this the x labels are turned (ROTATION_DEG) so that they never overlap."""
+ROTATION_DEG = 90.0
+"""Vertical: the labels' boxes are one line wide, so any number of groups fits side by side."""
+
+
+def _group_ticks(ax: Axes, labels: list[str]) -> None:
+    """Group labels on the x axis, `$` shown as text (never mathtext); turned for many groups."""
+    safe = [label.replace("$", r"\$") for label in labels]
+    many = len(labels) > ROTATE_ABOVE_GROUPS
+    shown = [" ".join(label.split("\n")) for label in safe] if many else safe
+    ax.set_xticks(range(len(labels)), shown, fontsize="x-small",
+                  rotation=ROTATION_DEG if many else 0.0, ha="center")
+
+
 def figure_success_rates(bench: BenchLike) -> Figure:
     """Reached / trials per group (planner, suite, and whatever else varies), with Wilson 95 %
     confidence intervals; colour by planner, hatch by suite."""
@@ -99,7 +114,7 @@ def figure_success_rates(bench: BenchLike) -> Figure:
                linewidth=0.6, yerr=err, capsize=4, error_kw={"linewidth": 1.0})
         ax.text(x, entry["ci_high"] + 0.02, f"{entry['reached']}/{entry['trials']}", ha="center", va="bottom",
                 fontsize="small")
-    ax.set_xticks(range(len(table)), [data.group_label(e["key"]) for e in table], fontsize="x-small")
+    _group_ticks(ax, [data.group_label(e["key"]) for e in table])
     ax.set_ylim(0.0, 1.15)
     ax.set_ylabel("reached (95 % Wilson interval)")
     handles = [Patch(facecolor="white", edgecolor="black", hatch=SUITE_HATCHES[k % len(SUITE_HATCHES)],
@@ -141,7 +156,7 @@ def _box_groups(ax: Axes, data: BenchData, column: str, reached_only: bool,
         if ref is not None:
             ax.hlines(ref, pos - 0.35, pos + 0.35, color="black", linestyle="--", linewidth=1.0)
         labels.append(f"{data.group_label(key)}\n(n={len(values)})")
-    ax.set_xticks(range(len(labels)), labels, fontsize="x-small")
+    _group_ticks(ax, labels)
     ax.set_xlim(-0.6, max(len(labels), 1) - 0.4)
 
 
