@@ -192,7 +192,7 @@ def test_resume_with_nothing_to_do_says_so(tmp_path):
 def test_gui_without_a_display_is_bad_input_with_the_xvfb_hint(monkeypatch, capsys):
     monkeypatch.delenv("DISPLAY", raising=False)
     monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
-    assert cli(["run", "--gui", "--sim", "point"]) == 2
+    assert cli(["run", "--gui"]) == 2
     err = capsys.readouterr().err
     assert len(err.strip().splitlines()) == 1 and "xvfb-run -a armbug run --gui" in err
 
@@ -294,7 +294,8 @@ def test_a_store_on_a_read_only_mount_is_readable(tmp_path, capsys):
         pytest.skip("cannot mount a tmpfs here")
     try:
         _store(mount / "s.sqlite", list(parse_sweep_config(TINY).specs))
-        subprocess.run(["mount", "-o", "remount,ro", str(mount)], check=True)
+        if subprocess.run(["mount", "-o", "remount,ro", str(mount)], capture_output=True).returncode:
+            pytest.skip("cannot remount the tmpfs read-only here")
         assert cli(["report", str(mount / "s.sqlite")]) == 0
         assert cli(["export", str(mount / "s.sqlite"), "--csv", str(tmp_path / "o.csv")]) == 0
         assert len((tmp_path / "o.csv").read_text().splitlines()) == 3

@@ -35,7 +35,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     """One trial: a summary line (or the result JSON); with --out, the three files."""
     from ..trial import TrialObserver, run_trial_config
 
-    if args.gui:
+    if args.gui and args.sim != "point":          # the point sim opens no window
         check_display()
     scenario = scenario_from_args(args)
     config = config_from_args(args)
