@@ -288,19 +288,24 @@ def test_report_and_export_leave_an_empty_or_foreign_sqlite_file_unchanged(tmp_p
 
 
 def test_a_store_on_a_read_only_mount_is_readable(tmp_path, capsys):
-    mount = tmp_path / "ro"
+    """A store written elsewhere, seen through a read-only bind mount (no -shm or -wal possible)."""
+    source, mount = tmp_path / "src", tmp_path / "ro"
+    source.mkdir()
     mount.mkdir()
-    if subprocess.run(["mount", "-t", "tmpfs", "tmpfs", str(mount)], capture_output=True).returncode != 0:
-        pytest.skip("cannot mount a tmpfs here")
+    _store(source / "s.sqlite", list(parse_sweep_config(TINY).specs))
+    if subprocess.run(["mount", "--bind", str(source), str(mount)], capture_output=True).returncode != 0:
+        pytest.skip("cannot bind-mount here")
     try:
-        _store(mount / "s.sqlite", list(parse_sweep_config(TINY).specs))
-        if subprocess.run(["mount", "-o", "remount,ro", str(mount)], capture_output=True).returncode:
-            pytest.skip("cannot remount the tmpfs read-only here")
+        if subprocess.run(["mount", "-o", "remount,bind,ro", str(mount)], capture_output=True).returncode:
+            pytest.skip("cannot remount the bind mount read-only here")
+        with pytest.raises(OSError):
+            (mount / "probe").write_text("x")               # the mount really is read-only
         assert cli(["report", str(mount / "s.sqlite")]) == 0
         assert cli(["export", str(mount / "s.sqlite"), "--csv", str(tmp_path / "o.csv")]) == 0
         assert len((tmp_path / "o.csv").read_text().splitlines()) == 3
     finally:
-        subprocess.run(["umount", str(mount)], check=False)
+        unmounted = subprocess.run(["umount", str(mount)], capture_output=True)
+    assert unmounted.returncode == 0, f"the store left its file open: {unmounted.stderr!r}"
     capsys.readouterr()
 
 
@@ -348,12 +353,15 @@ def test_hostile_scenario_files_are_bad_input(tmp_path, content, capsys):
     assert "internal error" not in capsys.readouterr().err
 
 
-@pytest.mark.xfail(strict=True, reason="fixed in the control branch (robots/iiwa.py arm_proximities)")
 def test_an_obstacle_far_from_everything_is_simply_never_near(tmp_path, capsys):
     path = tmp_path / "far.json"
     path.write_text(json.dumps({"name": "far", "start": [-0.4, -0.25, 0.75], "target": [-0.4, 0.25, 0.25],
                                 "d_min": 0.2, "obstacles": [{"type": "point", "center": [9, 9, 9]}]}))
-    assert cli(["run", "--scenario", str(path), "--sim", "kinematic", "--max-time", "3"]) == 0
+    out = tmp_path / "out"
+    assert cli(["run", "--scenario", str(path), "--sim", "kinematic", "--max-time", "3", "--out", str(out)]) == 0
+    result = json.loads((out / "result.json").read_text())
+    assert result["status"] == "reached"
+    assert result["min_clearance_arm"] > 10.0          # ~15 m away, measured exactly
 
 
 # -- 21: unbounded numbers -----------------------------------------------------------------------------
@@ -390,8 +398,6 @@ def test_bad_output_places_fail_before_the_work(tmp_path, capsys, monkeypatch):
     monkeypatch.setattr(executor, "execute_specs", lambda *a, **k: ran.append(1))
     folder = tmp_path / "folder"
     folder.mkdir()
-    assert cli(["bench", "--trials", "1", "--wide", "0", "--sim", "point", "--out", str(tmp_path / "f")]) == 0 or True
-    ran.clear()
     (tmp_path / "file").write_text("x")
     assert cli(["bench", "--trials", "1", "--wide", "0", "--out", str(tmp_path / "file" / "sub")]) == 2
     store = tmp_path / "s.sqlite"

@@ -79,7 +79,11 @@ class ResultsStore:
         self.readonly = readonly
         if readonly:
             self._db = self._connect_readonly()
-            self._columns = self._check_schema()
+            try:
+                self._columns = self._check_schema()
+            except InputError:
+                self._db.close()
+                raise
             return
         try:
             self.path.parent.mkdir(parents=True, exist_ok=True)
@@ -100,11 +104,12 @@ class ResultsStore:
         uri = self.path.resolve().as_uri()
         last: sqlite3.Error | None = None
         for mode in ("mode=ro", "mode=ro&immutable=1"):
+            db = sqlite3.connect(f"{uri}?{mode}", uri=True, timeout=BUSY_TIMEOUT_S)
             try:
-                db = sqlite3.connect(f"{uri}?{mode}", uri=True, timeout=BUSY_TIMEOUT_S)
                 db.execute("SELECT COUNT(*) FROM sqlite_master").fetchone()
                 return db
             except sqlite3.Error as exc:
+                db.close()                      # a failed attempt must not keep the file open
                 last = exc
         raise InputError("STORE", f"{self.path} cannot be read as SQLite: {last}")
 

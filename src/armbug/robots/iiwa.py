@@ -23,6 +23,8 @@ from .link_capsules import CapsuleArm, link_capsules, split_pairs
 GRAVITY_M_S2 = 9.81
 CLOSEST_POINTS_QUERY_M = 5.0
 """Search radius for getClosestPoints [m]: larger than the workspace, so every link answers."""
+ARM_REACH_M = 1.5
+"""More than any point of the iiwa can be from its base [m] (0.36 + 0.42 + 0.40 + flange)."""
 PROXIMITY_MOTION_MARGIN_M = 0.05
 """Query radius beyond last step's closest distance [m]: more than any pair separates in one
 1/240 s step (< 1 cm), so the repeat over the whole workspace is rare."""
@@ -205,10 +207,18 @@ class ArmSimulation(Simulation):
             found = pb.getClosestPoints(robot, body, radius, physicsClientId=cid)
             if not found and radius < CLOSEST_POINTS_QUERY_M:
                 found = pb.getClosestPoints(robot, body, CLOSEST_POINTS_QUERY_M, physicsClientId=cid)
+            if not found:                                 # beyond the workspace: query as far as it is
+                found = pb.getClosestPoints(robot, body, self._beyond_radius_m(k), physicsClientId=cid)
             self._query_radius_m[k] = min([CLOSEST_POINTS_QUERY_M, *[c[8] for c in found]]) \
                 + PROXIMITY_MOTION_MARGIN_M
             rows.extend([(c[3], k, c[8], *c[5], *c[6]) for c in found])
         return split_pairs(rows, self.contact_distances_m)
+
+    def _beyond_radius_m(self, k: int) -> float:
+        """A query radius [m] that reaches obstacle k wherever it is: its centre's distance from
+        the base plus its own size plus the arm's reach."""
+        obstacle = self.obstacles[k]
+        return float(np.linalg.norm(obstacle.center_world)) + obstacle.bounding_radius_m + ARM_REACH_M
 
     # -- stepping -------------------------------------------------------------------------
     def step(self, command: np.ndarray) -> None:
