@@ -16,8 +16,10 @@ from typing import Any, Protocol
 
 import numpy as np
 
+from .actuation import VelocityActuator, make_actuator, make_arm_simulation
 from .control import ControlInput, Controller, make_controller
 from .control.base import ProximityArrays
+from .core import iiwa
 from .core.config import (
     DEADLOCK_SPEED_M_S,
     DEADLOCK_TIME_S,
@@ -26,7 +28,7 @@ from .core.config import (
     STATUSES,
     TrialConfig,
 )
-from .core.metrics import trial_metrics
+from .core.metrics import effort_metrics, trial_metrics
 from .core.obstacles import Obstacle
 from .core.records import Trajectory, TrajectoryRecorder
 from .core.scenario import Scenario
@@ -95,7 +97,7 @@ def _make_sim(scenario: Scenario, config: TrialConfig, gui: bool,
               start_clearance_m: float | None) -> tuple[Simulation, np.ndarray | None, np.ndarray | None]:
     if config.sim == "point":
         return PointSimulation(scenario.obstacles, scenario.start), None, None
-    sim = ArmSimulation(scenario.obstacles, config.sim, gui=gui)
+    sim = make_arm_simulation(scenario, config, gui)
     try:
         q_target = solve_position_ik(sim, scenario.target, "target")
         q_start = solve_position_ik(sim, scenario.start, "start")
@@ -144,11 +146,14 @@ def run_trial_config(scenario: Scenario, config: TrialConfig, seed: int | None =
         sensor = (NoisySensor(config.noise, noise_rng, simulation.timestep_s, config.sensing_filter)
                   if config.noise > 0.0 else None)
         loop = _TrialLoop(simulation, plan, ctrl, scenario, config, sensor, watchers)
+        loop.actuator = make_actuator(config, simulation, q_start)
         status, traj = loop.run()
     finally:
         simulation.close()
     metrics = trial_metrics(traj, scenario, GOAL_TOLERANCE_M, plan.params.max_speed)
     metrics.update(_controller_metrics(ctrl, traj, loop.safe_stop_reason))
+    metrics.update(effort_metrics(traj, iiwa.JOINT_TORQUE_LIMIT_NM))
+    metrics["saturated_steps"] = loop.actuator.saturated_steps
     return TrialResult(status=status, metrics=metrics, trajectory=traj, scenario=scenario,
                        config=config, seed=trial_seed, q_start=q_start, q_target=q_target)
 
@@ -194,6 +199,8 @@ class _TrialLoop:
         """The controller's proximities come from the capsule model; the record's from the mesh."""
         self.slow_time_s = 0.0
         self.safe_stop_reason = ""
+        self.actuator = VelocityActuator(sim)
+        """Turns the controller's joint velocities into the simulation's command (actuation)."""
 
     def run(self) -> tuple[str, Trajectory]:
         """Step until a stop; the status and the record."""
@@ -226,6 +233,8 @@ class _TrialLoop:
         if self.is_arm:
             rec.q[i_rec] = sim.joint_positions_rad()
             rec.qd[i_rec] = sim.joint_velocities_rad_s()
+            rec.tau_gravity[i_rec] = self.actuator.gravity_torque_n_m(rec.q[i_rec])
+            rec.x_ref[i_rec] = self.actuator.reference_ee_world()
             batch = self._proximities()
             links, obstacle_index, distance = batch[0], batch[1], batch[2]
             closest = int(np.argmin(distance))          # the first nearest, as min() picks
@@ -303,4 +312,9 @@ class _TrialLoop:
                 self.safe_stop_reason = self.safe_stop_reason or control.reason
         for observer in self.observers:
             observer.on_step(sim.time_s, x, out)
+        if self.is_arm:
+            cmd = self.actuator.command(cmd, rec.q[i_rec], rec.qd[i_rec])
         sim.step(cmd)
+        if self.is_arm:
+            self.actuator.after_step()
+            rec.tau[i_rec] = self.actuator.applied_torque_n_m()

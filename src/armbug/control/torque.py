@@ -9,8 +9,17 @@ qdd_ref the finite difference of qd_cmd -- tracked by
 with K_p = omega^2 and K_d = 2 zeta omega: the error dynamics e'' + K_d e' + K_p e = 0 of a
 critically damped (zeta = 1) second-order system with bandwidth omega [rad/s] when the model
 is exact. Torques saturate at the joint torque limits (iiwa 14 R820 datasheet) and the
-saturated steps are counted. PyBullet applies no joint damping in TORQUE_CONTROL on this URDF
-(measured: tests/test_dynamics.py), so the law adds no damping compensation.
+saturated steps are counted.
+
+PyBullet DOES apply the URDF's joint damping (0.5 N m s/rad) in TORQUE_CONTROL, explicitly,
+and on joint 7 (inertia ~0.001 kg m^2 about its axis) b dt / I ~ 2.1 > 2 at 240 Hz, so any PD
+makes that joint oscillate with growing amplitude. The torque-actuated simulation
+(robots.torque_arm) therefore sets the joint and link damping to 0, making the simulated arm
+equal to the model; the law adds no damping compensation and the URDF damping is not
+modelled in torque mode.
+
+Gains: omega = 20 rad/s, zeta = 1 give K_p = 400 1/s^2 and K_d = 40 1/s (acceleration gains:
+M(q) scales them to torques), stiffer than Drake's iiwa example (K_p = 100, K_d = 2 sqrt(K_p)).
 """
 
 from __future__ import annotations

@@ -22,7 +22,7 @@ from .validate import check_choice, check_integer, check_number
 
 SIM_MODES = ("dynamic", "kinematic", "point")
 """`dynamic`: PyBullet physics; `kinematic`: perfect tracking; `point`: the EE alone."""
-PLANNER_NAMES = ("go-to-goal", "potential-field", "boundary-following")
+PLANNER_NAMES = ("go-to-goal", "potential-field", "boundary-following", "boundary-following-smooth")
 """The planners' registry names (armbug.planners.PLANNERS has one class for each; a test checks it)."""
 CONTROLLER_NAMES = ("dls", "qp")
 """The controllers' registry names (armbug.control.CONTROLLERS; a test checks it)."""
@@ -35,6 +35,9 @@ DEADLOCK_SPEED_M_S = 0.001
 DEADLOCK_TIME_S = 2.0
 """... and standing still this long [s] away from the goal ends the trial as a deadlock."""
 STATUSES = ("reached", "timeout", "deadlock", "collision")
+ACTUATIONS = ("velocity", "torque")
+"""`velocity`: PyBullet's velocity motors track the controller's joint speeds; `torque`:
+computed-torque control through TORQUE_CONTROL (dynamic sim only)."""
 
 
 @dataclass(frozen=True)
@@ -134,10 +137,14 @@ class TrialConfig:
                                   allow_inf=True)
     sensing_filter: float = option(FILTER_TIME_S, "float", "time constant of the noisy-sensing filter "
                                    "(0: raw measurements)", unit="s", minimum=0.0)
+    actuation: str = option("velocity", "str", "how the arm's joints are driven (torque: dynamic sim only)",
+                            choices=ACTUATIONS, grid_key="actuations")
 
     def __post_init__(self) -> None:
         for name, opt in config_options():
             object.__setattr__(self, name, opt.check(getattr(self, name), name))
+        if self.actuation == "torque" and self.sim != "dynamic":
+            raise InputError("actuation", f"torque actuation needs the dynamic sim, not {self.sim!r}")
 
     def to_dict(self) -> dict[str, Any]:
         """Every field as plain JSON-able data (result.json's `config`, the job payload)."""

@@ -24,6 +24,9 @@ JOINT_SPEED_LIMIT_DEG_S = np.array([85.0, 85.0, 100.0, 75.0, 130.0, 135.0, 135.0
 JOINT_SPEED_LIMIT_RAD_S = np.deg2rad(JOINT_SPEED_LIMIT_DEG_S)
 JOINT_EFFORT_NM = np.full(NUM_JOINTS, 300.0)
 """Motor force used by the dynamic simulation's velocity motors: the URDF effort [N m]."""
+JOINT_TORQUE_LIMIT_NM = np.array([320.0, 320.0, 176.0, 176.0, 110.0, 40.0, 40.0])
+"""iiwa 14 R820 datasheet joint torque limits [N m]: torque actuation saturates here (the
+URDF's effort of 300 N m on every joint is not the real arm's)."""
 
 HOME_Q_RAD = np.array([0.0, -0.6, 0.0, 1.4, 0.0, -0.9, 0.0])
 """Rest configuration the IK starts from and is pulled towards (elbow up, leaning to -x)."""
@@ -42,6 +45,8 @@ class RobotSpec:
     joint_speed_limit_rad_s: NDArray[np.float64]
     home_q_rad: NDArray[np.float64]
     ee_link_index: int
+    joint_torque_limit_n_m: NDArray[np.float64] | None = None
+    """Joint torque limits [N m] (None: not torque-actuated)."""
 
     @property
     def num_joints(self) -> int:
@@ -51,5 +56,5 @@ class RobotSpec:
 
 IIWA14 = RobotSpec(name="iiwa", joint_lower_rad=JOINT_LOWER_RAD, joint_upper_rad=JOINT_UPPER_RAD,
                    joint_speed_limit_rad_s=JOINT_SPEED_LIMIT_RAD_S, home_q_rad=HOME_Q_RAD,
-                   ee_link_index=EE_LINK_INDEX)
+                   ee_link_index=EE_LINK_INDEX, joint_torque_limit_n_m=JOINT_TORQUE_LIMIT_NM)
 """The simulated iiwa 14 R820."""

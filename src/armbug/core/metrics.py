@@ -8,7 +8,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from . import iiwa
+from . import effort, iiwa
 from .geometry import shortest_path_around_ball_m
 from .obstacles import PointObstacle, SphereObstacle
 from .records import Trajectory
@@ -83,3 +83,25 @@ def trial_metrics(traj: Trajectory, scenario: Scenario, goal_tolerance_m: float,
         "longest_stall": longest_stall_s(traj, scenario.target, goal_tolerance_m),
         "steps": len(traj),
     }
+
+
+def effort_metrics(traj: Trajectory, torque_limit_n_m: NDArray[np.float64]) -> dict[str, Any]:
+    """The effort metrics of DESIGN.md ("Actuation and effort"), JSON-ready: the torque ones
+    (effort_torque [N^2 m^2 s], effort_dynamic, energy [J], max_torque_ratio) where the record
+    holds every step's torque (dynamic iiwa), else None; effort_accel [rad^2/s^3] for an arm;
+    jerk_ee [m^2/s^5] always; tracking_error [m] where the record holds a reference (torque)."""
+    stepped = slice(0, max(len(traj) - 1, 0))               # the rows a step was taken from
+    tau, gravity = traj.tau[stepped], traj.tau_gravity[stepped]
+    has_tau = traj.q.shape[1] > 0 and tau.shape[0] > 0 and bool(np.all(np.isfinite(tau)))
+    has_gravity = has_tau and bool(np.all(np.isfinite(gravity)))
+    has_ref = len(traj) > 0 and bool(np.all(np.isfinite(traj.x_ref)))
+    out: dict[str, Any] = {
+        "effort_torque": effort.effort_torque(traj.t, traj.tau) if has_tau else None,
+        "effort_dynamic": effort.effort_dynamic(traj.t, traj.tau, traj.tau_gravity) if has_gravity else None,
+        "energy": effort.energy(traj.t, traj.tau, traj.qd) if has_tau else None,
+        "effort_accel": effort.effort_accel(traj.t, traj.qd) if traj.q.shape[1] > 0 else None,
+        "jerk_ee": effort.jerk_ee(traj.t, traj.x),
+        "max_torque_ratio": effort.max_torque_ratio(tau, torque_limit_n_m) if has_tau else None,
+        "tracking_error": (float(np.max(np.linalg.norm(traj.x - traj.x_ref, axis=1))) if has_ref else None),
+    }
+    return out

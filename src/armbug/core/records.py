@@ -2,11 +2,14 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, field, fields
 from pathlib import Path
 
 import numpy as np
 from numpy.typing import NDArray
+
+_UNSET: NDArray[np.float64] = np.zeros((0, 0))
+"""Placeholder of an optional column not given (a record written before it existed): NaN-filled."""
 
 
 @dataclass
@@ -25,6 +28,20 @@ class Trajectory:
     d_arm_obstacles: NDArray[np.float64]  # (T, K) whole-arm clearance from each of the K obstacles [m]
     closest_link: NDArray[np.int16]     # (T,) link index closest to any obstacle (-2: no arm)
     safe_stop: NDArray[np.bool_]        # (T,) True where the controller commanded a safe stop
+    tau: NDArray[np.float64] = field(default_factory=lambda: _UNSET)
+    """(T, n) joint torques applied during the step from this row [N m]: velocity actuation
+    PyBullet's applied motor torques, torque actuation the commanded (clipped) torques; NaN
+    where no torque is known (kinematic and point sims, the last row: no step taken)."""
+    tau_gravity: NDArray[np.float64] = field(default_factory=lambda: _UNSET)
+    """(T, n) gravity torque g(q) at this row's q [N m] (NaN where not computed)."""
+    x_ref: NDArray[np.float64] = field(default_factory=lambda: _UNSET)
+    """(T, 3) the EE position of the joint reference q_ref [m] (torque actuation; else NaN)."""
+
+    def __post_init__(self) -> None:
+        rows, joints = self.q.shape
+        for name, width in (("tau", joints), ("tau_gravity", joints), ("x_ref", 3)):
+            if getattr(self, name).shape[0] != rows:
+                setattr(self, name, np.full((rows, width), np.nan))
 
     def __len__(self) -> int:
         return int(self.t.shape[0])
@@ -37,7 +54,7 @@ class Trajectory:
     def load_npz(cls, path: str | Path) -> Trajectory:
         """Read a `trajectory.npz` written by `save_npz`."""
         with np.load(path) as data:
-            return cls(**{f.name: data[f.name] for f in fields(cls)})
+            return cls(**{f.name: data[f.name] for f in fields(cls) if f.name in data})
 
 
 NO_LINK = -2
@@ -61,6 +78,9 @@ class TrajectoryRecorder:
         self.d_arm_obstacles = np.full((capacity, num_obstacles), np.nan)
         self.closest_link = np.full(capacity, NO_LINK, dtype=np.int16)
         self.safe_stop = np.zeros(capacity, dtype=bool)
+        self.tau = np.full((capacity, num_joints), np.nan)
+        self.tau_gravity = np.full((capacity, num_joints), np.nan)
+        self.x_ref = np.full((capacity, 3), np.nan)
 
     def finish(self) -> Trajectory:
         """The recorded rows (copies) as a Trajectory."""

@@ -33,6 +33,10 @@ class ArmSimulation(Simulation):
 
     num_joints = iiwa.NUM_JOINTS
     spec = iiwa.IIWA14
+    actuation = "velocity"
+    """What `step` takes: joint velocities [rad/s] (the torque-actuated subclass: torques [N m])."""
+    urdf_flags = 0
+    """loadURDF flags: none, PyBullet's default (inertias recomputed from the collision meshes)."""
 
     def __init__(self, obstacles: Sequence[Obstacle], mode: str = "dynamic", gui: bool = False,
                  q_init_rad: np.ndarray | None = None) -> None:
@@ -49,7 +53,7 @@ class ArmSimulation(Simulation):
         pb.setTimeStep(self.timestep_s, physicsClientId=cid)
         pb.setGravity(0.0, 0.0, -GRAVITY_M_S2 if mode == "dynamic" else 0.0, physicsClientId=cid)
         self.robot_id = pb.loadURDF(iiwa.URDF_PATH, [0.0, 0.0, 0.0], useFixedBase=True,
-                                    physicsClientId=cid)
+                                    flags=self.urdf_flags, physicsClientId=cid)
         self._joint_indices = list(iiwa.JOINT_INDICES)
         self._zeros = [0.0] * iiwa.NUM_JOINTS
         self._forces = iiwa.JOINT_EFFORT_NM.tolist()
@@ -94,8 +98,9 @@ class ArmSimulation(Simulation):
                                     targetValues=[[v] for v in q],
                                     targetVelocities=[[v] for v in qd],
                                     physicsClientId=self._cid)
-        self._q = q.copy()
-        self._qd = qd.copy()
+        self._q: np.ndarray = q.copy()
+        self._qd: np.ndarray = qd.copy()
+        self._tau_applied: np.ndarray = np.full(iiwa.NUM_JOINTS, np.nan)
         self._ee_cache: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
 
     # -- state ----------------------------------------------------------------------------
@@ -104,12 +109,28 @@ class ArmSimulation(Simulation):
         states = pb.getJointStates(self.robot_id, self._joint_indices, physicsClientId=self._cid)
         self._q = np.array([s[0] for s in states])
         self._qd = np.array([s[1] for s in states])
+        self._tau_applied = np.array([s[3] for s in states])
+
+    def applied_torques_n_m(self) -> np.ndarray:
+        """The joint torques (7,) [N m] the last step applied (PyBullet's applied motor torques;
+        NaN before the first step and in the kinematic mode)."""
+        return np.copy(self._tau_applied)
+
+    def gravity_torques_n_m(self) -> np.ndarray:
+        """g(q) (7,) [N m] at the current q, from PyBullet's inverse dynamics with zero velocity
+        and acceleration (NaN in the kinematic mode, which has no gravity). Gravity depends on
+        the masses and centres of mass only, which both inertia options share."""
+        if self.mode != "dynamic":
+            return np.full(iiwa.NUM_JOINTS, np.nan)
+        gravity: np.ndarray = np.array(pb.calculateInverseDynamics(
+            self.robot_id, self._q.tolist(), self._zeros, self._zeros, physicsClientId=self._cid), dtype=float)
+        return gravity
 
     def joint_positions_rad(self) -> np.ndarray:
-        return self._q.copy()
+        return np.copy(self._q)
 
     def joint_velocities_rad_s(self) -> np.ndarray:
-        return self._qd.copy()
+        return np.copy(self._qd)
 
     def _ee_kinematics(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """EE position (3,) [m], linear (3, 7) and angular (3, 7) Jacobians at the current q,
@@ -120,19 +141,20 @@ class ArmSimulation(Simulation):
             linear, angular = pb.calculateJacobian(self.robot_id, iiwa.EE_LINK_INDEX, self._ee_point_in_link,
                                                    self._q.tolist(), self._zeros, self._zeros,
                                                    physicsClientId=self._cid)
-            self._ee_cache = (np.array(state[4]), np.array(linear), np.array(angular))
+            self._ee_cache = (np.array(state[4], dtype=float), np.array(linear, dtype=float),
+                              np.array(angular, dtype=float))
         return self._ee_cache
 
     def ee_position_world(self) -> np.ndarray:
-        return self._ee_kinematics()[0].copy()
+        return np.copy(self._ee_kinematics()[0])
 
     def ee_jacobian_world(self) -> np.ndarray:
-        return self._ee_kinematics()[1].copy()
+        return np.copy(self._ee_kinematics()[1])
 
     def ee_angular_jacobian_world(self) -> np.ndarray:
         """Angular Jacobian (3, 7) of the EE link at the current q: its columns are the joint
         axes in the world frame [rad/s per rad/s]."""
-        return self._ee_kinematics()[2].copy()
+        return np.copy(self._ee_kinematics()[2])
 
     def point_jacobian_world(self, link_index: int, point_in_link: Sequence[float]) -> np.ndarray:
         """Linear Jacobian (3, 7) at the current q of a point fixed to a link, given in the link's
@@ -214,11 +236,7 @@ class ArmSimulation(Simulation):
     def step(self, command: np.ndarray) -> None:
         qd_cmd = np.asarray(command, dtype=float)
         cid = self._cid
-        for body, obstacle in zip(self.obstacle_ids, self.obstacles):
-            if obstacle.advance(self.timestep_s):
-                pb.resetBasePositionAndOrientation(body, obstacle.center_world.tolist(),
-                                                   obstacle.orientation_xyzw.tolist(),
-                                                   physicsClientId=cid)
+        self._advance_obstacles()
         if self.mode == "dynamic":
             pb.setJointMotorControlArray(self.robot_id, self._joint_indices, pb.VELOCITY_CONTROL,
                                          targetVelocities=qd_cmd.tolist(), forces=self._forces,
@@ -228,6 +246,14 @@ class ArmSimulation(Simulation):
         else:
             self.reset(self._q + qd_cmd * self.timestep_s, qd_cmd)
         self.time_s += self.timestep_s
+
+    def _advance_obstacles(self) -> None:
+        """Move the moving obstacles' bodies by one timestep."""
+        for body, obstacle in zip(self.obstacle_ids, self.obstacles):
+            if obstacle.advance(self.timestep_s):
+                pb.resetBasePositionAndOrientation(body, obstacle.center_world.tolist(),
+                                                   obstacle.orientation_xyzw.tolist(),
+                                                   physicsClientId=self._cid)
 
     def close(self) -> None:
         if self._capsules is not None:

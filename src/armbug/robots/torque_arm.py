@@ -1,0 +1,59 @@
+"""The iiwa driven by joint torques: PyBullet TORQUE_CONTROL, the model equal to Pinocchio's.
+
+`TorqueArmSimulation.step(tau)` applies the joint torques tau (7,) [N m] for one timestep.
+So that the simulated arm is the rigid-body model the computed-torque law inverts
+(robots.dynamics.ArmDynamics):
+
+- the URDF is loaded with `URDF_USE_INERTIA_FROM_FILE` (by default PyBullet recomputes the
+  inertia tensors from the collision meshes: M then differs from the URDF's by 2-4 %);
+- the default velocity motors, which hold every joint until told otherwise, are switched
+  off (VELOCITY_CONTROL with force 0);
+- the URDF's joint damping (0.5 N m s/rad on every joint) and PyBullet's link damping are
+  set to 0. PyBullet applies the joint damping explicitly, and on joint 7 (inertia about its
+  axis ~0.001 kg m^2) b dt / I ~ 2.1 > 2: the explicit damping alone overshoots, and any PD
+  on top makes joint 7 oscillate with growing amplitude (measured: velocity factor -1.18 per
+  step at K_d = 5). The joint damping is therefore not modelled in torque mode.
+
+A TORQUE_CONTROL command lasts one stepSimulation: `step` sends it every step.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from ..core import iiwa
+from ..core.obstacles import Obstacle
+from ._pybullet import pb
+from .iiwa import ArmSimulation
+
+BASE_LINK_INDEX = -1
+
+
+class TorqueArmSimulation(ArmSimulation):
+    """The dynamic iiwa whose `step` takes joint torques (7,) [N m] (see the module docstring)."""
+
+    actuation = "torque"
+    urdf_flags = pb.URDF_USE_INERTIA_FROM_FILE
+
+    def __init__(self, obstacles: Sequence[Obstacle], gui: bool = False,
+                 q_init_rad: np.ndarray | None = None) -> None:
+        super().__init__(obstacles, "dynamic", gui=gui, q_init_rad=q_init_rad)
+        cid = self._cid
+        pb.setJointMotorControlArray(self.robot_id, self._joint_indices, pb.VELOCITY_CONTROL,
+                                     targetVelocities=self._zeros, forces=self._zeros, physicsClientId=cid)
+        for link in (BASE_LINK_INDEX, *iiwa.JOINT_INDICES):
+            pb.changeDynamics(self.robot_id, link, jointDamping=0.0, linearDamping=0.0, angularDamping=0.0,
+                              physicsClientId=cid)
+
+    def step(self, command: np.ndarray) -> None:
+        """Apply the joint torques `command` (7,) [N m] for one timestep."""
+        tau = np.asarray(command, dtype=float)
+        self._advance_obstacles()
+        pb.setJointMotorControlArray(self.robot_id, self._joint_indices, pb.TORQUE_CONTROL,
+                                     forces=tau.tolist(), physicsClientId=self._cid)
+        pb.stepSimulation(physicsClientId=self._cid)
+        self._read_joint_state()
+        self._tau_applied = tau.copy()   # appliedJointMotorTorque is not updated in TORQUE_CONTROL
+        self.time_s += self.timestep_s
