@@ -48,7 +48,16 @@ def _bench_markdown(path: Path) -> str:
     summary_file = path / "summary.json"
     if not summary_file.is_file():
         raise InputError("STORE", f"{path} holds no summary.json (not a bench folder)")
-    return markdown_table(json.loads(summary_file.read_text())["groups"]) + "\n"
+    groups = json.loads(summary_file.read_text())["groups"]
+    return markdown_table(groups) + "\n" + _effort_markdown(groups)
+
+
+def _effort_markdown(groups: list[dict[str, Any]]) -> str:
+    """The effort table as Markdown, after a blank line ("" when no group recorded torques)."""
+    from ..experiments.summary import EFFORT_HEADER, effort_cells, markdown
+
+    cells = effort_cells(groups)
+    return "\n" + markdown(EFFORT_HEADER, cells) if cells else ""
 
 
 def _store_markdown(rows: list[dict[str, Any]], path: Path) -> str:
@@ -57,7 +66,7 @@ def _store_markdown(rows: list[dict[str, Any]], path: Path) -> str:
 
     groups = group_rows(rows)
     print_table(f"armbug report {path}", REPORT_HEADER, report_cells(groups), width=240)
-    return markdown_report(groups)
+    return markdown_report(groups) + _effort_markdown(groups)
 
 
 def _match(rows: list[dict[str, Any]], item: str) -> dict[str, Any]:

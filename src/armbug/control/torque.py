@@ -19,7 +19,7 @@ equal to the model; the law adds no damping compensation and the URDF damping is
 modelled in torque mode.
 
 Gains: omega = 20 rad/s, zeta = 1 give K_p = 400 1/s^2 and K_d = 40 1/s (acceleration gains:
-M(q) scales them to torques), stiffer than Drake's iiwa example (K_p = 100, K_d = 2 sqrt(K_p)).
+M(q) scales them to torques).
 """
 
 from __future__ import annotations

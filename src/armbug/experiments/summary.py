@@ -4,7 +4,9 @@
 
 Statistics: trial and status counts, success rate with a 95% Wilson interval, minimum EE and
 arm clearances [m], path-ratio median / p90 / worst, time median [s], time-ratio median, peak
-joint-speed ratio, joint-limit margin [rad], stalls [s], mode-switch median / p90.
+joint-speed ratio, joint-limit margin [rad], stalls [s], mode-switch median / p90; and the
+effort (core.metrics.effort_metrics): medians of every effort integral, the peak torque ratio
+and the worst tracking error.
 """
 
 from __future__ import annotations
@@ -91,7 +93,25 @@ def summarize_group(rows: list[dict[str, Any]]) -> dict[str, Any]:
         "median_longest_stall": quantile(stalls, 0.5), "max_longest_stall": _extreme(stalls, max),
         "mode_switches_p50": quantile(switches, 0.5), "mode_switches_p90": quantile(switches, 0.9),
     })
+    entry.update({f"median_{name}": quantile(_values(rows, name), 0.5) for name in EFFORT_MEDIANS})
+    entry["max_torque_ratio"] = _extreme(_values(rows, "max_torque_ratio"), max)
+    entry["max_tracking_error"] = _extreme(_values(rows, "tracking_error"), max)
     return entry
+
+
+EFFORT_MEDIANS = ("effort_torque", "effort_dynamic", "energy", "effort_accel", "jerk_ee")
+"""The effort integrals whose median over a group's trials the summary gives."""
+EFFORT_HEADER = ("planner", "suite", "params", "effort_torque [N²m²s]", "effort_dynamic [N²m²s]", "energy [J]",
+                 "effort_accel [rad²/s³]", "jerk_ee [m²/s⁵]", "peak |τ|/limit", "max tracking error [m]")
+"""The effort table: medians of the integrals, the peak torque ratio, the worst tracking error."""
+
+
+def effort_cells(groups: list[dict[str, Any]]) -> list[tuple[str, ...]]:
+    """The effort table's cells (EFFORT_HEADER), one tuple per group that recorded torques."""
+    return [(str(g["planner"]), str(g["suite"]), str(g.get("params") or "-"),
+             *(_fmt(g.get(f"median_{name}"), ".4g") for name in EFFORT_MEDIANS),
+             _fmt(g.get("max_torque_ratio"), ".3f"), _fmt(g.get("max_tracking_error"), ".2e"))
+            for g in groups if g.get("median_effort_torque") is not None]
 
 
 def group_rows(rows: Iterable[dict[str, Any]]) -> list[dict[str, Any]]:

@@ -19,7 +19,15 @@ from typing import Any
 
 from ..core.validate import write_text_atomic
 from ..core.version import __version__
-from ..experiments.summary import BENCH_HEADER, REPORT_HEADER, bench_cells, group_rows, report_cells
+from ..experiments.summary import (
+    BENCH_HEADER,
+    EFFORT_HEADER,
+    REPORT_HEADER,
+    bench_cells,
+    effort_cells,
+    group_rows,
+    report_cells,
+)
 from .records import BenchData, BenchLike, TrialLike, as_record, load_bench
 
 PAGE_CSS = """
@@ -35,7 +43,9 @@ code { background: #f6f6f6; padding: 0 0.2em; } div.wide { overflow-x: auto; }
 SUCCESS_HEADER = ("group", "reached", "rate", "95 % Wilson interval")
 TRIAL_METRICS = (("status", "status", "{}"), ("time", "time [s]", "{:.2f}"), ("path_ratio", "path ratio", "{:.3f}"),
                  ("min_clearance_ee", "min EE clr [m]", "{:.3f}"), ("min_clearance_arm", "min arm clr [m]", "{:.3f}"),
-                 ("mode_switches", "mode switches", "{}"), ("max_joint_speed_ratio", "peak qd / limit", "{:.3f}"))
+                 ("mode_switches", "mode switches", "{}"), ("max_joint_speed_ratio", "peak qd / limit", "{:.3f}"),
+                 ("effort_dynamic", "effort_dynamic [N²m²s]", "{:.4g}"), ("jerk_ee", "jerk_ee [m²/s⁵]", "{:.4g}"),
+                 ("max_torque_ratio", "peak |τ|/limit", "{:.3f}"))
 
 
 def _esc(value: Any) -> str:
@@ -57,6 +67,12 @@ def bench_summary_table(data: BenchData) -> str:
     if data.is_store:
         return html_table(REPORT_HEADER, report_cells(groups), "summary")
     return html_table(BENCH_HEADER, bench_cells(groups), "summary")
+
+
+def effort_table(data: BenchData) -> str:
+    """The effort table of experiments.summary ("" when no trial recorded torques)."""
+    cells = effort_cells(group_rows(data.rows))
+    return "<h3>Effort</h3>" + html_table(EFFORT_HEADER, cells, "effort") if cells else ""
 
 
 def success_rate_table(data: BenchData) -> str:
@@ -122,6 +138,7 @@ def write_html_report(bench: BenchLike | None, out_html: str | Path,
                          if k in ("sim", "controller", "noise", "trials_per_suite", "workers", "cpu_count"))
         parts.append(f"<h2>{kind}{source}</h2><p class='meta'>{len(data.rows)} trials. {meta}</p>")
         parts.append(bench_summary_table(data))
+        parts.append(effort_table(data))
         parts.append("<h3>Success rates</h3>" + success_rate_table(data))
         if plots:
             parts.append("<h2>Plots</h2>")
