@@ -60,3 +60,42 @@ def test_integrals_scale_as_their_units_say(scale: float, steps: int) -> None:
     tau, qd = rng.normal(size=(steps, 7)), rng.normal(size=(steps, 7))
     assert effort.effort_torque(t, scale * tau) == pytest.approx(scale**2 * effort.effort_torque(t, tau))
     assert effort.energy(t, scale * tau, qd) == pytest.approx(scale * effort.energy(t, tau, qd))
+
+
+def test_effort_metrics_of_a_synthetic_record() -> None:
+    """core.metrics.effort_metrics on a 4-step record with hand-computed integrals."""
+    from armbug.core.metrics import effort_metrics
+    from armbug.core.records import TrajectoryRecorder
+
+    rec = TrajectoryRecorder(4, 2, 1)
+    rec.n = 4
+    rec.t[:] = [0.0, 0.5, 1.0, 1.5]
+    rec.qd[:] = [[0.0, 0.0], [1.0, 0.0], [1.0, 2.0], [0.0, 0.0]]
+    rec.x[:, 0] = [0.0, 0.0, 0.0, 0.125]                  # one jerk: 0.125 / 0.5^3 = 1 m/s^3
+    rec.tau[:3] = [[1.0, 2.0], [3.0, 0.0], [0.0, -1.0]]    # the last row: no step taken (NaN)
+    rec.tau_gravity[:] = [[1.0, 0.0], [1.0, 0.0], [0.0, 0.0], [0.0, 0.0]]
+    rec.x_ref[:] = rec.x
+    rec.x_ref[2, 1] = 0.003
+    m = effort_metrics(rec.finish(), np.array([4.0, 4.0]))
+    assert m["effort_torque"] == pytest.approx((5 + 9 + 1) * 0.5)
+    assert m["effort_dynamic"] == pytest.approx((4 + 4 + 1) * 0.5)
+    assert m["energy"] == pytest.approx((0 + 3 + 2) * 0.5)
+    assert m["effort_accel"] == pytest.approx((4 + 16 + 20) * 0.5)   # qdd: (2,0), (0,4), (-2,-4)
+    assert m["jerk_ee"] == pytest.approx(1.0 * 0.5)
+    assert m["max_torque_ratio"] == pytest.approx(0.75)
+    assert m["tracking_error"] == pytest.approx(0.003)
+
+
+def test_an_old_record_without_torques_loads_with_nan(tmp_path) -> None:
+    from dataclasses import fields
+
+    from armbug.core.records import Trajectory, TrajectoryRecorder
+
+    rec = TrajectoryRecorder(3, 7, 1)
+    rec.n = 3
+    old = {f.name: getattr(rec.finish(), f.name) for f in fields(Trajectory)
+           if f.name not in ("tau", "tau_gravity", "x_ref")}
+    np.savez_compressed(tmp_path / "old.npz", **old)
+    loaded = Trajectory.load_npz(tmp_path / "old.npz")
+    assert loaded.tau.shape == (3, 7) and np.all(np.isnan(loaded.tau))
+    assert loaded.x_ref.shape == (3, 3)

@@ -1,0 +1,123 @@
+"""Torque actuation end to end: the simulated arm, the trial loop, the record and its effort."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+pytest.importorskip("pinocchio")
+
+from armbug import run_trial, seed_scenario  # noqa: E402
+from armbug.cli import main  # noqa: E402
+from armbug.core import iiwa  # noqa: E402
+from armbug.core.config import TrialConfig  # noqa: E402
+from armbug.core.errors import InputError  # noqa: E402
+from armbug.robots._pybullet import pb  # noqa: E402
+from armbug.robots.dynamics import ArmDynamics  # noqa: E402
+from armbug.robots.torque_arm import TorqueArmSimulation  # noqa: E402
+
+HOLD_TIME_S = 10.0
+HOLD_DRIFT_M = 1e-3
+D_MIN_SLACK_M = 0.005
+TRACKING_ERROR_M = 0.01
+
+
+@pytest.fixture(scope="module")
+def dynamics() -> ArmDynamics:
+    return ArmDynamics()
+
+
+@pytest.fixture(scope="module")
+def torque_trial():
+    return run_trial(seed_scenario(0), actuation="torque")
+
+
+def test_gravity_compensation_holds_the_arm(dynamics: ArmDynamics) -> None:
+    sim = TorqueArmSimulation([])
+    try:
+        x0 = sim.ee_position_world()
+        for _ in range(int(round(HOLD_TIME_S / sim.timestep_s))):
+            sim.step(dynamics.gravity_torque(sim.joint_positions_rad()))
+        drift = float(np.linalg.norm(sim.ee_position_world() - x0))
+    finally:
+        sim.close()
+    assert drift < HOLD_DRIFT_M
+
+
+def test_without_torque_the_arm_falls(dynamics: ArmDynamics) -> None:
+    """The velocity motors really are off: zero torque lets gravity move the arm."""
+    sim = TorqueArmSimulation([])
+    try:
+        x0 = sim.ee_position_world()
+        for _ in range(60):
+            sim.step(np.zeros(iiwa.NUM_JOINTS))
+        assert np.linalg.norm(sim.ee_position_world() - x0) > 0.01
+    finally:
+        sim.close()
+
+
+def test_torque_sim_uses_the_urdf_inertias(dynamics: ArmDynamics) -> None:
+    sim = TorqueArmSimulation([])
+    try:
+        q = iiwa.HOME_Q_RAD + 0.3
+        expected = np.array(pb.calculateMassMatrix(sim.robot_id, q.tolist(), physicsClientId=sim.client_id))
+        assert np.max(np.abs(dynamics.mass_matrix(q) - expected)) <= 1e-6 * np.max(np.abs(expected))
+    finally:
+        sim.close()
+
+
+def test_torque_trial_meets_the_bar(torque_trial) -> None:
+    m, tr = torque_trial.metrics, torque_trial.trajectory
+    assert torque_trial.status == "reached"
+    assert m["min_clearance_ee"] >= torque_trial.scenario.d_min - D_MIN_SLACK_M
+    assert np.all(np.abs(tr.tau[:-1]) <= iiwa.JOINT_TORQUE_LIMIT_NM)
+    assert m["max_torque_ratio"] <= 1.0 and m["saturated_steps"] == 0
+    assert m["tracking_error"] is not None and m["tracking_error"] <= TRACKING_ERROR_M
+    assert m["max_joint_speed_ratio"] <= 1.0
+    assert np.all(np.isnan(tr.tau[-1]))            # no step from the last row
+
+
+def test_recorded_torques_reproduce_the_motion(torque_trial, dynamics: ArmDynamics) -> None:
+    """Independent check: Pinocchio's forward dynamics of the recorded (q, qd, tau), integrated
+    one semi-implicit step, gives the next recorded velocity."""
+    tr = torque_trial.trajectory
+    dt = float(tr.t[1] - tr.t[0])
+    for k in range(0, len(tr) - 1, 37):
+        qd_next = tr.qd[k] + dt * dynamics.forward_dynamics(tr.q[k], tr.qd[k], tr.tau[k])
+        np.testing.assert_allclose(qd_next, tr.qd[k + 1], atol=1e-6)
+
+
+def test_recorded_gravity_is_g_of_q(torque_trial, dynamics: ArmDynamics) -> None:
+    tr = torque_trial.trajectory
+    for k in (0, len(tr) // 2, len(tr) - 1):
+        np.testing.assert_allclose(tr.tau_gravity[k], dynamics.gravity_torque(tr.q[k]), atol=1e-9)
+
+
+def test_velocity_actuation_records_the_motor_torques(dynamics: ArmDynamics) -> None:
+    r = run_trial(seed_scenario(1))
+    tr, m = r.trajectory, r.metrics
+    assert np.all(np.isfinite(tr.tau[:-1])) and np.all(np.isfinite(tr.tau_gravity))
+    np.testing.assert_allclose(tr.tau_gravity[5], dynamics.gravity_torque(tr.q[5]), rtol=1e-9, atol=1e-9)
+    # At rest at the start the motors hold the arm up: the first torque is near g(q), and
+    # moving costs less than holding, so effort_dynamic < effort_torque.
+    assert m["effort_dynamic"] < m["effort_torque"]
+    assert m["tracking_error"] is None and m["saturated_steps"] is None
+    for name in ("effort_torque", "effort_dynamic", "energy", "effort_accel", "jerk_ee", "max_torque_ratio"):
+        assert m[name] is not None and m[name] > 0.0
+
+
+def test_kinematic_trial_has_no_torque_metrics() -> None:
+    m = run_trial(seed_scenario(1), sim="kinematic").metrics
+    assert m["effort_torque"] is None and m["effort_dynamic"] is None and m["energy"] is None
+    assert m["jerk_ee"] is not None and m["effort_accel"] is not None
+
+
+@pytest.mark.parametrize("sim", ["kinematic", "point"])
+def test_torque_needs_the_dynamic_sim(sim: str, capsys: pytest.CaptureFixture[str], tmp_path) -> None:
+    with pytest.raises(InputError, match="actuation"):
+        TrialConfig(sim=sim, actuation="torque")
+    out = tmp_path / "run"
+    assert main(["run", "--seed", "0", "--sim", sim, "--actuation", "torque", "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "actuation" in err[0]
+    assert not out.exists()
