@@ -39,8 +39,13 @@ NON_DEFAULT = {
     "max_time": 1.5,
     "deadlock_time": 1.25,
     "sensing_filter": 0.02,
+    "actuation": "velocity",
 }
-"""A non-default value of every TrialConfig field (the first test checks this covers them all)."""
+"""A non-default value of every TrialConfig field but `actuation` (the first test checks this
+covers them all)."""
+NON_DEFAULT_TORQUE = {**NON_DEFAULT, "sim": "dynamic", "actuation": "torque"}
+"""`actuation`'s non-default value needs the default sim: a second table."""
+TABLES = (NON_DEFAULT, NON_DEFAULT_TORQUE)
 
 
 def _cli_args(values: dict[str, object]) -> list[str]:
@@ -56,19 +61,21 @@ def _cli_args(values: dict[str, object]) -> list[str]:
 
 def test_the_table_covers_every_field_with_a_non_default_value():
     defaults = TrialConfig()
-    assert set(NON_DEFAULT) == {name for name, _ in config_options()}
-    for name, value in NON_DEFAULT.items():
-        assert getattr(defaults, name) != value, name
+    names = {name for name, _ in config_options()}
+    assert all(set(table) == names for table in TABLES)
+    for name in names:
+        assert any(getattr(defaults, name) != table[name] for table in TABLES), name
 
 
-def test_every_field_round_trips_cli_config_result_store_export(tmp_path, capsys):
-    expected = TrialConfig(**NON_DEFAULT)
-    argv = ["run", "--suite", "seed", "--seed", "3", *_cli_args(NON_DEFAULT)]
+@pytest.mark.parametrize("table", TABLES, ids=["kinematic", "torque"])
+def test_every_field_round_trips_cli_config_result_store_export(table, tmp_path, capsys):
+    expected = TrialConfig(**table)
+    argv = ["run", "--suite", "seed", "--seed", "3", *_cli_args(table)]
     assert config_from_args(build_parser().parse_args(argv)) == expected          # CLI -> config
     assert main([*argv, "--out", str(tmp_path / "run"), "--json"]) == 0
     result = json.loads((tmp_path / "run" / "result.json").read_text())           # config -> result.json
     assert result["config"] == expected.to_dict()
-    assert result["time"] <= NON_DEFAULT["max_time"] + 0.01                       # the trial used max_time
+    assert result["time"] <= table["max_time"] + 0.01                       # the trial used max_time
     spec = TrialSpec(result["suite"], result["seed"], TrialConfig.from_dict(result["config"]))
     with ResultsStore(tmp_path / "s.sqlite") as store:                             # result.json -> store
         store.write(spec, result["status"], {"time": result["time"]}, 0.1)
@@ -78,10 +85,10 @@ def test_every_field_round_trips_cli_config_result_store_export(tmp_path, capsys
         [exported] = list(csv.DictReader(fh))
     assert row["key"] == exported["key"] == spec.key
     for name, _ in scalar_options():
-        value = NON_DEFAULT[name]
+        value = table[name]
         assert row[name] == value, name
         assert (float(exported[name]) if isinstance(value, float) else exported[name]) == value, name
-    params = {"planner": NON_DEFAULT["planner_params"], "controller": NON_DEFAULT["controller_params"]}
+    params = {"planner": table["planner_params"], "controller": table["controller_params"]}
     assert json.loads(row["params"]) == json.loads(exported["params"]) == params
     assert (row["suite"], row["seed"]) == ("seed", 3)
 

@@ -26,8 +26,10 @@ RUN_FILES = ("scenario.json", "trajectory.npz", "result.json")
 BENCH_FILES = ("results.csv",)
 NUMERIC_COLUMNS = ("seed", "time", "path_length", "shortest_path", "path_ratio", "time_ratio",
                    "min_clearance_ee", "min_clearance_arm", "mode_switches", "max_joint_speed_ratio",
-                   "min_joint_limit_margin", "longest_stall", "final_error", "wall_time")
-INT_COLUMNS = ("seed", "mode_switches")
+                   "min_joint_limit_margin", "longest_stall", "final_error", "wall_time",
+                   "effort_torque", "effort_dynamic", "energy", "effort_accel", "jerk_ee", "max_torque_ratio",
+                   "tracking_error", "saturated_steps")
+INT_COLUMNS = ("seed", "mode_switches", "saturated_steps")
 
 
 @runtime_checkable
