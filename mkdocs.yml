@@ -85,6 +85,7 @@ nav:
       - Whole-arm safety (QP): results/qp.md
       - Clutter and moving obstacles: results/clutter-moving.md
       - Sensing noise and chattering: results/noise.md
+      - Torque actuation and effort: results/effort.md
       - Performance and throughput: results/performance.md
       - Known limits: results/limits.md
   - Design:

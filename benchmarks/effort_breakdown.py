@@ -1,12 +1,14 @@
 """Where does boundary following spend its effort? Time windows of effort_dynamic and jerk_ee.
 
     python benchmarks/effort_breakdown.py [--trials 20] [--planner boundary-following]
-                                          [--actuation torque] [--controller dls] [--window 0.2]
+                                          [--actuation torque] [--controller dls] [--window 0.05]
 
 Runs the seed suite and splits each trial's integrands, ‖τ − g(q)‖² (effort_dynamic) and
 ‖x⃛‖² (jerk_ee), into windows of ±--window [s] round: the start, the entry corner (the first
 switch to FOLLOW_BOUNDARY), the switch back to GO_TO_GOAL, the arrival (the last window),
-and the rest (following the boundary and going to the goal). Prints the median share of
+and the rest (following the boundary and going to the goal); a sample belongs to the first
+of these windows that covers it (a start window overlaps an early entry: keep --window small:
+each jump is one step). Prints the median share of
 each window over the trials, and the commanded path's own jerk (from v_des, the planner)
 against the executed one (the controller and actuation add the difference).
 """
@@ -77,7 +79,7 @@ def main() -> None:
     ap.add_argument("--planner", default="boundary-following")
     ap.add_argument("--actuation", default="torque")
     ap.add_argument("--controller", default="dls")
-    ap.add_argument("--window", type=float, default=0.2, help="half width of each window [s]")
+    ap.add_argument("--window", type=float, default=0.05, help="half width of each window [s]")
     ap.add_argument("--workers", type=int, default=os.cpu_count() or 1)
     args = ap.parse_args()
     jobs = [(s, args.planner, args.actuation, args.controller, args.window) for s in range(args.trials)]

@@ -6,8 +6,10 @@ The write-up's experiment (seed suite seeds 0..trials-1 plus wide seeds 0..wide-
 sim, for every combination. Prints a Markdown table: reached, minimum EE and arm clearance [m],
 median path ratio and time [s], the median of every effort metric (core.metrics.effort_metrics),
 the peak torque ratio, the worst tracking error [m], saturated steps, and the control-step
-cost: the median wall time of one trial-loop step [us] (planner, controller, actuator,
-physics and record) and, within it, of the actuator (computed torque: Pinocchio M, C + g).
+cost: the median wall time of one whole trial-loop step [us] (measure and record, planner,
+controller, actuator, physics: the time between successive steps) and, within it, of the
+actuator (computed torque: Pinocchio M and C q̇ + g, the law, the clip). Timings are noisy on
+a shared machine; the effort numbers are deterministic.
 With --plot: tau(t) and |x'''|(t) of seed 0 (torque actuation, dls) for both planners.
 """
 
@@ -28,6 +30,19 @@ from armbug.core.scenario import make_scenario
 PLANNERS = ("boundary-following", "boundary-following-smooth")
 COMBOS = [(a, c, p) for a in ("velocity", "torque") for c in ("dls", "qp") for p in PLANNERS]
 EFFORTS = ("effort_torque", "effort_dynamic", "energy", "effort_accel", "jerk_ee")
+
+
+class _StepClock:
+    """A trial observer noting the wall time [ns] of every control step (on_step)."""
+
+    def __init__(self) -> None:
+        self.stamps: list[int] = []
+
+    def on_start(self, sim: Any, scenario: Any) -> None:
+        pass
+
+    def on_step(self, time_s: float, x_world: Any, out: Any) -> None:
+        self.stamps.append(time.perf_counter_ns())
 
 
 class _TimedActuator:
@@ -51,15 +66,14 @@ def one(job: tuple[str, str, str, str, int]) -> dict[str, Any]:
     sink: list[int] = []
     make = armbug.trial.make_actuator
     armbug.trial.make_actuator = lambda *a: _TimedActuator(make(*a), sink)   # type: ignore[assignment]
+    clock = _StepClock()
     try:
-        start = time.perf_counter()
         r = armbug.trial.run_trial(make_scenario(suite, seed), planner=planner, controller=controller,
-                                   actuation=actuation)
-        wall = time.perf_counter() - start
+                                   actuation=actuation, observers=[clock])
     finally:
         armbug.trial.make_actuator = make
     return {"combo": (actuation, controller, planner), "suite": suite, "status": r.status, **r.metrics,
-            "step_us": wall / r.metrics["steps"] * 1e6, "actuator_us": float(np.median(sink)) / 1e3}
+            "step_us": float(np.median(np.diff(clock.stamps))) / 1e3, "actuator_us": float(np.median(sink)) / 1e3}
 
 
 def _median(rows: list[dict[str, Any]], key: str) -> float:
@@ -71,7 +85,7 @@ def table(rows: list[dict[str, Any]]) -> str:
     head = ("actuation", "controller", "planner", "reached", "min EE clr [m]", "min arm clr [m]", "median path ratio",
             "median time [s]", "effort_torque [N²m²s]", "effort_dynamic [N²m²s]", "energy [J]",
             "effort_accel [rad²/s³]", "jerk_ee [m²/s⁵]", "peak abs(τ)/limit", "max tracking err [m]",
-            "saturated steps", "step [µs]", "actuator [µs]")
+            "saturated steps", "peak q̇/limit", "step [µs]", "actuator [µs]")
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for combo in COMBOS:
         g = [r for r in rows if r["combo"] == combo]
@@ -82,7 +96,8 @@ def table(rows: list[dict[str, Any]]) -> str:
                  f"{min(r['min_clearance_arm'] for r in g):.3f}", f"{_median(ok, 'path_ratio'):.3f}",
                  f"{_median(ok, 'time'):.2f}", *(f"{_median(g, k):.4g}" for k in EFFORTS),
                  f"{max(r['max_torque_ratio'] for r in g):.3f}", f"{max(track):.1e}" if track else "n/a",
-                 str(sum(sat)) if sat else "n/a", f"{_median(g, 'step_us'):.0f}", f"{_median(g, 'actuator_us'):.1f}"]
+                 str(sum(sat)) if sat else "n/a", f"{max(r['max_joint_speed_ratio'] for r in g):.3f}",
+                 f"{_median(g, 'step_us'):.0f}", f"{_median(g, 'actuator_us'):.1f}"]
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines)
 

@@ -66,6 +66,10 @@ def _store_markdown(rows: list[dict[str, Any]], path: Path) -> str:
 
     groups = group_rows(rows)
     print_table(f"armbug report {path}", REPORT_HEADER, report_cells(groups), width=240)
+    from ..experiments.summary import EFFORT_HEADER, effort_cells
+
+    if effort_cells(groups):
+        print_table("effort (medians)", EFFORT_HEADER, effort_cells(groups))
     return markdown_report(groups) + _effort_markdown(groups)
 
 

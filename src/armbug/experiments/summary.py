@@ -102,7 +102,7 @@ def summarize_group(rows: list[dict[str, Any]]) -> dict[str, Any]:
 EFFORT_MEDIANS = ("effort_torque", "effort_dynamic", "energy", "effort_accel", "jerk_ee")
 """The effort integrals whose median over a group's trials the summary gives."""
 EFFORT_HEADER = ("planner", "suite", "params", "effort_torque [N²m²s]", "effort_dynamic [N²m²s]", "energy [J]",
-                 "effort_accel [rad²/s³]", "jerk_ee [m²/s⁵]", "peak |τ|/limit", "max tracking error [m]")
+                 "effort_accel [rad²/s³]", "jerk_ee [m²/s⁵]", "peak τ/limit", "max tracking error [m]")
 """The effort table: medians of the integrals, the peak torque ratio, the worst tracking error."""
 
 

@@ -45,7 +45,7 @@ TRIAL_METRICS = (("status", "status", "{}"), ("time", "time [s]", "{:.2f}"), ("p
                  ("min_clearance_ee", "min EE clr [m]", "{:.3f}"), ("min_clearance_arm", "min arm clr [m]", "{:.3f}"),
                  ("mode_switches", "mode switches", "{}"), ("max_joint_speed_ratio", "peak qd / limit", "{:.3f}"),
                  ("effort_dynamic", "effort_dynamic [N²m²s]", "{:.4g}"), ("jerk_ee", "jerk_ee [m²/s⁵]", "{:.4g}"),
-                 ("max_torque_ratio", "peak |τ|/limit", "{:.3f}"))
+                 ("max_torque_ratio", "peak τ/limit", "{:.3f}"))
 
 
 def _esc(value: Any) -> str:
