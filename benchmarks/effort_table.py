@@ -25,6 +25,7 @@ from typing import Any
 import numpy as np
 
 import armbug.trial
+from armbug import actuation as actuation_module
 from armbug.core.scenario import make_scenario
 
 PLANNERS = ("boundary-following", "boundary-following-smooth")
@@ -64,14 +65,15 @@ class _TimedActuator:
 def one(job: tuple[str, str, str, str, int]) -> dict[str, Any]:
     actuation, controller, planner, suite, seed = job
     sink: list[int] = []
-    make = armbug.trial.make_actuator
-    armbug.trial.make_actuator = lambda *a: _TimedActuator(make(*a), sink)   # type: ignore[assignment]
+    make = actuation_module.make_actuator
+    namespace = vars(armbug.trial)                     # the trial loop's own reference to it
+    namespace["make_actuator"] = lambda *a: _TimedActuator(make(*a), sink)
     clock = _StepClock()
     try:
         r = armbug.trial.run_trial(make_scenario(suite, seed), planner=planner, controller=controller,
                                    actuation=actuation, observers=[clock])
     finally:
-        armbug.trial.make_actuator = make
+        namespace["make_actuator"] = make
     return {"combo": (actuation, controller, planner), "suite": suite, "status": r.status, **r.metrics,
             "step_us": float(np.median(np.diff(clock.stamps))) / 1e3, "actuator_us": float(np.median(sink)) / 1e3}
 

@@ -9,6 +9,8 @@ import json
 import math
 import pickle
 import sqlite3
+from pathlib import Path
+from typing import Any
 
 import pytest
 
@@ -29,7 +31,7 @@ from armbug.experiments.bench import bench_specs
 from armbug.experiments.store import BASE_COLUMNS, ResultsStore, export_csv
 from armbug.experiments.sweep_config import parse_sweep_config
 
-NON_DEFAULT = {
+NON_DEFAULT: dict[str, Any] = {
     "planner": "go-to-goal",
     "controller": "qp",
     "sim": "kinematic",
@@ -43,23 +45,23 @@ NON_DEFAULT = {
 }
 """A non-default value of every TrialConfig field but `actuation` (the first test checks this
 covers them all)."""
-NON_DEFAULT_TORQUE = {**NON_DEFAULT, "sim": "dynamic", "actuation": "torque"}
+NON_DEFAULT_TORQUE: dict[str, Any] = {**NON_DEFAULT, "sim": "dynamic", "actuation": "torque"}
 """`actuation`'s non-default value needs the default sim: a second table."""
 TABLES = (NON_DEFAULT, NON_DEFAULT_TORQUE)
 
 
-def _cli_args(values: dict[str, object]) -> list[str]:
+def _cli_args(values: dict[str, Any]) -> list[str]:
     """The `armbug run` flags that set `values`."""
     argv: list[str] = []
     for name, opt in scalar_options():
         argv += [flag_of(name, opt), str(values[name])]
-    for key, value in values["planner_params"].items():  # type: ignore[attr-defined]
+    for key, value in values["planner_params"].items():
         argv += ["--param", f"{key}={value}"]
-    argv += ["--arm-clearance", str(values["controller_params"]["arm_clearance"])]  # type: ignore[index]
+    argv += ["--arm-clearance", str(values["controller_params"]["arm_clearance"])]
     return argv
 
 
-def test_the_table_covers_every_field_with_a_non_default_value():
+def test_the_table_covers_every_field_with_a_non_default_value() -> None:
     defaults = TrialConfig()
     names = {name for name, _ in config_options()}
     assert all(set(table) == names for table in TABLES)
@@ -68,7 +70,8 @@ def test_the_table_covers_every_field_with_a_non_default_value():
 
 
 @pytest.mark.parametrize("table", TABLES, ids=["kinematic", "torque"])
-def test_every_field_round_trips_cli_config_result_store_export(table, tmp_path, capsys):
+def test_every_field_round_trips_cli_config_result_store_export(table: dict[str, Any], tmp_path: Path,
+                                                                capsys: pytest.CaptureFixture[str]) -> None:
     expected = TrialConfig(**table)
     argv = ["run", "--suite", "seed", "--seed", "3", *_cli_args(table)]
     assert config_from_args(build_parser().parse_args(argv)) == expected          # CLI -> config
@@ -93,7 +96,8 @@ def test_every_field_round_trips_cli_config_result_store_export(table, tmp_path,
     assert (row["suite"], row["seed"]) == ("seed", 3)
 
 
-def test_help_shows_each_flag_with_its_unit_default_and_choices(capsys, monkeypatch):
+def test_help_shows_each_flag_with_its_unit_default_and_choices(capsys: pytest.CaptureFixture[str],
+                                                                 monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.setenv("COLUMNS", "1000")          # no line wrapping inside a help text
     with pytest.raises(SystemExit) as info:
         main(["run", "--help"])
@@ -115,7 +119,8 @@ def test_help_shows_each_flag_with_its_unit_default_and_choices(capsys, monkeypa
     ("--sensing-filter", "-0.01"), ("--sim", "warp"), ("--planner", "bug9"), ("--controller", "mpc"),
     ("--seed", "-3"), ("--arm-clearance", "-1"),
 ])
-def test_bad_values_exit_2_with_one_line_naming_the_field(flag, value, tmp_path, capsys):
+def test_bad_values_exit_2_with_one_line_naming_the_field(flag: str, value: str, tmp_path: Path,
+                                                           capsys: pytest.CaptureFixture[str]) -> None:
     with pytest.raises(SystemExit) as info:
         main(["run", "--sim", "point", flag, value, "--out", str(tmp_path / "o")])
     assert info.value.code == 2
@@ -126,13 +131,13 @@ def test_bad_values_exit_2_with_one_line_naming_the_field(flag, value, tmp_path,
 
 @pytest.mark.parametrize(("field", "value"), [("noise", -1.0), ("max_time", 0.0), ("sim", "x"),
                                               ("deadlock_time", math.nan), ("planner_params", {"a": math.inf})])
-def test_the_config_itself_rejects_bad_values_naming_the_field(field, value):
+def test_the_config_itself_rejects_bad_values_naming_the_field(field: str, value: Any) -> None:
     with pytest.raises(InputError) as info:
         TrialConfig(**{field: value})
     assert info.value.field.startswith(field)
 
 
-def test_registry_names_match_the_declared_choices():
+def test_registry_names_match_the_declared_choices() -> None:
     from armbug.control import CONTROLLERS
     from armbug.planners import PLANNERS
     from armbug.robots import SIM_MODES as ROBOT_SIM_MODES
@@ -142,7 +147,7 @@ def test_registry_names_match_the_declared_choices():
     assert ROBOT_SIM_MODES == SIM_MODES
 
 
-def test_equal_values_give_one_key():
+def test_equal_values_give_one_key() -> None:
     a = TrialSpec("seed", 1, planner_params={"fat_guard": 0}, noise=0)
     b = TrialSpec("seed", 1, planner_params={"fat_guard": 0.0}, noise=0.0)
     assert a.key == b.key
@@ -152,7 +157,7 @@ def test_equal_values_give_one_key():
     assert point[0].key == point[1].key                          # the point sim has no controller
 
 
-def test_the_job_payload_is_plain_data_and_round_trips():
+def test_the_job_payload_is_plain_data_and_round_trips() -> None:
     spec = TrialSpec("wide", 4, TrialConfig(**NON_DEFAULT))
     payload = spec.to_payload()
     assert json.loads(json.dumps(payload)) == payload
@@ -161,8 +166,8 @@ def test_the_job_payload_is_plain_data_and_round_trips():
     assert spec.planner == "go-to-goal" and spec.seed == 4
 
 
-def test_sweep_keys_derive_from_the_config():
-    doc = {"grid": {"planners": ["go-to-goal"], "sims": ["point"], "seeds": [0, 1],
+def test_sweep_keys_derive_from_the_config() -> None:
+    doc: dict[str, Any] = {"grid": {"planners": ["go-to-goal"], "sims": ["point"], "seeds": [0, 1],
                     "deadlock_time": [1.0, math.inf]},
            "sweep": {"sensing_filter": 0.01, "max_time": 5}}
     specs = parse_sweep_config(doc).specs
@@ -177,7 +182,7 @@ def test_sweep_keys_derive_from_the_config():
     assert info.value.field == "grid.sensing_filter[0]"
 
 
-def test_bench_is_a_sweep_preset_with_the_same_keys():
+def test_bench_is_a_sweep_preset_with_the_same_keys() -> None:
     config = TrialConfig(sim="point", noise=0.002)
     bench = bench_specs(["go-to-goal", "boundary-following"], {"seed": 3}, config)
     sweep = parse_sweep_config({"grid": {"planners": ["go-to-goal", "boundary-following"], "sims": ["point"],
@@ -185,7 +190,7 @@ def test_bench_is_a_sweep_preset_with_the_same_keys():
     assert sorted(s.key for s in bench) == sorted(s.key for s in sweep)
 
 
-def test_store_columns_derive_from_the_config_and_old_stores_gain_new_ones(tmp_path):
+def test_store_columns_derive_from_the_config_and_old_stores_gain_new_ones(tmp_path: Path) -> None:
     for name, _ in scalar_options():
         assert name in BASE_COLUMNS
     path = tmp_path / "old.sqlite"
@@ -200,7 +205,7 @@ def test_store_columns_derive_from_the_config_and_old_stores_gain_new_ones(tmp_p
         assert [r["sensing_filter"] for r in store.rows()] == [0.03]
 
 
-def test_run_trial_keywords_build_the_config():
+def test_run_trial_keywords_build_the_config() -> None:
     result = armbug.run_trial(armbug.seed_scenario(0), planner="go-to-goal", sim="point", max_time=0.5,
                               sensing_filter=0.01)
     assert result.config == TrialConfig(planner="go-to-goal", sim="point", max_time=0.5, sensing_filter=0.01)

@@ -3,13 +3,17 @@
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
+import numpy.typing as npt
 import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
 from armbug.core import effort
+
+FloatArray = npt.NDArray[np.float64]
 
 
 def test_torque_effort_and_energy_by_hand() -> None:
@@ -27,18 +31,19 @@ def test_torque_effort_and_energy_by_hand() -> None:
 
 def test_accel_effort_of_a_constant_acceleration() -> None:
     dt, a = 0.01, 2.0
-    t = np.arange(101) * dt                                   # 1 s
-    qd = np.stack([a * t, -0.5 * a * t], axis=1)             # qdd = (2, -1) rad/s^2
+    t = np.arange(101, dtype=np.float64) * dt                      # 1 s
+    qd = np.asarray(np.stack([a * t, -0.5 * a * t], axis=1), dtype=np.float64)  # qdd = (2, -1) rad/s^2
     assert effort.effort_accel(t, qd) == pytest.approx((4.0 + 1.0) * 1.0)
 
 
 def test_jerk_of_a_cubic_is_its_constant_third_derivative() -> None:
     dt = 1.0 / 240.0
-    t = np.arange(241) * dt
-    x = np.stack([t**3, np.zeros_like(t), 0.5 * t**3], axis=1)   # x''' = (6, 0, 3) m/s^3
+    t = np.arange(241, dtype=np.float64) * dt
+    x = np.asarray(np.stack([t**3, np.zeros_like(t), 0.5 * t**3], axis=1), dtype=np.float64)  # x''' = (6, 0, 3)
     # 238 third differences, each |x'''|^2 = 45, times dt
     assert effort.jerk_ee(t, x) == pytest.approx(45.0 * 238 * dt, rel=1e-6)
-    assert effort.jerk_ee(t, 2.0 * t[:, None] * np.ones((1, 3))) == pytest.approx(0.0, abs=1e-9)
+    line: FloatArray = 2.0 * t[:, None] * np.ones((1, 3))
+    assert effort.jerk_ee(t, line) == pytest.approx(0.0, abs=1e-9)
 
 
 def test_jerk_refuses_uneven_steps() -> None:
@@ -86,7 +91,7 @@ def test_effort_metrics_of_a_synthetic_record() -> None:
     assert m["tracking_error"] == pytest.approx(0.003)
 
 
-def test_an_old_record_without_torques_loads_with_nan(tmp_path) -> None:
+def test_an_old_record_without_torques_loads_with_nan(tmp_path: Path) -> None:
     from dataclasses import fields
 
     from armbug.core.records import Trajectory, TrajectoryRecorder

@@ -8,14 +8,14 @@ import pytest
 from armbug import run_trial, seed_scenario
 from armbug.core.errors import InputError
 from armbug.core.obstacles import PointObstacle
-from armbug.planners import make_planner
+from armbug.planners import Planner, make_planner
 from armbug.planners.base import Mode
 
 D_MIN_M = 0.2
 DT_S = 1.0 / 240.0
 
 
-def _planner(**params: float):
+def _planner(**params: float) -> Planner:
     return make_planner("boundary-following-smooth", np.array([0.0, 1.0, 0.0]), D_MIN_M, dict(params))
 
 

@@ -7,6 +7,8 @@ import pytest
 
 pytest.importorskip("pinocchio")
 
+from pathlib import Path  # noqa: E402
+
 from armbug import run_trial, seed_scenario  # noqa: E402
 from armbug.cli import main  # noqa: E402
 from armbug.core import iiwa  # noqa: E402
@@ -15,6 +17,7 @@ from armbug.core.errors import InputError  # noqa: E402
 from armbug.robots._pybullet import pb  # noqa: E402
 from armbug.robots.dynamics import ArmDynamics  # noqa: E402
 from armbug.robots.torque_arm import TorqueArmSimulation  # noqa: E402
+from armbug.trial import TrialResult  # noqa: E402
 
 HOLD_TIME_S = 10.0
 HOLD_DRIFT_M = 1e-3
@@ -28,7 +31,7 @@ def dynamics() -> ArmDynamics:
 
 
 @pytest.fixture(scope="module")
-def torque_trial():
+def torque_trial() -> TrialResult:
     return run_trial(seed_scenario(0), actuation="torque")
 
 
@@ -66,7 +69,7 @@ def test_torque_sim_uses_the_urdf_inertias(dynamics: ArmDynamics) -> None:
         sim.close()
 
 
-def test_torque_trial_meets_the_bar(torque_trial) -> None:
+def test_torque_trial_meets_the_bar(torque_trial: TrialResult) -> None:
     m, tr = torque_trial.metrics, torque_trial.trajectory
     assert torque_trial.status == "reached"
     assert m["min_clearance_ee"] >= torque_trial.scenario.d_min - D_MIN_SLACK_M
@@ -77,7 +80,7 @@ def test_torque_trial_meets_the_bar(torque_trial) -> None:
     assert np.all(np.isnan(tr.tau[-1]))            # no step from the last row
 
 
-def test_recorded_torques_reproduce_the_motion(torque_trial, dynamics: ArmDynamics) -> None:
+def test_recorded_torques_reproduce_the_motion(torque_trial: TrialResult, dynamics: ArmDynamics) -> None:
     """Independent check: Pinocchio's forward dynamics of the recorded (q, qd, tau), integrated
     one semi-implicit step, gives the next recorded velocity."""
     tr = torque_trial.trajectory
@@ -87,7 +90,7 @@ def test_recorded_torques_reproduce_the_motion(torque_trial, dynamics: ArmDynami
         np.testing.assert_allclose(qd_next, tr.qd[k + 1], atol=1e-6)
 
 
-def test_recorded_gravity_is_g_of_q(torque_trial, dynamics: ArmDynamics) -> None:
+def test_recorded_gravity_is_g_of_q(torque_trial: TrialResult, dynamics: ArmDynamics) -> None:
     tr = torque_trial.trajectory
     for k in (0, len(tr) // 2, len(tr) - 1):
         np.testing.assert_allclose(tr.tau_gravity[k], dynamics.gravity_torque(tr.q[k]), atol=1e-9)
@@ -113,7 +116,7 @@ def test_kinematic_trial_has_no_torque_metrics() -> None:
 
 
 @pytest.mark.parametrize("sim", ["kinematic", "point"])
-def test_torque_needs_the_dynamic_sim(sim: str, capsys: pytest.CaptureFixture[str], tmp_path) -> None:
+def test_torque_needs_the_dynamic_sim(sim: str, capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
     with pytest.raises(InputError, match="actuation"):
         TrialConfig(sim=sim, actuation="torque")
     out = tmp_path / "run"
