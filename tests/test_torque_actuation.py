@@ -124,3 +124,33 @@ def test_torque_needs_the_dynamic_sim(sim: str, capsys: pytest.CaptureFixture[st
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "actuation" in err[0]
     assert not out.exists()
+
+
+def test_bench_csv_and_report_carry_the_effort(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    import csv
+
+    out = tmp_path / "bench"
+    assert main(["bench", "--planners", "boundary-following-smooth", "--trials", "1", "--wide", "0",
+                 "--actuation", "torque", "--workers", "1", "--quiet", "--out", str(out)]) == 0
+    with (out / "results.csv").open(newline="") as fh:
+        [row] = list(csv.DictReader(fh))
+    for name in ("effort_torque", "effort_dynamic", "energy", "effort_accel", "jerk_ee", "max_torque_ratio",
+                 "tracking_error"):
+        assert float(row[name]) >= 0.0, name
+    assert row["saturated_steps"] == "0" and row["actuation"] == "torque"
+    capsys.readouterr()
+    assert main(["report", str(out), "--md", str(tmp_path / "r.md")]) == 0
+    text = (tmp_path / "r.md").read_text()
+    assert "effort_dynamic [N²m²s]" in text and "actuation=torque" in text
+
+
+def test_run_writes_tau_and_the_effort(tmp_path: Path) -> None:
+    import json
+
+    out = tmp_path / "run"
+    assert main(["run", "--seed", "0", "--actuation", "torque", "--out", str(out)]) == 0
+    result = json.loads((out / "result.json").read_text())
+    assert result["config"]["actuation"] == "torque" and result["saturated_steps"] == 0
+    with np.load(out / "trajectory.npz") as data:
+        assert data["tau"].shape == (result["steps"], iiwa.NUM_JOINTS)
+        assert data["x_ref"].shape == (result["steps"], 3)
