@@ -40,11 +40,30 @@ def test_gravity_compensation_holds_the_arm(dynamics: ArmDynamics) -> None:
     try:
         x0 = sim.ee_position_world()
         for _ in range(int(round(HOLD_TIME_S / sim.timestep_s))):
-            sim.step(dynamics.gravity_torque(sim.joint_positions_rad()))
+            q, qd = sim.joint_positions_rad(), sim.joint_velocities_rad_s()
+            sim.step(dynamics.gravity_torque(q) + dynamics.joint_damping_n_m_s * qd)   # g + b qd
         drift = float(np.linalg.norm(sim.ee_position_world() - x0))
     finally:
         sim.close()
     assert drift < HOLD_DRIFT_M
+
+
+def test_damping_compensation_makes_the_arm_the_model(dynamics: ArmDynamics) -> None:
+    """PyBullet applies the URDF damping as -b qd: commanding tau + b qd, each step's velocity
+    is Pinocchio's undamped forward dynamics (semi-implicit Euler) of tau to rounding."""
+    assert np.all(dynamics.joint_damping_n_m_s > 0.0)          # the URDF's damping is on
+    sim = TorqueArmSimulation([])
+    try:
+        sim.reset(iiwa.HOME_Q_RAD, np.full(iiwa.NUM_JOINTS, 0.3))
+        wiggle_n_m = np.array([0.05, 0.05, 0.03, 0.03, 0.01, 0.005, 0.001])
+        for k in range(240):
+            q, qd = sim.joint_positions_rad(), sim.joint_velocities_rad_s()
+            tau = dynamics.gravity_torque(q) + np.sin(k / 20.0) * wiggle_n_m
+            qd_model = qd + sim.timestep_s * dynamics.forward_dynamics(q, qd, tau)
+            sim.step(tau + dynamics.joint_damping_n_m_s * qd)
+            np.testing.assert_allclose(sim.joint_velocities_rad_s(), qd_model, atol=1e-9)
+    finally:
+        sim.close()
 
 
 def test_without_torque_the_arm_falls(dynamics: ArmDynamics) -> None:
@@ -86,7 +105,8 @@ def test_recorded_torques_reproduce_the_motion(torque_trial: TrialResult, dynami
     tr = torque_trial.trajectory
     dt = float(tr.t[1] - tr.t[0])
     for k in range(0, len(tr) - 1, 37):
-        qd_next = tr.qd[k] + dt * dynamics.forward_dynamics(tr.q[k], tr.qd[k], tr.tau[k])
+        tau_net = tr.tau[k] - dynamics.joint_damping_n_m_s * tr.qd[k]      # PyBullet's damping: -b qd
+        qd_next = tr.qd[k] + dt * dynamics.forward_dynamics(tr.q[k], tr.qd[k], tau_net)
         np.testing.assert_allclose(qd_next, tr.qd[k + 1], atol=1e-6)
 
 

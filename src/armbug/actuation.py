@@ -62,7 +62,8 @@ class TorqueActuator(VelocityActuator):
         super().__init__(sim)
         self.dynamics = ArmDynamics()
         self.reference = JointReference(q_start_rad, sim.timestep_s)
-        self.controller = ComputedTorqueController(self.dynamics, iiwa.JOINT_TORQUE_LIMIT_NM, gains)
+        self.controller = ComputedTorqueController(self.dynamics, iiwa.JOINT_TORQUE_LIMIT_NM, gains,
+                                                   joint_damping_n_m_s=self.dynamics.joint_damping_n_m_s)
         self._tau = np.full(iiwa.NUM_JOINTS, np.nan)
 
     @property

@@ -11,12 +11,13 @@ critically damped (zeta = 1) second-order system with bandwidth omega [rad/s] wh
 is exact. Torques saturate at the joint torque limits (iiwa 14 R820 datasheet) and the
 saturated steps are counted.
 
-PyBullet DOES apply the URDF's joint damping (0.5 N m s/rad) in TORQUE_CONTROL, explicitly,
-and on joint 7 (inertia ~0.001 kg m^2 about its axis) b dt / I ~ 2.1 > 2 at 240 Hz, so any PD
-makes that joint oscillate with growing amplitude. The torque-actuated simulation
-(robots.torque_arm) therefore sets the joint and link damping to 0, making the simulated arm
-equal to the model; the law adds no damping compensation and the URDF damping is not
-modelled in torque mode.
+PyBullet DOES apply the URDF's joint damping (0.5 N m s/rad) in TORQUE_CONTROL, explicitly:
+-b qd with the velocity at the start of the step. On joint 7 (inertia ~0.001 kg m^2 about its
+axis) b dt / I ~ 2.1 > 2 at 240 Hz, so left alone that explicit damping makes the joint
+oscillate with growing amplitude under any PD. The law therefore adds b qd (the measured qd):
+it cancels PyBullet's damping exactly (measured: a damped arm so driven moves as the undamped
+one to 1e-14 rad over 1 s, tests/test_torque_actuation.py), and the recorded torque includes
+what the motors spend against the damping.
 
 Gains: omega = 20 rad/s, zeta = 1 give K_p = 400 1/s^2 and K_d = 40 1/s (acceleration gains:
 M(q) scales them to torques).
@@ -109,20 +110,24 @@ class TorqueCommand:
 
 
 class ComputedTorqueController:
-    """tau = M (qdd_ref + K_d e_dot + K_p e) + C qd + g, clipped at the torque limits."""
+    """tau = M (qdd_ref + K_d e_dot + K_p e) + C qd + g + b qd, clipped at the torque limits
+    (b: the joint damping [N m s/rad] the simulation applies, default none)."""
 
     def __init__(self, dynamics: DynamicsModel, torque_limit_n_m: FloatArray,
-                 gains: TorqueGains | None = None) -> None:
+                 gains: TorqueGains | None = None, joint_damping_n_m_s: FloatArray | None = None) -> None:
         self.dynamics = dynamics
         self.torque_limit_n_m = np.asarray(torque_limit_n_m, dtype=float)
         self.gains = TorqueGains() if gains is None else gains
+        self.joint_damping_n_m_s = (np.zeros_like(self.torque_limit_n_m) if joint_damping_n_m_s is None
+                                    else np.asarray(joint_damping_n_m_s, dtype=float))
         self.saturated_steps = 0
 
     def compute(self, q_rad: FloatArray, qd_rad_s: FloatArray, ref: JointReference) -> TorqueCommand:
         """The torque for the measured state (q [rad], qd [rad/s]) tracking `ref`."""
         g = self.gains
         accel = ref.qdd_rad_s2 + g.kd_1_s * (ref.qd_rad_s - qd_rad_s) + g.kp_1_s2 * (ref.q_rad - q_rad)
-        tau = self.dynamics.mass_matrix(q_rad) @ accel + self.dynamics.bias_torque(q_rad, qd_rad_s)
+        tau = (self.dynamics.mass_matrix(q_rad) @ accel + self.dynamics.bias_torque(q_rad, qd_rad_s)
+               + self.joint_damping_n_m_s * qd_rad_s)
         limit = self.torque_limit_n_m
         saturated = bool(np.any(np.abs(tau) > limit))
         if saturated:

@@ -8,11 +8,11 @@ So that the simulated arm is the rigid-body model the computed-torque law invert
   inertia tensors from the collision meshes: M then differs from the URDF's by 2-4 %);
 - the default velocity motors, which hold every joint until told otherwise, are switched
   off (VELOCITY_CONTROL with force 0);
-- the URDF's joint damping (0.5 N m s/rad on every joint) and PyBullet's link damping are
-  set to 0. PyBullet applies the joint damping explicitly, and on joint 7 (inertia about its
-  axis ~0.001 kg m^2) b dt / I ~ 2.1 > 2: the explicit damping alone overshoots, and any PD
-  on top makes joint 7 oscillate with growing amplitude (measured: velocity factor -1.18 per
-  step at K_d = 5). The joint damping is therefore not modelled in torque mode.
+- PyBullet's own link damping (linear and angular; not in the URDF) is set
+  to 0. The URDF's joint damping (0.5 N m s/rad) stays: PyBullet applies it explicitly as
+  -b qd, and the computed-torque law adds b qd to cancel it (control.torque). Left alone, on
+  joint 7 (inertia ~0.001 kg m^2 about its axis) b dt / I ~ 2.1 > 2 makes that explicit
+  damping overshoot, and any PD on top oscillates with growing amplitude.
 
 A TORQUE_CONTROL command lasts one stepSimulation: `step` sends it every step.
 """
@@ -44,8 +44,7 @@ class TorqueArmSimulation(ArmSimulation):
         pb.setJointMotorControlArray(self.robot_id, self._joint_indices, pb.VELOCITY_CONTROL,
                                      targetVelocities=self._zeros, forces=self._zeros, physicsClientId=cid)
         for link in (BASE_LINK_INDEX, *iiwa.JOINT_INDICES):
-            pb.changeDynamics(self.robot_id, link, jointDamping=0.0, linearDamping=0.0, angularDamping=0.0,
-                              physicsClientId=cid)
+            pb.changeDynamics(self.robot_id, link, linearDamping=0.0, angularDamping=0.0, physicsClientId=cid)
 
     def step(self, command: np.ndarray) -> None:
         """Apply the joint torques `command` (7,) [N m] for one timestep."""
