@@ -67,18 +67,29 @@ def _bench_groups(path: Path) -> list[dict[str, Any]]:
     return groups
 
 
+def _effort_markdown(groups: list[dict[str, Any]]) -> str:
+    """The effort table as Markdown, after a blank line ("" when no group recorded torques)."""
+    from ..experiments.summary import EFFORT_HEADER, effort_cells, markdown
+
+    cells = effort_cells(groups)
+    return "\n" + markdown(EFFORT_HEADER, cells) if cells else ""
+
+
 def _table(groups: list[dict[str, Any]], path: Path, md: Path | None) -> str:
     """Print the one report table (stores and bench folders alike); its Markdown."""
     from ..experiments.report import REPORT_HEADER, markdown_report, report_cells
-    from ..experiments.summary import print_table
+    from ..experiments.summary import EFFORT_HEADER, effort_cells, print_table
 
     full = f"the full table: armbug report {path} --md FILE" if md is None else f"the full table is in {md}"
     try:
         cells = report_cells(groups)
+        effort = effort_cells(groups)
     except (KeyError, TypeError, ValueError) as exc:
         raise InputError("STORE", f"{path}: a group cannot be tabulated ({type(exc).__name__}: {exc})") from None
     print_table(f"armbug report {path}", REPORT_HEADER, cells, full_in=full)
-    return markdown_report(groups)
+    if effort:
+        print_table("effort (medians)", EFFORT_HEADER, effort, full_in=full)
+    return markdown_report(groups) + _effort_markdown(groups)
 
 
 def _match(rows: list[dict[str, Any]], item: str) -> dict[str, Any]:

@@ -22,7 +22,7 @@ from .validate import check_choice, check_integer, check_number
 
 SIM_MODES = ("dynamic", "kinematic", "point")
 """`dynamic`: PyBullet physics; `kinematic`: perfect tracking; `point`: the EE alone."""
-PLANNER_NAMES = ("go-to-goal", "potential-field", "boundary-following")
+PLANNER_NAMES = ("go-to-goal", "potential-field", "boundary-following", "boundary-following-smooth")
 """The planners' registry names (armbug.planners.PLANNERS has one class for each; a test checks it)."""
 CONTROLLER_NAMES = ("dls", "qp")
 """The controllers' registry names (armbug.control.CONTROLLERS; a test checks it)."""
@@ -43,6 +43,9 @@ MAX_FILTER_TIME_S = 10.0
 """A sensing filter slower than this [s] lags the whole trial."""
 MAX_SEED_VALUE = 2**32 - 1
 """numpy's SeedSequence takes any integer; 32 bits are plenty and keep the store's INTEGER column exact."""
+ACTUATIONS = ("velocity", "torque")
+"""`velocity`: PyBullet's velocity motors track the controller's joint speeds; `torque`:
+computed-torque control through TORQUE_CONTROL (dynamic sim only)."""
 
 
 @dataclass(frozen=True)
@@ -155,10 +158,14 @@ class TrialConfig:
     sensing_filter: float = option(FILTER_TIME_S, "float", "time constant of the noisy-sensing filter "
                                    "(0: raw measurements)", unit="s", minimum=0.0, maximum=MAX_FILTER_TIME_S,
                                    reason="a slower filter lags the whole trial")
+    actuation: str = option("velocity", "str", "how the arm's joints are driven (torque: dynamic sim only)",
+                            choices=ACTUATIONS, grid_key="actuations")
 
     def __post_init__(self) -> None:
         for name, opt in config_options():
             object.__setattr__(self, name, opt.check(getattr(self, name), name))
+        if self.actuation == "torque" and self.sim != "dynamic":
+            raise InputError("actuation", f"torque actuation needs the dynamic sim, not {self.sim!r}")
 
     def to_dict(self) -> dict[str, Any]:
         """Every field as plain JSON-able data (result.json's `config`, the job payload)."""
