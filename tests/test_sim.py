@@ -213,3 +213,20 @@ def test_batched_point_jacobians_match_pybullets_per_link_jacobian(kin_sim):
     batched = kin_sim.point_jacobians_at_world(links, np.array(points_world))
     for link, off, jac in zip(links, offsets, batched):
         np.testing.assert_allclose(jac, kin_sim.point_jacobian_world(int(link), off), atol=1e-6)
+
+
+@pytest.mark.parametrize("options", [{"sim": "dynamic"}, {"sim": "kinematic", "controller": "qp"},
+                                     {"sim": "dynamic", "actuation": "torque"}])
+def test_a_reused_world_gives_the_same_trial_as_a_new_one(options):
+    """The second trial of seed 1 runs in a world the seed-0 trial handed back (robots.iiwa.
+    IdleWorlds): its record is identical, bit for bit, to the first one's in a new world."""
+    from armbug.robots.iiwa import IDLE_WORLDS
+
+    IDLE_WORLDS._idle.clear()                                   # start from new worlds
+    first = armbug.run_trial(armbug.seed_scenario(1), max_time=1.5, **options).trajectory
+    assert sum(len(w) for w in IDLE_WORLDS._idle.values()) == 1  # handed back ...
+    armbug.run_trial(armbug.seed_scenario(0), max_time=1.5, **options)
+    again = armbug.run_trial(armbug.seed_scenario(1), max_time=1.5, **options).trajectory
+    assert sum(len(w) for w in IDLE_WORLDS._idle.values()) == 1  # ... and taken again, not rebuilt
+    for name in ("t", "q", "qd", "x", "d_arm", "tau"):
+        np.testing.assert_array_equal(getattr(again, name), getattr(first, name), err_msg=name)

@@ -6,6 +6,7 @@ passes `physicsClientId` to every call. Obstacles are bodies that are sensed, no
 
 from __future__ import annotations
 
+import os
 from collections.abc import Sequence
 
 import numpy as np
@@ -30,6 +31,45 @@ PROXIMITY_MOTION_MARGIN_M = 0.05
 1/240 s step (< 1 cm), so the repeat over the whole workspace is rare."""
 
 
+class IdleWorlds:
+    """This process's idle PyBullet worlds (a client with the iiwa loaded), by simulation class and
+    mode, for the next simulation to take instead of connecting and loading the URDF again: a
+    world costs ~24 ms to build (loadURDF's convex hulls) against ~0.01 ms to reset, a fifth of a
+    seed-suite trial. A closed simulation hands its world back with its obstacle bodies removed;
+    the next one resets the joints and adds its own obstacles, and the trial is bit-identical to
+    one in a new world (tests/test_sim.py). At most MAX_IDLE_WORLDS per key are kept."""
+
+    def __init__(self) -> None:
+        self._idle: dict[tuple[str, str], list[tuple[int, int]]] = {}
+        self._pid = os.getpid()
+
+    def _mine(self) -> None:
+        """A forked child starts with no idle worlds: the parent's clients are not its own to share."""
+        if self._pid != os.getpid():
+            self._idle, self._pid = {}, os.getpid()
+
+    def take(self, key: tuple[str, str]) -> tuple[int, int] | None:
+        """An idle (client id, robot id) for `key`, or None."""
+        self._mine()
+        worlds = self._idle.get(key)
+        return worlds.pop() if worlds else None
+
+    def give(self, key: tuple[str, str], client_id: int, robot_id: int) -> bool:
+        """Keep the world for reuse; False (the caller disconnects it) when enough are kept."""
+        self._mine()
+        worlds = self._idle.setdefault(key, [])
+        if len(worlds) >= MAX_IDLE_WORLDS:
+            return False
+        worlds.append((client_id, robot_id))
+        return True
+
+
+MAX_IDLE_WORLDS = 2
+"""Idle worlds kept per (simulation class, mode) in one process (a trial uses one at a time)."""
+IDLE_WORLDS = IdleWorlds()
+"""The process's idle worlds (worlds, not a default client: every call still names its client)."""
+
+
 class ArmSimulation(Simulation):
     """The iiwa in its own PyBullet client; `dynamic` (velocity motors) or `kinematic` (q += qdot dt)."""
 
@@ -47,15 +87,12 @@ class ArmSimulation(Simulation):
         super().__init__(obstacles)
         self.mode = mode
         self.gui = gui
-        self._cid = pb.connect(pb.GUI if gui else pb.DIRECT)
-        if self._cid < 0:
-            raise RuntimeError("could not connect to PyBullet")
-        cid = self._cid
-        pb.setAdditionalSearchPath(pybullet_data.getDataPath(), physicsClientId=cid)
-        pb.setTimeStep(self.timestep_s, physicsClientId=cid)
-        pb.setGravity(0.0, 0.0, -GRAVITY_M_S2 if mode == "dynamic" else 0.0, physicsClientId=cid)
-        self.robot_id = pb.loadURDF(iiwa.URDF_PATH, [0.0, 0.0, 0.0], useFixedBase=True,
-                                    flags=self.urdf_flags, physicsClientId=cid)
+        self._world_key = (type(self).__name__, mode)
+        reused = None if gui else IDLE_WORLDS.take(self._world_key)
+        if reused is not None:
+            self._cid, self.robot_id = reused
+        else:
+            self._cid, self.robot_id = self._new_world(mode, gui)
         self._joint_indices = list(iiwa.JOINT_INDICES)
         self._zeros = [0.0] * iiwa.NUM_JOINTS
         self._forces = iiwa.JOINT_EFFORT_NM.tolist()
@@ -66,6 +103,18 @@ class ArmSimulation(Simulation):
         self._query_radius_m = [CLOSEST_POINTS_QUERY_M] * len(self.obstacles)
         self._capsules: CapsuleArm | None = None
         self.reset(iiwa.HOME_Q_RAD if q_init_rad is None else q_init_rad)
+
+    def _new_world(self, mode: str, gui: bool) -> tuple[int, int]:
+        """A new PyBullet client with the iiwa loaded: (client id, robot body id)."""
+        cid = int(pb.connect(pb.GUI if gui else pb.DIRECT))
+        if cid < 0:
+            raise RuntimeError("could not connect to PyBullet")
+        pb.setAdditionalSearchPath(pybullet_data.getDataPath(), physicsClientId=cid)
+        pb.setTimeStep(self.timestep_s, physicsClientId=cid)
+        pb.setGravity(0.0, 0.0, -GRAVITY_M_S2 if mode == "dynamic" else 0.0, physicsClientId=cid)
+        robot_id = int(pb.loadURDF(iiwa.URDF_PATH, [0.0, 0.0, 0.0], useFixedBase=True,
+                                   flags=self.urdf_flags, physicsClientId=cid))
+        return cid, robot_id
 
     # -- set-up ---------------------------------------------------------------------------
     def _add_obstacle_body(self, obstacle: Obstacle) -> int:
@@ -270,7 +319,11 @@ class ArmSimulation(Simulation):
             self._capsules.close()
             self._capsules = None
         if self._cid >= 0:
-            pb.disconnect(physicsClientId=self._cid)
+            for body in self.obstacle_ids:
+                pb.removeBody(body, physicsClientId=self._cid)
+            self.obstacle_ids = []
+            if self.gui or not IDLE_WORLDS.give(self._world_key, self._cid, self.robot_id):
+                pb.disconnect(physicsClientId=self._cid)
             self._cid = -1
 
     def __del__(self) -> None:  # pragma: no cover - best effort on garbage collection
