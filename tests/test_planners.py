@@ -124,7 +124,7 @@ def test_tangent_is_unit_and_perpendicular_to_normal_while_following(u, w, tange
     np.testing.assert_allclose(out.normal_world, n_expected, atol=1e-12)
     assert np.linalg.norm(out.tangent_world) == pytest.approx(1.0, abs=1e-12)
     assert abs(float(out.tangent_world @ out.normal_world)) < 1e-12
-    assert abs(float(out.tangent_world @ planner.plane_normal_world)) < 1e-12
+    assert abs(float(out.tangent_world @ np.cross(planner.frame_e1_world, planner.frame_e2_world))) < 1e-12
     assert np.linalg.norm(out.v_des_world) <= MAX_SPEED + 1e-12
 
 
@@ -188,7 +188,7 @@ def test_following_stays_on_a_great_circle_of_the_d_min_sphere(seed):
         out = planner.plan(x, OBSTACLES)
         modes.append(int(out.mode))
         if out.mode == Mode.FOLLOW_BOUNDARY:
-            plane_normals.append(planner.plane_normal_world.copy())
+            plane_normals.append(np.cross(planner.frame_e1_world, planner.frame_e2_world).copy())
             follow_points.append(x.copy())
         x = x + out.v_des_world * DT
     assert np.linalg.norm(x - goal) <= GOAL_TOL

@@ -29,7 +29,7 @@ def shortest_path_around_ball_m(a_world: NDArray[np.float64], b_world: NDArray[n
     b_vec = np.asarray(b_world, float) - center_world
     a = max(float(np.linalg.norm(a_vec)), radius_m)
     b = max(float(np.linalg.norm(b_vec)), radius_m)
-    if segment_ball_distance_m(a_vec, b_vec, np.zeros(3)) >= radius_m:
+    if segment_ball_distance_m(a_vec, b_vec, np.zeros(a_vec.shape[0])) >= radius_m:
         return float(np.linalg.norm(b_vec - a_vec))
     cos_theta = float(a_vec @ b_vec) / (np.linalg.norm(a_vec) * np.linalg.norm(b_vec))
     theta = math.acos(min(1.0, max(-1.0, cos_theta)))

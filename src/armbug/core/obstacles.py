@@ -22,6 +22,31 @@ SEGMENT_SAMPLES = 64
 IDENTITY_XYZW = np.array([0.0, 0.0, 0.0, 1.0])
 
 
+def _fallback_normal(dim: int) -> NDArray[np.float64]:
+    """The normal used at an obstacle's centre, where none is defined: +z in 3-D, +y in 2-D."""
+    out = np.zeros(dim)
+    out[-1] = 1.0
+    return out
+
+
+def _norm(d: NDArray[np.float64]) -> float:
+    """|d| for a 2- or 3-vector [m] (scalar arithmetic: cheaper than np.linalg.norm at this size)."""
+    if d.shape[0] == 3:
+        return math.sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2])
+    return math.sqrt(d[0] * d[0] + d[1] * d[1])
+
+
+def yaw_matrix(yaw_rad: float) -> NDArray[np.float64]:
+    """The 2-D rotation matrix (2, 2) of a yaw angle [rad] (counter-clockwise about +z)."""
+    c, s = math.cos(yaw_rad), math.sin(yaw_rad)
+    return np.array([[c, -s], [s, c]])
+
+
+def yaw_quat_xyzw(yaw_rad: float) -> NDArray[np.float64]:
+    """The quaternion [x, y, z, w] of a rotation by yaw [rad] about +z."""
+    return np.array([0.0, 0.0, math.sin(0.5 * yaw_rad), math.cos(0.5 * yaw_rad)])
+
+
 @dataclass
 class Obstacle(ABC):
     """An obstacle in the world frame; `center_world` [m], `velocity_world` [m/s]."""
@@ -31,9 +56,18 @@ class Obstacle(ABC):
 
     type_name = "abstract"
 
+    def __post_init__(self) -> None:
+        if self.velocity_world.shape != self.center_world.shape and not np.any(self.velocity_world):
+            self.velocity_world = np.zeros(self.center_world.shape)   # the default, in the scenario's dimension
+
+    @property
+    def dim(self) -> int:
+        """2 for an obstacle of a planar scenario, 3 otherwise."""
+        return int(self.center_world.shape[0])
+
     @abstractmethod
     def closest_point_world(self, x_world: NDArray[np.float64]) -> NDArray[np.float64]:
-        """Closest surface point to x [m], shape (3,)."""
+        """Closest surface point to x [m], shape (dim,)."""
 
     def surface_distance_m(self, x_world: NDArray[np.float64]) -> float:
         """Signed distance from x to the surface [m] (negative inside)."""
@@ -41,7 +75,7 @@ class Obstacle(ABC):
 
     @abstractmethod
     def distance_and_normal(self, x_world: NDArray[np.float64]) -> tuple[float, NDArray[np.float64]]:
-        """Signed surface distance [m] and unit outward normal (obstacle -> x), shape (3,)."""
+        """Signed surface distance [m] and unit outward normal (obstacle -> x), shape (dim,)."""
 
     @property
     def orientation_xyzw(self) -> NDArray[np.float64]:
@@ -100,15 +134,15 @@ class PointObstacle(Obstacle):
     type_name = "point"
 
     def closest_point_world(self, x_world: NDArray[np.float64]) -> NDArray[np.float64]:
-        """The point itself [m], shape (3,)."""
+        """The point itself [m], shape (dim,)."""
         return np.copy(self.center_world)
 
     def distance_and_normal(self, x_world: NDArray[np.float64]) -> tuple[float, NDArray[np.float64]]:
-        """Distance [m] from the point and the unit direction point -> x, shape (3,)."""
+        """Distance [m] from the point and the unit direction point -> x, shape (dim,)."""
         d = x_world - self.center_world
-        r = math.sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2])
+        r = _norm(d)
         if r == 0.0:
-            return 0.0, np.array([0.0, 0.0, 1.0])
+            return 0.0, _fallback_normal(d.shape[0])
         return r, d / r
 
     def segment_clearance_m(self, a_world: NDArray[np.float64], b_world: NDArray[np.float64]) -> float:
@@ -124,16 +158,16 @@ class SphereObstacle(Obstacle):
     type_name = "sphere"
 
     def closest_point_world(self, x_world: NDArray[np.float64]) -> NDArray[np.float64]:
-        """The point of the sphere's surface nearest to x [m], shape (3,)."""
+        """The point of the sphere's surface nearest to x [m], shape (dim,)."""
         _, n = self.distance_and_normal(x_world)
         return self.center_world + self.radius_m * n
 
     def distance_and_normal(self, x_world: NDArray[np.float64]) -> tuple[float, NDArray[np.float64]]:
         """Signed distance [m] from the surface (negative inside) and the unit normal centre -> x."""
         d = x_world - self.center_world
-        r = math.sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2])
+        r = _norm(d)
         if r == 0.0:
-            return -self.radius_m, np.array([0.0, 0.0, 1.0])
+            return -self.radius_m, _fallback_normal(d.shape[0])
         return r - self.radius_m, d / r
 
     def _shape_dict(self) -> dict[str, Any]:
@@ -151,19 +185,31 @@ class SphereObstacle(Obstacle):
 
 @dataclass
 class BoxObstacle(Obstacle):
-    """An oriented box: `half_extents_m` (3,) [m] in its own frame, rotated by `quat_xyzw`."""
+    """An oriented box: `half_extents_m` (3,) [m] in its own frame, rotated by `quat_xyzw`; in a
+    planar scenario a rectangle, `half_extents_m` (2,), rotated by `yaw_rad` [rad] about +z."""
 
     half_extents_m: NDArray[np.float64] = field(default_factory=lambda: np.full(3, 0.05))
     quat_xyzw: NDArray[np.float64] = field(default_factory=lambda: IDENTITY_XYZW.copy())
+    yaw_rad: float = 0.0
     type_name = "box"
 
     def __post_init__(self) -> None:
-        self._rotation_box_to_world = quat_xyzw_to_matrix(self.quat_xyzw)  # (3, 3)
+        super().__post_init__()
+        if self.dim == 2:
+            self._rotation_box_to_world = yaw_matrix(self.yaw_rad)      # (2, 2)
+        else:
+            self._rotation_box_to_world = quat_xyzw_to_matrix(self.quat_xyzw)  # (3, 3)
 
     @property
     def orientation_xyzw(self) -> NDArray[np.float64]:
-        """The box's orientation quaternion [x, y, z, w] in the world frame."""
-        return self.quat_xyzw
+        """The box's orientation quaternion [x, y, z, w] in the world frame (2-D: its yaw about +z)."""
+        return yaw_quat_xyzw(self.yaw_rad) if self.dim == 2 else self.quat_xyzw
+
+    def corners_world(self) -> NDArray[np.float64]:
+        """The rectangle's four corners [m], shape (4, 2), counter-clockwise (2-D boxes only)."""
+        hx, hy = self.half_extents_m.tolist()
+        local = np.array([[hx, hy], [-hx, hy], [-hx, -hy], [hx, -hy]])
+        return np.asarray(self.center_world + local @ self._rotation_box_to_world.T, dtype=np.float64)
 
     @property
     def bounding_radius_m(self) -> float:
@@ -182,12 +228,12 @@ class BoxObstacle(Obstacle):
             dist = float(np.linalg.norm(outside))
             return dist, rot @ (outside / dist)
         axis = int(np.argmax(excess))           # the nearest face, from inside
-        n_box = np.zeros(3)
+        n_box = np.zeros(h.shape[0])
         n_box[axis] = 1.0 if p_box[axis] >= 0.0 else -1.0
         return float(excess[axis]), rot @ n_box
 
     def closest_point_world(self, x_world: NDArray[np.float64]) -> NDArray[np.float64]:
-        """The point of the box's surface nearest to x [m], shape (3,)."""
+        """The point of the box's surface nearest to x [m], shape (dim,)."""
         d, n = self.distance_and_normal(x_world)
         return x_world - d * n
 
@@ -199,6 +245,10 @@ class BoxObstacle(Obstacle):
 
     def _shape_dict(self) -> dict[str, Any]:
         out: dict[str, Any] = {"half_extents": self.half_extents_m.tolist()}
+        if self.dim == 2:
+            if self.yaw_rad != 0.0:
+                out["yaw"] = self.yaw_rad
+            return out
         if not np.allclose(self.quat_xyzw, IDENTITY_XYZW):
             out["orientation"] = self.quat_xyzw.tolist()
         return out

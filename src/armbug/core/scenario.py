@@ -64,6 +64,10 @@ _SCENARIO_KEYS = {"name", "seed", "start", "target", "d_min", "obstacles"}
 _OBSTACLE_KEYS = {"point": {"type", "center", "velocity"},
                   "sphere": {"type", "center", "radius", "velocity"},
                   "box": {"type", "center", "half_extents", "orientation", "velocity"}}
+_OBSTACLE_KEYS_2D = {"point": {"type", "center", "velocity"},
+                     "sphere": {"type", "center", "radius", "velocity"},
+                     "box": {"type", "center", "half_extents", "yaw", "velocity"}}
+"""A planar scenario's box turns by `yaw` [rad] instead of a quaternion."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -76,6 +80,11 @@ class Scenario:
     target: NDArray[np.float64]
     d_min: float
     obstacles: tuple[Obstacle, ...]
+
+    @property
+    def dim(self) -> int:
+        """2 for a planar scenario (vectors [x, y]), 3 otherwise."""
+        return int(self.start.shape[0])
 
     def __post_init__(self) -> None:
         for label, point in (("start", self.start), ("target", self.target)):
@@ -124,10 +133,16 @@ class Scenario:
         obstacles_raw = data["obstacles"]
         if not isinstance(obstacles_raw, list) or not obstacles_raw:
             raise InputError("obstacles", "must be a non-empty list")
-        obstacles = tuple(_obstacle_from_dict(o, f"obstacles[{k}]")
+        start = _vector(data["start"], "start")
+        dim = start.shape[0]
+        target_raw = data["target"]
+        if isinstance(target_raw, (list, tuple)) and len(target_raw) in (2, 3) and len(target_raw) != dim:
+            raise InputError("start", f"has {dim} components but target has {len(target_raw)}: "
+                                      "a scenario is 2-D [x, y] or 3-D [x, y, z] throughout")
+        obstacles = tuple(_obstacle_from_dict(o, f"obstacles[{k}]", dim)
                           for k, o in enumerate(obstacles_raw))
-        return cls(name=name, seed=seed, start=_vector3(data["start"], "start"),
-                   target=_vector3(data["target"], "target"), d_min=d_min, obstacles=obstacles)
+        return cls(name=name, seed=seed, start=start, target=_vector(data["target"], "target", dim=dim),
+                   d_min=d_min, obstacles=obstacles)
 
     @classmethod
     def from_json(cls, path: str | Path) -> Scenario:
@@ -159,29 +174,34 @@ def _positive_float(value: Any, field: str) -> float:
     return out
 
 
-def _vector3(value: Any, field: str, bound: float = MAX_COORDINATE_M) -> NDArray[np.float64]:
-    if not isinstance(value, (list, tuple)) or len(value) != 3:
-        raise InputError(field, "must be a list of 3 numbers [x, y, z]")
+def _vector(value: Any, field: str, bound: float = MAX_COORDINATE_M, dim: int | None = None) -> NDArray[np.float64]:
+    """A list of `dim` numbers (None: 2 or 3, which fixes the scenario's dimension)."""
+    sizes = (2, 3) if dim is None else (dim,)
+    if not isinstance(value, (list, tuple)) or len(value) not in sizes:
+        shape = {2: "2 numbers [x, y]", 3: "3 numbers [x, y, z]"}
+        wanted = " or ".join(shape[n] for n in sizes)
+        raise InputError(field, f"must be a list of {wanted}" + ("" if dim is None else " (as start)"))
     out = np.array([_finite_float(v, f"{field}[{i}]") for i, v in enumerate(value)])
     if np.any(np.abs(out) > bound):
         raise InputError(field, f"coordinates must lie within +-{bound} m")
     return out
 
 
-def _obstacle_from_dict(data: Any, field: str) -> Obstacle:
+def _obstacle_from_dict(data: Any, field: str, dim: int = 3) -> Obstacle:
     if not isinstance(data, dict):
         raise InputError(field, "must be an object")
     kind = data.get("type")
     if kind not in OBSTACLE_TYPES:
         raise InputError(f"{field}.type", f"unknown obstacle type {kind!r}; use one of {sorted(OBSTACLE_TYPES)}")
-    unknown = set(data) - _OBSTACLE_KEYS[kind]
+    keys = (_OBSTACLE_KEYS if dim == 3 else _OBSTACLE_KEYS_2D)[kind]
+    unknown = set(data) - keys
     if unknown:
         raise InputError(f"{field}.{sorted(unknown)[0]}",
-                         f"unknown field for a {kind}; allowed: {sorted(_OBSTACLE_KEYS[kind])}")
+                         f"unknown field for a {kind} in {dim}-D; allowed: {sorted(keys)}")
     if "center" not in data:
         raise InputError(f"{field}.center", "missing")
-    center = _vector3(data["center"], f"{field}.center")
-    velocity = _vector3(data.get("velocity", [0.0, 0.0, 0.0]), f"{field}.velocity")
+    center = _vector(data["center"], f"{field}.center", dim=dim)
+    velocity = _vector(data.get("velocity", [0.0] * dim), f"{field}.velocity", dim=dim)
     if kind == "point":
         return PointObstacle(center, velocity)
     if kind == "sphere":
@@ -190,9 +210,12 @@ def _obstacle_from_dict(data: Any, field: str) -> Obstacle:
         return SphereObstacle(center, velocity, radius_m=_positive_float(data["radius"], f"{field}.radius"))
     if "half_extents" not in data:
         raise InputError(f"{field}.half_extents", "missing")
-    half = _vector3(data["half_extents"], f"{field}.half_extents")
+    half = _vector(data["half_extents"], f"{field}.half_extents", dim=dim)
     if np.any(half <= 0.0):
         raise InputError(f"{field}.half_extents", "must all be > 0")
+    if dim == 2:
+        yaw = _finite_float(data.get("yaw", 0.0), f"{field}.yaw")
+        return BoxObstacle(center, velocity, half_extents_m=half, yaw_rad=yaw)
     quat = np.array([0.0, 0.0, 0.0, 1.0])
     if "orientation" in data:
         raw = data["orientation"]

@@ -82,6 +82,9 @@ class Planner(ABC):
         self.robot_base_world = (np.zeros_like(self.goal_world) if robot_base_world is None
                                  else np.asarray(robot_base_world, dtype=float).copy())
         """Where the robot stands [m]: a planner may prefer detours away from its body."""
+        self.gave_up: str | None = None
+        """Set (e.g. "loop") when the planner knows it cannot reach the goal: the trial stops
+        with this status."""
 
     def reset(self, rng: np.random.Generator) -> None:
         """Start a new trial; any random choice the planner makes comes from `rng`."""

@@ -13,21 +13,40 @@ Egerstedt's rules hold, each shifted by the fat guard eps [m]:
 With several obstacles the rules apply to the one being followed; meeting another one's
 boundary head-on while following hands over to that one (new x_tau and plane).
 
-Tangent plane (`tangent`):
+One tangent rule for both dimensions, no cross product (`rotate_in_plane`): when following
+begins, the reference direction r (below) is projected onto the obstacle's tangent space at the
+entry normal n0; n0 and that projection e2 = unit(r - (r.n0) n0) span the following plane, and
+the tangent at every later normal n is n turned by +90 deg in that oriented plane,
+
+  t = (n . e1) e2 - (n . e2) e1,      e1 = n0.
+
+In the plane (2-D) span(e1, e2) is the whole plane: the sign of e2 is the side (left or right
+round the obstacle), kept while following. In 3-D this is (e1 x e2) x n, the write-up's
+tangent of the plane with normal e1 x e2 -- the "longitudinal" great circle on a point's d_min
+sphere -- and the robot is pulled back into that plane if it drifts out of it.
+
+The reference r (`tangent`):
   seed -- the write-up: a fixed random rotation R (drawn once per trial from the trial's
-          generator) turns the entry normal n0 into R n0; the plane has normal n0 x R n0.
-  goal -- the write-up's improvement 1: the plane through the obstacle, the robot and the
-          goal (so the robot turns towards the goal), falling back to R when collinear.
-  up   -- the default: over the top. The plane through obstacle, robot and goal, turning the
-          way whose tangent points most along "up, then away from the arm" (+z, plus half the
-          horizontal direction from the shoulder to the obstacle, which breaks the tie when
-          the plane is vertical across the task plane); when they are collinear (every seed
-          scenario: the obstacle is the midpoint), the vertical plane, detouring upwards.
-          With the iiwa's elbow-up posture the links, which lie between shoulder and end
-          effector, then stay clear of the obstacle; a random R sweeps them through it in
-          ~40% of the seed trials, and the goal plane's shorter way does so whenever it passes
-          underneath (benchmarks/tangent_choice.py; numbers in the README). The plane holds
-          the goal whenever it can, so the clear shot stays reachable.
+          generator) turns the entry normal: r = R n0. In 2-D a seeded side.
+  goal -- the write-up's improvement 1: r = x_goal - x, the plane through the obstacle, the
+          robot and the goal (so the robot turns towards the goal); when the three are
+          collinear, R (2-D: the seeded side).
+  up   -- the default: over the top. r = +-(x_goal - x), the sign whose tangent points most
+          along "up, then away from the arm" (+z, plus half the horizontal direction from the
+          shoulder to the obstacle, which breaks the tie when the plane is vertical across the
+          task plane); when collinear (every seed scenario: the obstacle is the midpoint),
+          r = +z, detouring upwards. With the iiwa's elbow-up posture the links, which lie
+          between shoulder and end effector, then stay clear of the obstacle; a random R sweeps
+          them through it in ~40% of the seed trials, and the goal plane's shorter way does so
+          whenever it passes underneath (benchmarks/tangent_choice.py; numbers in the README).
+          In 2-D there is no "up": as `goal`.
+
+Concave obstacles (several touching boxes): the boundary followed is that of the union, the
+closest surface over all obstacles -- when another obstacle's surface comes nearer than the
+followed one's (within d_min + eps), it is followed instead, with the same plane and side and
+the same x_tau. A return to within LOOP_RETURN_FRACTION d_min of the hit point after having
+left it by LOOP_DEPART_FRACTION d_min, still following, sets `gave_up = "loop"`: the
+write-up's rules would go round for ever (the trial stops with status `loop`).
 
 Look-ahead (`lookahead` [m]): with 0 the automaton is the write-up's exactly -- following
 starts on the boundary, head-on. With L > 0, following starts as soon as the straight line
@@ -60,6 +79,10 @@ PARALLEL_EPS = 1e-9
 WORLD_UP = np.array([0.0, 0.0, 1.0])
 AWAY_WEIGHT = 0.5
 """`up` tangent: weight of the horizontal robot-base-to-obstacle direction against +z."""
+LOOP_DEPART_FRACTION = 1.0
+"""Loop detection: the robot must first get this many d_min from the hit point ..."""
+LOOP_RETURN_FRACTION = 0.25
+"""... and then come back within this many d_min of it, still following, to count as a loop."""
 
 
 @dataclass(frozen=True)
@@ -71,6 +94,7 @@ class BoundaryFollowingParams(PlannerParams):
     lookahead: float = 0.1         # L [m]; 0 is the write-up's automaton exactly
     radial_gain: float = 10.0      # holds |x - c| at d_min while following [1/s]
     plane_gain: float = 10.0       # pulls x back into the following plane [1/s]
+    lookahead_plane: float = 3.0   # L [m] in a 2-D scenario (the Husky's scale: ~10x the arm's)
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -79,16 +103,26 @@ class BoundaryFollowingParams(PlannerParams):
                              f"unknown tangent {self.tangent!r}; use one of {list(TANGENT_CHOICES)}")
 
 
-def cross3(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """a x b for 3-vectors (np.cross costs ~10x more at this size)."""
-    a0, a1, a2 = a.tolist()
-    b0, b1, b2 = b.tolist()
-    return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
-
-
 def _unit(v: np.ndarray) -> tuple[np.ndarray, float]:
     norm = math.sqrt(float(v @ v))
     return (v / norm if norm > PARALLEL_EPS else v), norm
+
+
+def tangent_projection(r: np.ndarray, n: np.ndarray) -> tuple[np.ndarray, float]:
+    """Unit projection of the reference direction r onto the tangent space of the unit normal
+    n, r - (r . n) n, and the projection's length (|r| sin(angle(r, n)))."""
+    return _unit(r - float(r @ n) * n)
+
+
+def rotate_in_plane(n: np.ndarray, e1: np.ndarray, e2: np.ndarray) -> tuple[np.ndarray, float]:
+    """n turned by +90 deg in the oriented plane of the orthonormal pair (e1, e2) -- the unit
+    tangent (n . e1) e2 - (n . e2) e1 -- and the length of n's in-plane part (2-D or 3-D)."""
+    return _unit(float(n @ e1) * e2 - float(n @ e2) * e1)
+
+
+def perpendicular_2d(n: np.ndarray) -> np.ndarray:
+    """n turned by +90 deg (counter-clockwise) in the plane: [-n_y, n_x]."""
+    return np.array([-n[1], n[0]])
 
 
 class BoundaryFollowingPlanner(Planner):
@@ -105,47 +139,64 @@ class BoundaryFollowingPlanner(Planner):
         self.reset(np.random.default_rng(0))
 
     def reset(self, rng: np.random.Generator) -> None:
+        """New trial: draw R (3-D) and the collinear side (2-D, +1 left / -1 right) from `rng`."""
+        dim = self.goal_world.shape[0]
         self.rotation = random_rotation(rng)   # the write-up's fixed R
+        self.side_sign = 1.0 if dim == 3 or rng.random() < 0.5 else -1.0
         self.mode = Mode.GO_TO_GOAL
         self.followed: int | None = None
-        self.x_tau_world = np.zeros(3)
+        self.gave_up = None
+        self.x_tau_world = np.zeros(dim)
         self.goal_distance_at_entry = math.inf   # |x_tau - x_goal| [m]
-        self.plane_normal_world = np.zeros(3)
-        self.plane_offset_from_obstacle = np.zeros(3)   # a point of the plane, relative to the centre
-        self._plane_offset_list = [0.0, 0.0, 0.0]
+        self.frame_e1_world = np.zeros(dim)      # entry normal n0
+        self.frame_e2_world = np.zeros(dim)      # entry tangent: r projected on n0's tangent space
+        self.plane_offset_from_obstacle = np.zeros(dim)   # a point of the plane, relative to the centre
+        self.x_hit_world = np.zeros(dim)
+        self._left_hit = False
+
+    @property
+    def lookahead_m(self) -> float:
+        """The look-ahead L [m] for this scenario's dimension."""
+        return self.params.lookahead_plane if self.goal_world.shape[0] == 2 else self.params.lookahead
 
     # -- guards -----------------------------------------------------------------------------
     def _blocked(self, x: np.ndarray, to_goal: np.ndarray, obstacle: Obstacle) -> tuple[bool, np.ndarray]:
         d, n = obstacle.distance_and_normal(x)
         if d <= self.d_min:
             return float(n @ to_goal) < 0.0, n          # on the boundary heading inwards
-        if d > self.d_min + self.params.lookahead:
+        if d > self.d_min + self.lookahead_m:
             return False, n
         return obstacle.segment_clearance_m(x, self.goal_world) < self.d_min, n
 
-    def _choose_plane(self, n: np.ndarray, to_goal: np.ndarray, obstacle: Obstacle) -> np.ndarray:
-        """Unit normal p of the following plane; the robot then moves along t = p x n."""
+    def _reference(self, n: np.ndarray, to_goal: np.ndarray, obstacle: Obstacle) -> np.ndarray:
+        """The reference direction r whose projection onto n's tangent space starts the
+        following (see the module docstring); never (nearly) parallel to n."""
         tangent = self.params.tangent
+        goal_sin = math.sqrt(float(to_goal @ to_goal))
         if tangent in ("goal", "up"):
-            p, norm = _unit(cross3(n, to_goal))            # t = p x n turns towards the goal
             collinear_sin = COLLINEAR_SIN if tangent == "goal" else UP_COLLINEAR_SIN
-            if norm > collinear_sin * math.sqrt(float(to_goal @ to_goal)):
-                if tangent == "up" and float(cross3(p, n) @ self._up_preference(obstacle)) < 0.0:
-                    return -p                               # same plane, the other way round
-                return p
+            t_goal, norm = tangent_projection(to_goal, n)
+            if norm > collinear_sin * goal_sin:
+                if (tangent == "up" and n.shape[0] == 3
+                        and float(t_goal @ self._up_preference(obstacle)) < 0.0):
+                    return -to_goal                          # same plane, the other way round
+                return to_goal
+        if n.shape[0] == 2:
+            return self.side_sign * perpendicular_2d(n)     # collinear: the seeded side
         if tangent == "up":
-            p, norm = _unit(cross3(n, WORLD_UP))
-            if norm > COLLINEAR_SIN:
-                return p
-            p, norm = _unit(cross3(n, self._up_preference(obstacle)))
-            if norm > COLLINEAR_SIN:
-                return p
-        p, norm = _unit(cross3(n, self.rotation @ n))
-        if norm > COLLINEAR_SIN:
-            return p
+            for r in (WORLD_UP, self._up_preference(obstacle)):
+                if tangent_projection(r, n)[1] > COLLINEAR_SIN:
+                    return r
+        r = self.rotation @ n
+        if tangent_projection(r, n)[1] > COLLINEAR_SIN:
+            return r
         # R n parallel to n (R's axis along n): any axis not parallel to n will do.
-        helper = np.eye(3)[int(np.argmin(np.abs(n)))]
-        return _unit(cross3(n, helper))[0]
+        return np.asarray(np.eye(3)[int(np.argmin(np.abs(n)))])
+
+    def _set_frame(self, n: np.ndarray, to_goal: np.ndarray, obstacle: Obstacle) -> None:
+        """The following plane's orthonormal pair: e1 = n, e2 = the reference's projection."""
+        self.frame_e1_world = n.copy()
+        self.frame_e2_world = tangent_projection(self._reference(n, to_goal, obstacle), n)[0]
 
     def _up_preference(self, obstacle: Obstacle) -> np.ndarray:
         """+z plus AWAY_WEIGHT times the horizontal unit direction from the robot's base (the
@@ -160,9 +211,24 @@ class BoundaryFollowingPlanner(Planner):
         self.followed = k
         self.x_tau_world = x.copy()
         self.goal_distance_at_entry = math.sqrt(float((x - self.goal_world) @ (x - self.goal_world)))
-        self.plane_normal_world = self._choose_plane(n, to_goal, obstacle)
+        self._set_frame(n, to_goal, obstacle)
         self.plane_offset_from_obstacle = x - obstacle.center_world
-        self._plane_offset_list = self.plane_offset_from_obstacle.tolist()
+        self.x_hit_world = x.copy()
+        self._left_hit = False
+
+    def _switch_to(self, old: int, k: int, obstacles: Sequence[Obstacle]) -> None:
+        """Follow obstacle k of the union instead of `old`: same plane (point kept), side and x_tau."""
+        plane_point = obstacles[old].center_world + self.plane_offset_from_obstacle
+        self.followed = k
+        self.plane_offset_from_obstacle = plane_point - obstacles[k].center_world
+
+    def _watch_loop(self, x: np.ndarray) -> None:
+        """Set `gave_up = "loop"` on a return to the hit point while following."""
+        gap = math.sqrt(float((x - self.x_hit_world) @ (x - self.x_hit_world)))
+        if gap > LOOP_DEPART_FRACTION * self.d_min:
+            self._left_hit = True
+        elif self._left_hit and gap < LOOP_RETURN_FRACTION * self.d_min:
+            self.gave_up = "loop"
 
     def _may_leave(self, x: np.ndarray, to_goal: np.ndarray, n: np.ndarray) -> bool:
         eps = self.params.fat_guard
@@ -173,16 +239,17 @@ class BoundaryFollowingPlanner(Planner):
 
     # -- the step ---------------------------------------------------------------------------
     def plan(self, x_world: np.ndarray, obstacles: Sequence[Obstacle]) -> PlannerOutput:
+        """Desired velocity at x [m/s]: GO_TO_GOAL, or FOLLOW_BOUNDARY of the union's surface."""
         x = x_world
         to_goal = self.goal_world - x
         if self.mode == Mode.FOLLOW_BOUNDARY and self.followed is not None:
-            obstacle = obstacles[self.followed]
-            d, n = obstacle.distance_and_normal(x)
+            d, n = self._nearest_of_union(x, obstacles, self.followed)
             if self._may_leave(x, to_goal, n):
                 self.mode = Mode.GO_TO_GOAL
                 self.followed = None
             else:
-                out = self._follow(x, d, n, obstacle)
+                self._watch_loop(x)
+                out = self._follow(x, d, n, obstacles[self.followed])
                 return self._hand_over(x, to_goal, obstacles, out)
         for k, obstacle in enumerate(obstacles):
             blocked, n = self._blocked(x, to_goal, obstacle)
@@ -191,10 +258,28 @@ class BoundaryFollowingPlanner(Planner):
                 return self._follow(x, obstacle.surface_distance_m(x), n, obstacle)
         return PlannerOutput(attractive_velocity(x, self.goal_world, self.params), Mode.GO_TO_GOAL)
 
+    def _nearest_of_union(self, x: np.ndarray, obstacles: Sequence[Obstacle],
+                          followed: int) -> tuple[float, np.ndarray]:
+        """Distance [m] and normal of the followed surface of the union: the followed obstacle's,
+        unless another one's surface is nearer and within d_min + eps (then that one is followed)."""
+        d, n = obstacles[followed].distance_and_normal(x)
+        best = followed
+        for j, other in enumerate(obstacles):
+            if j != followed:
+                d_j, n_j = other.distance_and_normal(x)
+                if d_j < d and d_j <= self.d_min + self.params.fat_guard:
+                    d, n, best = d_j, n_j, j
+        if best != followed:
+            self._switch_to(followed, best, obstacles)
+        return d, n
+
     def _hand_over(self, x: np.ndarray, to_goal: np.ndarray, obstacles: Sequence[Obstacle],
                    out: PlannerOutput) -> PlannerOutput:
-        """While following one obstacle, meeting another one's boundary head-on (the command
-        heads into it) starts following that one instead, with its own x_tau and plane."""
+        """In 3-D, while following one obstacle, meeting another one's boundary head-on (the
+        command heads into it) starts following that one instead, with its own x_tau and plane.
+        In 2-D the union rule alone decides (the side must be kept)."""
+        if x.shape[0] == 2:
+            return out
         for j, other in enumerate(obstacles):
             if j == self.followed:
                 continue
@@ -205,36 +290,23 @@ class BoundaryFollowingPlanner(Planner):
         return out
 
     def _follow(self, x: np.ndarray, d: float, n: np.ndarray, obstacle: Obstacle) -> PlannerOutput:
-        """Velocity along the boundary in the following plane [m/s].
-
-        Element-wise arithmetic runs on Python floats (the same IEEE operations numpy would do,
-        in the same order, without its per-call cost); dot products stay numpy's."""
+        """Velocity along the boundary in the following plane [m/s]."""
         p = self.params
-        plane_n = self.plane_normal_world
-        tangent, norm = _unit(cross3(plane_n, n))      # in the plane, perpendicular to n
+        tangent, norm = rotate_in_plane(n, self.frame_e1_world, self.frame_e2_world)
         if norm <= PARALLEL_EPS:                         # n along the plane normal: re-plan
-            self.plane_normal_world = plane_n = self._choose_plane(n, self.goal_world - x, obstacle)
-            tangent = _unit(cross3(plane_n, n))[0]
-        t0, t1, t2 = tangent.tolist()
-        n0, n1, n2 = n.tolist()
+            self._set_frame(n, self.goal_world - x, obstacle)
+            tangent = rotate_in_plane(n, self.frame_e1_world, self.frame_e2_world)[0]
         excess = d - self.d_min
         if excess > 0.0:
             # Head along the tangent from x to the boundary (ball of radius R round the centre).
             radius = obstacle.curvature_radius_m + self.d_min
             sin_a = radius / (radius + excess)
             cos_a = math.sqrt(max(0.0, 1.0 - sin_a * sin_a))
-            speed = p.max_speed
-            v0, v1, v2 = (speed * (sin_a * t0 - cos_a * n0), speed * (sin_a * t1 - cos_a * n1),
-                          speed * (sin_a * t2 - cos_a * n2))
+            v = p.max_speed * (sin_a * tangent - cos_a * n)
         else:
-            radial = p.radial_gain * excess
-            v0, v1, v2 = (p.max_speed * t0 - radial * n0, p.max_speed * t1 - radial * n1,
-                          p.max_speed * t2 - radial * n2)
-        c0, c1, c2 = obstacle.center_world.tolist()
-        o0, o1, o2 = self._plane_offset_list
-        x0, x1, x2 = x.tolist()
-        off_plane = float(plane_n @ np.array([x0 - (c0 + o0), x1 - (c1 + o1), x2 - (c2 + o2)]))
-        pull = p.plane_gain * off_plane
-        q0, q1, q2 = plane_n.tolist()
-        v = np.array([v0 - pull * q0, v1 - pull * q1, v2 - pull * q2])
+            v = p.max_speed * tangent - (p.radial_gain * excess) * n
+        if x.shape[0] == 3:                             # pull back into the following plane
+            w = x - (obstacle.center_world + self.plane_offset_from_obstacle)
+            e1, e2 = self.frame_e1_world, self.frame_e2_world
+            v = v - p.plane_gain * (w - float(w @ e1) * e1 - float(w @ e2) * e2)
         return PlannerOutput(cap_speed(v, p.max_speed), Mode.FOLLOW_BOUNDARY, tangent, n)

@@ -47,7 +47,7 @@ class PotentialFieldPlanner(Planner):
 
     def repulsive_velocity(self, x_world: np.ndarray, obstacles: Sequence[Obstacle]) -> np.ndarray:
         """-grad U_rep summed over the obstacles [m/s]."""
-        v = np.zeros(3)
+        v = np.zeros(x_world.shape[0])
         for obstacle in obstacles:
             rho, n = obstacle.distance_and_normal(x_world)
             if rho < self.rho_0:
