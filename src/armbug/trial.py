@@ -18,6 +18,8 @@ import numpy as np
 
 from .control import ControlInput, Controller, make_controller
 from .control.base import ProximityArrays
+from .control.diff_drive import DiffDriveController
+from .core import husky
 from .core.config import (
     DEADLOCK_SPEED_M_S,
     DEADLOCK_TIME_S,
@@ -30,10 +32,12 @@ from .core.metrics import trial_metrics
 from .core.obstacles import Obstacle
 from .core.records import Trajectory, TrajectoryRecorder
 from .core.scenario import Scenario
+from .core.errors import InputError
 from .core.sensing import NoisySensor
 from .core.version import __version__
 from .planners import MODE_NAMES, Planner, PlannerOutput, make_planner
 from .robots import ArmSimulation, PointSimulation, Simulation
+from .robots.wheeled import UnicycleSimulation, WheeledSimulation
 from .robots.ik import raise_arm_clearance, solve_position_ik
 
 __all__ = ["STATUSES", "StepObserver", "TrialConfig", "TrialObserver", "TrialResult", "run_trial",
@@ -66,9 +70,10 @@ class TrialResult:
 
     def to_dict(self) -> dict[str, Any]:
         """The contents of result.json."""
+        arm = self.config.sim != "point" and self.scenario.dim == 3
         out: dict[str, Any] = {
             "status": self.status, "planner": self.config.planner,
-            "controller": self.config.controller if self.config.sim != "point" else None,
+            "controller": self.config.controller if arm else None,
             "sim": self.config.sim, "scenario": self.scenario.name, "seed": self.seed,
             "noise": self.config.noise, "planner_params": dict(self.config.planner_params),
             "controller_params": dict(self.config.controller_params),
@@ -91,10 +96,25 @@ class TrialResult:
                 f"arm {arm}, {m['mode_switches']} mode switches")
 
 
+def resolve_robot(scenario: Scenario, robot: str) -> str:
+    """The robot for the scenario's dimension ("auto": 3-D -> iiwa, 2-D -> husky); InputError
+    when the robot does not fit the dimension."""
+    fits = {3: "iiwa", 2: "husky"}[scenario.dim]
+    if robot not in ("auto", fits):
+        raise InputError("robot", f"{robot} cannot run a {scenario.dim}-D scenario; use {fits} (or auto)")
+    return fits
+
+
 def _make_sim(scenario: Scenario, config: TrialConfig, gui: bool,
               start_clearance_m: float | None) -> tuple[Simulation, np.ndarray | None, np.ndarray | None]:
+    robot = resolve_robot(scenario, config.robot)
     if config.sim == "point":
         return PointSimulation(scenario.obstacles, scenario.start), None, None
+    if robot == "husky":
+        if config.sim == "kinematic":
+            return UnicycleSimulation(scenario.obstacles, scenario.start, scenario.target), None, None
+        from .robots.husky import HuskySimulation     # PyBullet, only when a Husky runs
+        return HuskySimulation(scenario.obstacles, scenario.start, scenario.target, gui=gui), None, None
     sim = ArmSimulation(scenario.obstacles, config.sim, gui=gui)
     try:
         q_target = solve_position_ik(sim, scenario.target, "target")
@@ -132,8 +152,11 @@ def run_trial_config(scenario: Scenario, config: TrialConfig, seed: int | None =
     planner_rng, noise_rng = (np.random.default_rng(s) for s in np.random.SeedSequence(trial_seed).spawn(2))
     ctrl = make_controller(config.controller, config.controller_params)
     simulation, q_start, q_target = _make_sim(scenario, config, gui, ctrl.start_clearance_m())
-    plan = make_planner(config.planner, scenario.target, scenario.d_min, config.planner_params,
-                        robot_base_world=simulation.base_world)
+    planner_params = dict(config.planner_params)
+    base_world = simulation.base_world if simulation.base_world.shape == scenario.target.shape else None
+    if scenario.dim == 2:
+        planner_params.setdefault("max_speed", husky.PLANNER_SPEED_M_S)   # the Husky's scale, every 2-D sim
+    plan = make_planner(config.planner, scenario.target, scenario.d_min, planner_params, robot_base_world=base_world)
     plan.reset(planner_rng)
     watchers: list[TrialObserver] = list(observers)
     if on_step is not None:
@@ -149,6 +172,7 @@ def run_trial_config(scenario: Scenario, config: TrialConfig, seed: int | None =
         simulation.close()
     metrics = trial_metrics(traj, scenario, GOAL_TOLERANCE_M, plan.params.max_speed)
     metrics.update(_controller_metrics(ctrl, traj, loop.safe_stop_reason))
+    metrics.update(_body_metrics(simulation, traj, metrics))
     return TrialResult(status=status, metrics=metrics, trajectory=traj, scenario=scenario,
                        config=config, seed=trial_seed, q_start=q_start, q_target=q_target)
 
@@ -164,6 +188,18 @@ class _CallbackObserver:
 
     def on_step(self, time_s: float, x_world: np.ndarray, out: PlannerOutput) -> None:
         self.callback(time_s, x_world, out)
+
+
+def _body_metrics(sim: Simulation, traj: Trajectory, metrics: dict[str, Any]) -> dict[str, Any]:
+    """`robot` and `min_clearance_body` [m]: the whole body's closest approach (iiwa: the arm's;
+    husky: its collision body; point: the point)."""
+    if isinstance(sim, WheeledSimulation):
+        body = float(np.min(traj.d_body))
+    elif sim.num_joints > 0:
+        body = metrics["min_clearance_arm"]
+    else:
+        body = metrics["min_clearance_ee"]
+    return {"robot": sim.robot, "min_clearance_body": body}
 
 
 def _controller_metrics(ctrl: Controller, traj: Trajectory, safe_stop_reason: str) -> dict[str, Any]:
@@ -183,7 +219,12 @@ class _TrialLoop:
         self.scenario, self.config, self.sensor, self.observers = scenario, config, sensor, observers
         self.dt = sim.timestep_s
         self.max_steps = int(math.ceil(config.max_time / self.dt)) + 1
-        self.rec = TrajectoryRecorder(self.max_steps, sim.num_joints, len(sim.obstacles))
+        self.wheeled = sim if isinstance(sim, WheeledSimulation) else None
+        self.drive = (DiffDriveController(sim.ahead_m, husky.MAX_SPEED_M_S, husky.MAX_YAW_RATE_RAD_S)
+                      if isinstance(sim, WheeledSimulation) else None)
+        """The wheeled robot's controller: the planner's velocity -> (forward speed, yaw rate)."""
+        self.rec = TrajectoryRecorder(self.max_steps, sim.num_joints, len(sim.obstacles),
+                                      dim=scenario.dim, wheeled=self.wheeled is not None)
         self.proximity_radius_m = controller.proximity_radius_m()
         self.is_arm = sim.num_joints > 0
         self.arm = sim if isinstance(sim, ArmSimulation) else None
@@ -233,6 +274,10 @@ class _TrialLoop:
             rec.closest_link[i_rec] = links[closest]
             np.fmin.at(rec.d_arm_obstacles[i_rec], obstacle_index, distance)   # NaN-aware
             touching = bool(np.any(distance <= self.contact_m[obstacle_index]))
+        elif self.wheeled is not None:
+            rec.pose[i_rec] = self.wheeled.base_pose()
+            rec.d_body[i_rec] = self.wheeled.body_clearance_m()
+            touching = bool(rec.d_body[i_rec] <= 0.0)
         else:
             touching = any(d <= c for d, c in zip(d_ee_each, sim.contact_distances_m))
         if i > 0:
@@ -257,6 +302,8 @@ class _TrialLoop:
             return "reached"
         if touching:
             return "collision"
+        if self.planner.gave_up is not None:
+            return self.planner.gave_up
         if x_prev is not None:
             slow = np.linalg.norm(x - x_prev) < DEADLOCK_SPEED_M_S * self.dt
             self.slow_time_s = self.slow_time_s + self.dt if slow else 0.0
@@ -301,6 +348,8 @@ class _TrialLoop:
             if control.safe_stop:
                 rec.safe_stop[i_rec] = True
                 self.safe_stop_reason = self.safe_stop_reason or control.reason
+        if self.drive is not None:
+            cmd = rec.u[i_rec] = self.drive.command(rec.pose[i_rec], out.v_des_world)
         for observer in self.observers:
             observer.on_step(sim.time_s, x, out)
         sim.step(cmd)

@@ -22,7 +22,7 @@ from .validate import check_choice, check_integer, check_number
 
 SIM_MODES = ("dynamic", "kinematic", "point")
 """`dynamic`: PyBullet physics; `kinematic`: perfect tracking; `point`: the EE alone."""
-PLANNER_NAMES = ("go-to-goal", "potential-field", "boundary-following")
+PLANNER_NAMES = ("go-to-goal", "potential-field", "boundary-following", "bug2")
 """The planners' registry names (armbug.planners.PLANNERS has one class for each; a test checks it)."""
 CONTROLLER_NAMES = ("dls", "qp")
 """The controllers' registry names (armbug.control.CONTROLLERS; a test checks it)."""
@@ -34,7 +34,10 @@ DEADLOCK_SPEED_M_S = 0.001
 """Below this EE speed [m/s] the robot counts as standing still ..."""
 DEADLOCK_TIME_S = 2.0
 """... and standing still this long [s] away from the goal ends the trial as a deadlock."""
-STATUSES = ("reached", "timeout", "deadlock", "collision")
+STATUSES = ("reached", "timeout", "deadlock", "collision", "loop")
+"""`loop`: the planner came back to where it began following the boundary (it would circle for ever)."""
+ROBOT_NAMES = ("auto", "iiwa", "husky")
+"""`auto`: from the scenario's dimension (3-D -> iiwa, 2-D -> husky)."""
 
 
 @dataclass(frozen=True)
@@ -134,6 +137,8 @@ class TrialConfig:
                                   allow_inf=True)
     sensing_filter: float = option(FILTER_TIME_S, "float", "time constant of the noisy-sensing filter "
                                    "(0: raw measurements)", unit="s", minimum=0.0)
+    robot: str = option("auto", "str", "robot (auto: iiwa for a 3-D scenario, husky for a 2-D one)",
+                        choices=ROBOT_NAMES, grid_key="robots")
 
     def __post_init__(self) -> None:
         for name, opt in config_options():

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, field, fields
 from pathlib import Path
 
 import numpy as np
@@ -16,7 +16,7 @@ class Trajectory:
     t: NDArray[np.float64]          # (T,) time [s]
     q: NDArray[np.float64]          # (T, n) joint positions [rad] in URDF joint order; n = 0 for the point sim
     qd: NDArray[np.float64]         # (T, n) joint velocities [rad/s]
-    x: NDArray[np.float64]          # (T, 3) end-effector position [m]
+    x: NDArray[np.float64]          # (T, dim) the planner's reference point [m] (the EE; 2-D: ahead of a base)
     mode: NDArray[np.int8]       # (T,) planner mode codes (names in result.json's `modes`)
     v_des: NDArray[np.float64]      # (T, 3) commanded EE velocity [m/s]
     tangent: NDArray[np.float64]    # (T, 3) followed tangent direction (zeros outside FOLLOW_BOUNDARY)
@@ -25,6 +25,17 @@ class Trajectory:
     d_arm_obstacles: NDArray[np.float64]  # (T, K) whole-arm clearance from each of the K obstacles [m]
     closest_link: NDArray[np.int16]     # (T,) link index closest to any obstacle (-2: no arm)
     safe_stop: NDArray[np.bool_]        # (T,) True where the controller commanded a safe stop
+    pose: NDArray[np.float64] = field(default_factory=lambda: np.zeros((0, 0)))
+    """(T, 3) base x [m], y [m], yaw [rad] of a wheeled robot; (T, 0) otherwise."""
+    u: NDArray[np.float64] = field(default_factory=lambda: np.zeros((0, 0)))
+    """(T, 2) commanded forward speed [m/s] and yaw rate [rad/s] of a wheeled robot; (T, 0) otherwise."""
+    d_body: NDArray[np.float64] = field(default_factory=lambda: np.zeros(0))
+    """(T,) whole-body clearance of a wheeled robot [m] (empty for the others)."""
+
+    @property
+    def dim(self) -> int:
+        """2 for a planar trial, 3 otherwise."""
+        return int(self.x.shape[1])
 
     def __len__(self) -> int:
         return int(self.t.shape[0])
@@ -37,7 +48,7 @@ class Trajectory:
     def load_npz(cls, path: str | Path) -> Trajectory:
         """Read a `trajectory.npz` written by `save_npz`."""
         with np.load(path) as data:
-            return cls(**{f.name: data[f.name] for f in fields(cls)})
+            return cls(**{f.name: data[f.name] for f in fields(cls) if f.name in data})
 
 
 NO_LINK = -2
@@ -47,15 +58,19 @@ NO_LINK = -2
 class TrajectoryRecorder:
     """Preallocated buffers filled one step at a time (no per-step list growth)."""
 
-    def __init__(self, capacity: int, num_joints: int, num_obstacles: int) -> None:
+    def __init__(self, capacity: int, num_joints: int, num_obstacles: int, dim: int = 3,
+                 wheeled: bool = False) -> None:
         self.n = 0
         self.t = np.zeros(capacity)
         self.q = np.zeros((capacity, num_joints))
         self.qd = np.zeros((capacity, num_joints))
-        self.x = np.zeros((capacity, 3))
+        self.x = np.zeros((capacity, dim))
         self.mode = np.zeros(capacity, dtype=np.int8)
-        self.v_des = np.zeros((capacity, 3))
-        self.tangent = np.zeros((capacity, 3))
+        self.v_des = np.zeros((capacity, dim))
+        self.tangent = np.zeros((capacity, dim))
+        self.pose = np.zeros((capacity, 3 if wheeled else 0))
+        self.u = np.zeros((capacity, 2 if wheeled else 0))
+        self.d_body = np.zeros(capacity if wheeled else 0)
         self.d_ee = np.zeros(capacity)
         self.d_arm = np.full(capacity, np.nan)
         self.d_arm_obstacles = np.full((capacity, num_obstacles), np.nan)
@@ -65,3 +80,4 @@ class TrajectoryRecorder:
     def finish(self) -> Trajectory:
         """The recorded rows (copies) as a Trajectory."""
         return Trajectory(**{f.name: getattr(self, f.name)[:self.n].copy() for f in fields(Trajectory)})
+

@@ -357,3 +357,8 @@ def make_scenario(suite: str, seed: int) -> Scenario:
     if suite not in SUITES:
         raise InputError("suite", f"unknown suite {suite!r}; use one of {sorted(SUITES)}")
     return SUITES[suite](seed)
+
+
+from .scenario_2d import PLANAR_SUITES  # noqa: E402  (it builds on the names above)
+
+SUITES.update(PLANAR_SUITES)

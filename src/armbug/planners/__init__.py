@@ -1,4 +1,4 @@
-"""The three planners, by their CLI names."""
+"""The planners, by their CLI names."""
 
 from __future__ import annotations
 
@@ -9,11 +9,12 @@ import numpy as np
 from ..core.errors import InputError
 from .base import MODE_NAMES, Mode, Planner, PlannerOutput, PlannerParams
 from .boundary_following import BoundaryFollowingPlanner
+from .bug2 import Bug2Planner
 from .go_to_goal import GoToGoalPlanner
 from .potential_field import PotentialFieldPlanner
 
 PLANNERS: dict[str, type[Planner]] = {
-    cls.name: cls for cls in (GoToGoalPlanner, PotentialFieldPlanner, BoundaryFollowingPlanner)}
+    cls.name: cls for cls in (GoToGoalPlanner, PotentialFieldPlanner, BoundaryFollowingPlanner, Bug2Planner)}
 
 
 def planner_class(name: str) -> type[Planner]:

@@ -39,6 +39,11 @@ class Simulation(ABC):
     """The robot's joint limits and facts (None: no joints)."""
     base_world: NDArray[np.float64] = np.zeros(3)
     """Where the robot stands in the world frame [m] (planners may steer away from it)."""
+    command_kind: str = "velocity"
+    """What `step` takes: "velocity" (joint velocities [rad/s], or the point's velocity [m/s])
+    or "unicycle" (forward speed [m/s], yaw rate [rad/s]; see robots.wheeled)."""
+    robot: str = "iiwa"
+    """The robot's name in result.json ("iiwa", "husky" or "point")."""
 
     def __init__(self, obstacles: Sequence[Obstacle]) -> None:
         self.obstacles = [o.clone() for o in obstacles]

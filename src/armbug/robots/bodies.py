@@ -15,12 +15,32 @@ POINT_OBSTACLE_VISUAL_RADIUS_M = 0.01
 """Drawn radius of a point obstacle [m], so that it can be seen."""
 
 
+PLANAR_HEIGHT_M = 1.0
+"""A 2-D obstacle stands in the simulation as a block or cylinder this tall [m] on the ground."""
+
+
 def _shape_args(obstacle: Obstacle, pb: Any, point_radius_m: float) -> tuple[int, dict[str, Any]]:
+    if obstacle.dim == 2:
+        return _planar_shape_args(obstacle, pb, point_radius_m)
     if isinstance(obstacle, BoxObstacle):
         return pb.GEOM_BOX, {"halfExtents": obstacle.half_extents_m.tolist()}
     if isinstance(obstacle, SphereObstacle):
         return pb.GEOM_SPHERE, {"radius": obstacle.radius_m}
     return pb.GEOM_SPHERE, {"radius": point_radius_m}
+
+
+def _planar_shape_args(obstacle: Obstacle, pb: Any, point_radius_m: float) -> tuple[int, dict[str, Any]]:
+    """A 2-D obstacle's block (box) or vertical cylinder (disc; a point: a thin one)."""
+    if isinstance(obstacle, BoxObstacle):
+        return pb.GEOM_BOX, {"halfExtents": [*obstacle.half_extents_m.tolist(), 0.5 * PLANAR_HEIGHT_M]}
+    radius = obstacle.radius_m if isinstance(obstacle, SphereObstacle) else point_radius_m
+    return pb.GEOM_CYLINDER, {"radius": radius, "height": PLANAR_HEIGHT_M}
+
+
+def body_position_world(obstacle: Obstacle) -> list[float]:
+    """Where the obstacle's body stands [m] (3,): a 2-D obstacle on the ground, half its height up."""
+    center = np.asarray(obstacle.center_world, dtype=float).tolist()
+    return [*center, 0.5 * PLANAR_HEIGHT_M] if obstacle.dim == 2 else center
 
 
 def create_collision_shape(pb: Any, client_id: int, obstacle: Obstacle) -> int:
@@ -33,6 +53,8 @@ def create_visual_shape(pb: Any, client_id: int, obstacle: Obstacle, rgba: tuple
                         point_radius_m: float = POINT_OBSTACLE_VISUAL_RADIUS_M) -> int:
     """A PyBullet visual shape for the obstacle (a point: a ball of `point_radius_m` [m])."""
     geom, args = _shape_args(obstacle, pb, point_radius_m)
+    if "height" in args:                    # a cylinder's visual shape calls its height `length`
+        args["length"] = args.pop("height")
     return int(pb.createVisualShape(geom, rgbaColor=rgba, physicsClientId=client_id, **args))
 
 
@@ -42,6 +64,6 @@ def create_obstacle_body(pb: Any, client_id: int, obstacle: Obstacle, visual: bo
     visual_id = create_visual_shape(pb, client_id, obstacle) if visual else -1
     return int(pb.createMultiBody(baseMass=0.0, baseCollisionShapeIndex=collision,
                                   baseVisualShapeIndex=visual_id,
-                                  basePosition=np.asarray(obstacle.center_world).tolist(),
+                                  basePosition=body_position_world(obstacle),
                                   baseOrientation=obstacle.orientation_xyzw.tolist(),
                                   physicsClientId=client_id))

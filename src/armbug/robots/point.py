@@ -17,17 +17,18 @@ class PointSimulation(Simulation):
 
     mode = "point"
     num_joints = 0
+    robot = "point"
 
     def __init__(self, obstacles: Sequence[Obstacle], start_world: NDArray[np.float64]) -> None:
         super().__init__(obstacles)
         self._x_world = np.array(start_world, dtype=np.float64)     # (3,) [m]
 
     def ee_position_world(self) -> NDArray[np.float64]:
-        """The point's position in the world frame [m], shape (3,)."""
+        """The point's position in the world frame [m], shape (dim,)."""
         return np.copy(self._x_world)
 
     def ee_jacobian_world(self) -> NDArray[np.float64]:
-        """The identity (3, 3): the command is the point's velocity [m/s]."""
+        """The identity (dim, dim): the command is the point's velocity [m/s]."""
         return np.eye(self._x_world.size)
 
     def joint_positions_rad(self) -> NDArray[np.float64]:

@@ -1,0 +1,38 @@
+"""Facts about the Clearpath Husky A200 (pybullet_data's husky/husky.urdf), pure numbers.
+
+Speed and turn-rate limits: Clearpath's published maximum speed, 1.0 m/s (Husky product
+page / user manual), and the turn rate 2.0 rad/s of Clearpath's own drive configuration
+(husky/husky on GitHub, husky_control/config/control.yaml: angular.z.max_velocity 2.0 rad/s,
+wheel_separation_multiplier 1.875 for the skid-steer's slip). Geometry measured from the URDF
+in PyBullet (axis-aligned bounding boxes of the links after settling on a plane).
+"""
+
+from __future__ import annotations
+
+URDF_PATH = "husky/husky.urdf"
+WHEEL_JOINTS = (2, 3, 4, 5)
+"""front_left, front_right, rear_left, rear_right wheel joints."""
+LEFT_WHEELS = (2, 4)
+RIGHT_WHEELS = (3, 5)
+MAX_SPEED_M_S = 1.0
+"""Clearpath's published maximum forward speed [m/s]."""
+MAX_YAW_RATE_RAD_S = 2.0
+"""Turn-rate limit of Clearpath's drive configuration [rad/s]."""
+WHEEL_RADIUS_M = 0.1651
+"""Nominal wheel radius (330 mm tyres) [m]."""
+WHEEL_TRACK_M = 0.5708
+"""Distance between the left and right wheel centres in the URDF [m]."""
+SKID_TRACK_MULTIPLIER = 1.875
+"""Effective track / geometric track of the skid-steer (Clearpath's wheel_separation_multiplier)."""
+HALF_LENGTH_M = 0.505
+"""Half the footprint's length along x (bumper to bumper) [m] ..."""
+HALF_WIDTH_M = 0.346
+"""... and half its width along y (outer wheel faces) [m]: circumscribed radius ~0.61 m."""
+WHEEL_MOTOR_FORCE_N_M = 50.0
+"""Torque limit of each wheel's PyBullet velocity motor [N m]."""
+REFERENCE_AHEAD_M = 0.25
+"""The planner's reference point x lies this far ahead of the base (the axle midpoint's
+projection) along the heading [m]: feedback linearisation needs it off the axle."""
+PLANNER_SPEED_M_S = 0.5
+"""Default speed cap of the reference point for the wheeled robots [m/s]: at this speed a
+sideways command needs PLANNER_SPEED_M_S / REFERENCE_AHEAD_M = 2 rad/s, the turn-rate limit."""

@@ -1,0 +1,112 @@
+"""The Clearpath Husky in its own PyBullet client (`--sim dynamic`): skid-steer on a ground plane,
+four wheel velocity motors, gravity. Obstacles are 1 m tall bodies that are sensed, not felt: the
+body's clearance comes from PyBullet's closest points, and a touch is a collision."""
+
+from __future__ import annotations
+
+import math
+import os
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
+
+import numpy as np
+import pybullet_data  # type: ignore[import-untyped, unused-ignore]
+from numpy.typing import NDArray
+
+from ..core import husky
+from ..core.obstacles import Obstacle
+from ..core.planar import wheel_speeds_rad_s
+from ._pybullet import pb
+from .bodies import create_obstacle_body
+from .wheeled import WheeledSimulation
+
+GRAVITY_M_S2 = 9.81
+SETTLE_TIME_S = 0.5
+"""The Husky is dropped from rest and settles on its wheels this long [s] before the trial starts."""
+BODY_QUERY_M = 20.0
+"""Search radius of getClosestPoints [m]: beyond any 2-D scenario, so every obstacle answers."""
+
+
+@contextmanager
+def _quiet_native_output() -> Iterator[None]:
+    """File descriptors 1 and 2 pointed at /dev/null meanwhile: the URDF importer's warnings about
+    the Husky's inertia-less links would break "one line on stderr"."""
+    saved = [os.dup(1), os.dup(2)]
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    try:
+        os.dup2(devnull, 1)
+        os.dup2(devnull, 2)
+        yield
+    finally:
+        os.dup2(saved[0], 1)
+        os.dup2(saved[1], 2)
+        for fd in (*saved, devnull):
+            os.close(fd)
+
+
+class HuskySimulation(WheeledSimulation):
+    """The Husky of pybullet_data driven by wheel velocity motors from (v [m/s], w [rad/s])."""
+
+    mode = "dynamic"
+
+    def __init__(self, obstacles: Sequence[Obstacle], start_world: NDArray[np.float64],
+                 target_world: NDArray[np.float64], gui: bool = False) -> None:
+        super().__init__(obstacles, start_world, target_world)
+        self.gui = gui
+        self._cid = cid = pb.connect(pb.GUI if gui else pb.DIRECT)
+        if cid < 0:
+            raise RuntimeError("could not connect to PyBullet")
+        pb.setAdditionalSearchPath(pybullet_data.getDataPath(), physicsClientId=cid)
+        pb.setTimeStep(self.timestep_s, physicsClientId=cid)
+        pb.setGravity(0.0, 0.0, -GRAVITY_M_S2, physicsClientId=cid)
+        self.ground_id = pb.loadURDF("plane.urdf", physicsClientId=cid)
+        x0, y0, yaw0 = self._initial_pose.tolist()
+        with _quiet_native_output():
+            self.robot_id = pb.loadURDF(husky.URDF_PATH, [x0, y0, 0.0],
+                                        pb.getQuaternionFromEuler([0.0, 0.0, yaw0]), physicsClientId=cid)
+        self.obstacle_ids = [create_obstacle_body(pb, cid, o, visual=True) for o in self.obstacles]
+        for body in self.obstacle_ids:
+            for link in range(-1, pb.getNumJoints(self.robot_id, physicsClientId=cid)):
+                pb.setCollisionFilterPair(self.robot_id, body, link, -1, 0, physicsClientId=cid)
+        self._drive(np.zeros(2))
+        for _ in range(int(round(SETTLE_TIME_S / self.timestep_s))):
+            pb.stepSimulation(physicsClientId=cid)
+        self._pose = self._read_pose()
+
+    def _read_pose(self) -> NDArray[np.float64]:
+        position, quat = pb.getBasePositionAndOrientation(self.robot_id, physicsClientId=self._cid)
+        x, y, z, w = quat
+        yaw = math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+        return np.array([position[0], position[1], yaw])
+
+    def base_pose(self) -> NDArray[np.float64]:
+        """Base x [m], y [m], yaw [rad] (the base_footprint frame, on the ground)."""
+        return np.copy(self._pose)
+
+    def _drive(self, u: NDArray[np.float64]) -> None:
+        left, right = wheel_speeds_rad_s(u, husky.WHEEL_TRACK_M * husky.SKID_TRACK_MULTIPLIER, husky.WHEEL_RADIUS_M)
+        speeds = [left if j in husky.LEFT_WHEELS else right for j in husky.WHEEL_JOINTS]
+        pb.setJointMotorControlArray(self.robot_id, list(husky.WHEEL_JOINTS), pb.VELOCITY_CONTROL,
+                                     targetVelocities=speeds, forces=[husky.WHEEL_MOTOR_FORCE_N_M] * 4,
+                                     physicsClientId=self._cid)
+
+    def step(self, command: NDArray[np.float64]) -> None:
+        """Set the wheel motors for (v [m/s], w [rad/s]) and advance one timestep."""
+        self._drive(command)
+        pb.stepSimulation(physicsClientId=self._cid)
+        self._pose = self._read_pose()
+        self.time_s += self.timestep_s
+
+    def body_clearance_m(self) -> float:
+        """Smallest distance [m] between any of the Husky's collision shapes and any obstacle body."""
+        best = math.inf
+        for body in self.obstacle_ids:
+            for point in pb.getClosestPoints(self.robot_id, body, BODY_QUERY_M, physicsClientId=self._cid):
+                best = min(best, float(point[8]))
+        return best
+
+    def close(self) -> None:
+        """Disconnect the PyBullet client."""
+        if self._cid >= 0:
+            pb.disconnect(physicsClientId=self._cid)
+            self._cid = -1
