@@ -13,6 +13,7 @@ from .geometry import shortest_path_around_ball_m
 from .obstacles import PointObstacle, SphereObstacle
 from .records import Trajectory
 from .scenario import Scenario
+from .yardstick import planar_shortest_path_m
 
 STALL_SPEED_M_S = 0.01
 """Below this EE speed [m/s] (away from the goal) the robot counts as stalled."""
@@ -20,7 +21,10 @@ STALL_SPEED_M_S = 0.01
 
 def shortest_path_m(scenario: Scenario) -> float | None:
     """Analytic shortest EE path [m] for one point or sphere obstacle (the ball r + d_min);
-    None when no closed form applies (several obstacles, boxes, moving obstacles)."""
+    None when no closed form applies (several obstacles, boxes, moving obstacles). In 2-D the
+    planar yardstick (core.yardstick: closed form or visibility graph)."""
+    if scenario.dim == 2:
+        return planar_shortest_path_m(scenario.start, scenario.target, scenario.obstacles, scenario.d_min)
     if len(scenario.obstacles) != 1:
         return None
     obstacle = scenario.obstacles[0]

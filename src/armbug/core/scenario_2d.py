@@ -30,20 +30,20 @@ START_X_M = (-4.5, -4.0)
 TARGET_X_M = (4.0, 4.5)
 END_Y_M = (-0.5, 0.5)
 CLUTTER_COUNT = (2, 4)
-CLUTTER_ALONG = (0.3, 0.7)
+CLUTTER_ALONG = (0.2, 0.8)
 """Obstacle centres lie at this fraction of the way from start to target ..."""
-CLUTTER_LATERAL_M = 1.5
+CLUTTER_LATERAL_M = 2.0
 """... and up to this far [m] to either side of the line."""
-CLUTTER_RADIUS_M = (0.2, 0.5)
-CLUTTER_HALF_EXTENT_M = (0.15, 0.4)
+CLUTTER_RADIUS_M = (0.2, 0.4)
+CLUTTER_HALF_EXTENT_M = (0.15, 0.3)
 CLUTTER_GAP_M = 0.2
 """d_min-inflated bounding discs are at least this far apart [m]."""
 END_MARGIN_M = 0.3
 """Start and target lie at least this far [m] outside every inflated obstacle."""
 WALL_HALF_THICKNESS_M = 0.15
-CONCAVE_HALF_SPAN_M = (1.3, 1.6)
+CONCAVE_HALF_SPAN_M = (1.8, 2.2)
 """Half the inner width of the U, the wall's half length, the L's legs [m] ..."""
-CONCAVE_DEPTH_M = (1.2, 1.6)
+CONCAVE_DEPTH_M = (2.2, 2.8)
 """... and the depth of the U's and the L's arms towards the start [m]."""
 CONCAVE_TURN_RAD = 0.3
 """The concave shape is turned by up to this angle [rad] either way."""

@@ -151,8 +151,9 @@ class BoundaryFollowingPlanner(Planner):
         self.frame_e1_world = np.zeros(dim)      # entry normal n0
         self.frame_e2_world = np.zeros(dim)      # entry tangent: r projected on n0's tangent space
         self.plane_offset_from_obstacle = np.zeros(dim)   # a point of the plane, relative to the centre
-        self.x_hit_world = np.zeros(dim)
+        self.x_hit_world: np.ndarray | None = None   # where the boundary was first reached
         self._left_hit = False
+        self._v_prev = np.zeros(dim)                  # last command [m/s]
 
     @property
     def lookahead_m(self) -> float:
@@ -213,7 +214,7 @@ class BoundaryFollowingPlanner(Planner):
         self.goal_distance_at_entry = math.sqrt(float((x - self.goal_world) @ (x - self.goal_world)))
         self._set_frame(n, to_goal, obstacle)
         self.plane_offset_from_obstacle = x - obstacle.center_world
-        self.x_hit_world = x.copy()
+        self.x_hit_world = None
         self._left_hit = False
 
     def _switch_to(self, old: int, k: int, obstacles: Sequence[Obstacle]) -> None:
@@ -222,8 +223,13 @@ class BoundaryFollowingPlanner(Planner):
         self.followed = k
         self.plane_offset_from_obstacle = plane_point - obstacles[k].center_world
 
-    def _watch_loop(self, x: np.ndarray) -> None:
-        """Set `gave_up = "loop"` on a return to the hit point while following."""
+    def _watch_loop(self, x: np.ndarray, d: float) -> None:
+        """Set `gave_up = "loop"` on a return to the hit point (where the boundary was first
+        reached, d <= d_min) while following."""
+        if self.x_hit_world is None:
+            if d <= self.d_min:
+                self.x_hit_world = x.copy()
+            return
         gap = math.sqrt(float((x - self.x_hit_world) @ (x - self.x_hit_world)))
         if gap > LOOP_DEPART_FRACTION * self.d_min:
             self._left_hit = True
@@ -248,7 +254,7 @@ class BoundaryFollowingPlanner(Planner):
                 self.mode = Mode.GO_TO_GOAL
                 self.followed = None
             else:
-                self._watch_loop(x)
+                self._watch_loop(x, d)
                 out = self._follow(x, d, n, obstacles[self.followed])
                 return self._hand_over(x, to_goal, obstacles, out)
         for k, obstacle in enumerate(obstacles):
@@ -261,13 +267,18 @@ class BoundaryFollowingPlanner(Planner):
     def _nearest_of_union(self, x: np.ndarray, obstacles: Sequence[Obstacle],
                           followed: int) -> tuple[float, np.ndarray]:
         """Distance [m] and normal of the followed surface of the union: the followed obstacle's,
-        unless another one's surface is nearer and within d_min + eps (then that one is followed)."""
+        unless another one's surface is nearer and within d_min + eps while the robot is on the
+        followed boundary too (a concave corner) or heading into the other (then that one is
+        followed; an obstacle merely passed on the way to the followed one is not)."""
         d, n = obstacles[followed].distance_and_normal(x)
         best = followed
+        band = self.d_min + self.params.fat_guard
+        on_boundary = d <= band
         for j, other in enumerate(obstacles):
             if j != followed:
                 d_j, n_j = other.distance_and_normal(x)
-                if d_j < d and d_j <= self.d_min + self.params.fat_guard:
+                heading_in = float(self._v_prev @ n_j) < 0.0
+                if d_j < d and d_j <= band and (on_boundary or heading_in):
                     d, n, best = d_j, n_j, j
         if best != followed:
             self._switch_to(followed, best, obstacles)
@@ -309,4 +320,5 @@ class BoundaryFollowingPlanner(Planner):
             w = x - (obstacle.center_world + self.plane_offset_from_obstacle)
             e1, e2 = self.frame_e1_world, self.frame_e2_world
             v = v - p.plane_gain * (w - float(w @ e1) * e1 - float(w @ e2) * e2)
-        return PlannerOutput(cap_speed(v, p.max_speed), Mode.FOLLOW_BOUNDARY, tangent, n)
+        self._v_prev = v = cap_speed(v, p.max_speed)
+        return PlannerOutput(v, Mode.FOLLOW_BOUNDARY, tangent, n)

@@ -37,6 +37,11 @@ def plot_path(path: str | Path, out_dir: str | Path, formats: Sequence[str] = FO
     """`armbug plot PATH`: the trial plots of a run folder, or the bench plots of a bench folder or
     a sweep's results store, into out_dir; the paths written."""
     if records.is_run_dir(path):
+        record = records.as_record(path)
+        if record.trajectory.dim == 2:
+            from .plots_plane import plot_plane_run
+
+            return plot_plane_run(record, out_dir, formats)
         return plot_run(path, out_dir, formats)
     if records.is_bench_dir(path) or records.is_store_file(path) or Path(path).suffix == ".csv":
         return plot_bench(path, out_dir, formats)
