@@ -115,7 +115,7 @@ def _bad_cases(tmp_path):
     unreachable = write_scenario(tmp_path / "far.json", target=[1.5, 0.0, 0.5],
                                  obstacles=[{"type": "point", "center": [0.0, -1.0, 2.0]}])
     return {
-        "unknown planner": (["--planner", "bug2"], "planner"),
+        "unknown planner": (["--planner", "bug3"], "planner"),
         "negative seed": (["--seed", "-1"], "seed"),
         "NaN in file": (["--scenario", nan_file], "start[1]"),
         "start inside d_min": (["--scenario", inside], "start"),
@@ -191,9 +191,9 @@ def test_bench_writes_results_and_summary(tmp_path, capsys):
 
 def test_bench_unknown_planner_is_bad_input(tmp_path, capsys):
     out_dir = tmp_path / "bench"
-    assert run_cli(["bench", "--planners", "boundary-following,bug2", "--sim", "point", "--out", out_dir]) == 2
+    assert run_cli(["bench", "--planners", "boundary-following,bug3", "--sim", "point", "--out", out_dir]) == 2
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and "bug2" in err[0]
+    assert len(err) == 1 and "bug3" in err[0]
     assert not out_dir.exists()
 
 

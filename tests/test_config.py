@@ -39,6 +39,7 @@ NON_DEFAULT = {
     "max_time": 1.5,
     "deadlock_time": 1.25,
     "sensing_filter": 0.02,
+    "robot": "iiwa",
 }
 """A non-default value of every TrialConfig field (the first test checks this covers them all)."""
 

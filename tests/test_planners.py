@@ -296,7 +296,7 @@ def test_planner_parameters_are_validated():
     with pytest.raises(InputError, match="lookahead"):
         bf(GOAL, lookahead="abc")
     with pytest.raises(InputError, match="planner"):
-        make_planner("bug2", GOAL, D_MIN)
+        make_planner("bug3", GOAL, D_MIN)
 
 
 # -- end to end in the point simulation ---------------------------------------------------------

@@ -69,7 +69,7 @@ def test_point_sim_ignores_the_controller_axis():
 
 @pytest.mark.parametrize(("doc", "field"), [
     ({}, "grid"),
-    ({"grid": {"planners": ["bug2"], "seeds": [0]}}, "grid.planners"),
+    ({"grid": {"planners": ["bug3"], "seeds": [0]}}, "grid.planners"),
     ({"grid": {"planners": ["go-to-goal"], "seeds": [0], "sims": "point"}}, "grid.sims"),
     ({"grid": {"planners": ["go-to-goal"], "seeds": {"start": -1, "count": 2}}}, "grid.seeds.start"),
     ({"grid": {"planners": ["go-to-goal"], "seeds": {"count": 2.5}}}, "grid.seeds.count"),

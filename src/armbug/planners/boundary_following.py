@@ -41,12 +41,16 @@ The reference r (`tangent`):
           whenever it passes underneath (benchmarks/tangent_choice.py; numbers in the README).
           In 2-D there is no "up": as `goal`.
 
-Concave obstacles (several touching boxes): the boundary followed is that of the union, the
+Concave obstacles (several touching boxes, 2-D): the boundary followed is that of the union, the
 closest surface over all obstacles -- when another obstacle's surface comes nearer than the
 followed one's (within d_min + eps), it is followed instead, with the same plane and side and
 the same x_tau. A return to within LOOP_RETURN_FRACTION d_min of the hit point after having
 left it by LOOP_DEPART_FRACTION d_min, still following, sets `gave_up = "loop"`: the
-write-up's rules would go round for ever (the trial stops with status `loop`).
+write-up's rules would go round for ever (the trial stops with status `loop`). Leaving also
+asks for the clear shot from every boundary the robot is on (a concave corner has two) and
+that no obstacle blocks the way on (the entry test): else the robot could leave and start
+again at once with a fresh x_tau, shuttling between the corners of a U's pocket. With a
+single ball (the seed suites) these two extra tests never differ from the write-up's.
 
 Look-ahead (`lookahead` [m]): with 0 the automaton is the write-up's exactly -- following
 starts on the boundary, head-on. With L > 0, following starts as soon as the straight line
@@ -250,7 +254,11 @@ class BoundaryFollowingPlanner(Planner):
         to_goal = self.goal_world - x
         if self.mode == Mode.FOLLOW_BOUNDARY and self.followed is not None:
             d, n = self._nearest_of_union(x, obstacles, self.followed)
-            if self._may_leave(x, to_goal, n):
+            if self._may_leave(x, to_goal, n) and self._clear_of_union(x, to_goal, obstacles):
+                leave = not any(self._blocked(x, to_goal, o)[0] for o in obstacles)
+            else:
+                leave = False
+            if leave:
                 self.mode = Mode.GO_TO_GOAL
                 self.followed = None
             else:
@@ -266,11 +274,13 @@ class BoundaryFollowingPlanner(Planner):
 
     def _nearest_of_union(self, x: np.ndarray, obstacles: Sequence[Obstacle],
                           followed: int) -> tuple[float, np.ndarray]:
-        """Distance [m] and normal of the followed surface of the union: the followed obstacle's,
+        """Distance [m] and normal of the followed surface of the union (2-D): the followed obstacle's,
         unless another one's surface is nearer and within d_min + eps while the robot is on the
         followed boundary too (a concave corner) or heading into the other (then that one is
         followed; an obstacle merely passed on the way to the followed one is not)."""
         d, n = obstacles[followed].distance_and_normal(x)
+        if x.shape[0] == 3:             # 3-D: the hand-over below (today's rule) instead
+            return d, n
         best = followed
         band = self.d_min + self.params.fat_guard
         on_boundary = d <= band
@@ -283,6 +293,19 @@ class BoundaryFollowingPlanner(Planner):
         if best != followed:
             self._switch_to(followed, best, obstacles)
         return d, n
+
+    def _clear_of_union(self, x: np.ndarray, to_goal: np.ndarray, obstacles: Sequence[Obstacle]) -> bool:
+        """The clear shot for the union: the goal lies outside every boundary the robot is on
+        (d <= d_min + eps), not only the followed one's -- in a concave corner both count. (The
+        caller also asks that no obstacle block the way on, as for starting to follow: so the
+        robot never leaves only to start again at once, with a new x_tau, which would let it
+        shuttle between the two corners of a U's pocket.)"""
+        band = self.d_min + self.params.fat_guard
+        for obstacle in obstacles:
+            d, n = obstacle.distance_and_normal(x)
+            if d <= band and float(n @ to_goal) <= self.params.fat_guard:
+                return False
+        return True
 
     def _hand_over(self, x: np.ndarray, to_goal: np.ndarray, obstacles: Sequence[Obstacle],
                    out: PlannerOutput) -> PlannerOutput:

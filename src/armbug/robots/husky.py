@@ -28,7 +28,7 @@ BODY_QUERY_M = 20.0
 
 
 @contextmanager
-def _quiet_native_output() -> Iterator[None]:
+def quiet_native_output() -> Iterator[None]:
     """File descriptors 1 and 2 pointed at /dev/null meanwhile: the URDF importer's warnings about
     the Husky's inertia-less links would break "one line on stderr"."""
     saved = [os.dup(1), os.dup(2)]
@@ -61,7 +61,7 @@ class HuskySimulation(WheeledSimulation):
         pb.setGravity(0.0, 0.0, -GRAVITY_M_S2, physicsClientId=cid)
         self.ground_id = pb.loadURDF("plane.urdf", physicsClientId=cid)
         x0, y0, yaw0 = self._initial_pose.tolist()
-        with _quiet_native_output():
+        with quiet_native_output():
             self.robot_id = pb.loadURDF(husky.URDF_PATH, [x0, y0, 0.0],
                                         pb.getQuaternionFromEuler([0.0, 0.0, yaw0]), physicsClientId=cid)
         self.obstacle_ids = [create_obstacle_body(pb, cid, o, visual=True) for o in self.obstacles]

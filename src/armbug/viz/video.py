@@ -100,6 +100,11 @@ def render_trial_frames(trial: TrialLike, fps: float = DEFAULT_FPS, width_px: in
     record = as_record(trial)
     camera = camera or CameraSpec()
     _check_size(width_px, height_px, even=False)
+    if record.trajectory.dim == 2:                  # from above, the camera fitted to the scene
+        from .video_plane import render_plane_frames
+
+        yield from render_plane_frames(record, fps, width_px, height_px, hold_s, caption_text)
+        return
     indices = frame_sample_indices(record.trajectory.t, fps, hold_s)
     overlay = TrialOverlay(record, camera, width_px, height_px, style)
     traj = record.trajectory
@@ -145,7 +150,7 @@ def render_trial_video(trial: TrialLike, out_path: str | Path, fps: float = DEFA
     info = VideoInfo(path=out_path, frames=count, width_px=width, height_px=height, fps=float(fps),
                      trial_duration_s=record.duration_s, wall_time_s=time.perf_counter() - start,
                      sample_index=indices,
-                     ee_pixels_px=project_world_to_pixels(record.trajectory.x[indices], camera, width, height))
+                     ee_pixels_px=_ee_pixels(record, indices, camera, width, height))
     if gif:
         info.gif = _render_gif(record, out_path.with_suffix(".gif"), gif_fps, width, height, gif_scale,
                                camera, style, hold_s)
@@ -162,4 +167,16 @@ def _render_gif(record: TrialRecord, path: Path, fps: float, width: int, height:
     return VideoInfo(path=path, frames=count, width_px=w, height_px=h, fps=float(fps),
                      trial_duration_s=record.duration_s, wall_time_s=time.perf_counter() - start,
                      sample_index=indices,
-                     ee_pixels_px=project_world_to_pixels(record.trajectory.x[indices], camera, w, h))
+                     ee_pixels_px=_ee_pixels(record, indices, camera, w, h))
+
+
+def _ee_pixels(record: TrialRecord, indices: NDArray[np.intp], camera: CameraSpec, width: int,
+               height: int) -> NDArray[np.float64]:
+    """The reference point's pixel per frame [px] (2-D: through the fitted top camera, at z = 0)."""
+    x = record.trajectory.x[indices]
+    if record.trajectory.dim == 2:
+        from .video_plane import plane_camera
+
+        camera = plane_camera(record, width, height)
+        x = np.column_stack([x, np.zeros(len(x))])
+    return project_world_to_pixels(x, camera, width, height)
