@@ -5,7 +5,9 @@ from __future__ import annotations
 
 import json
 import math
+from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -18,12 +20,12 @@ from armbug.control.diff_drive import DiffDriveController
 from armbug.core import husky
 from armbug.core.errors import InputError
 from armbug.core.geometry import shortest_path_around_ball_m
-from armbug.core.obstacles import BoxObstacle, PointObstacle, SphereObstacle
+from armbug.core.obstacles import BoxObstacle, Obstacle, PointObstacle, SphereObstacle
 from armbug.core.planar import unicycle_step
 from armbug.core.scenario import Scenario, make_scenario
 from armbug.core.scenario_2d import concave_shape
 from armbug.core.yardstick import planar_shortest_path_m, visibility_shortest_path_m
-from armbug.planners import Mode, make_planner
+from armbug.planners import Mode, Planner, PlannerOutput, make_planner
 from armbug.planners.boundary_following import BoundaryFollowingPlanner
 
 DT = 1.0 / 240.0
@@ -33,9 +35,10 @@ SETTINGS = settings(max_examples=60, deadline=None)
 PLANNER_DIR = Path(armbug.__file__).parent / "planners"
 
 
-def _euler(planner, x, obstacles, steps, goal, tol=0.005):
+def _euler(planner: Planner, x: np.ndarray, obstacles: Sequence[Obstacle], steps: int, goal: np.ndarray,
+           tol: float = 0.005) -> tuple[np.ndarray, list[PlannerOutput]]:
     """Integrate the planner alone (the ideal point): positions, outputs."""
-    xs, outs = [x.copy()], []
+    xs, outs = [x.copy()], list[PlannerOutput]()
     for _ in range(steps):
         if np.linalg.norm(x - goal) <= tol or planner.gave_up:
             break
@@ -48,14 +51,14 @@ def _euler(planner, x, obstacles, steps, goal, tol=0.005):
 
 # -- one planner, two dimensions, no cross product ----------------------------------------------
 
-def test_no_cross_product_in_the_planners():
+def test_no_cross_product_in_the_planners() -> None:
     for path in PLANNER_DIR.glob("*.py"):
         text = path.read_text()
         assert "np.cross" not in text and "cross3" not in text, path.name
 
 
 @pytest.mark.parametrize("dim", [2, 3])
-def test_one_planner_class_reaches_round_a_point_in_both_dimensions(dim):
+def test_one_planner_class_reaches_round_a_point_in_both_dimensions(dim: int) -> None:
     start, goal = np.zeros(dim), np.zeros(dim)
     start[0], goal[0] = -3.0, 3.0
     obstacles = [PointObstacle(np.zeros(dim))]
@@ -73,7 +76,7 @@ def test_one_planner_class_reaches_round_a_point_in_both_dimensions(dim):
 
 @SETTINGS
 @given(angle=st.floats(0.0, 2.0 * math.pi), offset=st.floats(-0.3, 0.3), seed=st.integers(0, 50))
-def test_2d_tangent_is_orthogonal_continuous_and_keeps_its_side(angle, offset, seed):
+def test_2d_tangent_is_orthogonal_continuous_and_keeps_its_side(angle: float, offset: float, seed: int) -> None:
     """Round a disc: |t| = 1, t . n = 0, t changes little per step, and the side -- the sign of
     n x t, i.e. of the 2-D determinant -- never changes while following."""
     direction = np.array([math.cos(angle), math.sin(angle)])
@@ -85,8 +88,8 @@ def test_2d_tangent_is_orthogonal_continuous_and_keeps_its_side(angle, offset, s
     _, outs = _euler(planner, start, obstacles, 6000, goal)
     following = [o for o in outs if o.mode == Mode.FOLLOW_BOUNDARY]
     assert len(following) > 20
-    tangents = np.array([o.tangent_world for o in following])
-    normals = np.array([o.normal_world for o in following])
+    tangents = np.array([np.asarray(o.tangent_world) for o in following])
+    normals = np.array([np.asarray(o.normal_world) for o in following])
     np.testing.assert_allclose(np.linalg.norm(tangents, axis=1), 1.0, atol=1e-12)
     assert np.max(np.abs(np.sum(tangents * normals, axis=1))) < 1e-12
     sides = np.sign(normals[:, 0] * tangents[:, 1] - normals[:, 1] * tangents[:, 0])
@@ -94,7 +97,7 @@ def test_2d_tangent_is_orthogonal_continuous_and_keeps_its_side(angle, offset, s
     assert np.max(np.linalg.norm(np.diff(tangents, axis=0), axis=1)) < 0.05
 
 
-def test_3d_tangent_is_todays_longitudinal_rule():
+def test_3d_tangent_is_todays_longitudinal_rule() -> None:
     """In 3-D the rule is (e1 x e2) x n: the same vector as the plane-normal cross product."""
     goal = np.array([0.0, 0.4, 0.05])
     x = np.array([0.0, -0.2, 0.0])
@@ -103,10 +106,10 @@ def test_3d_tangent_is_todays_longitudinal_rule():
     n = x / np.linalg.norm(x)
     p = np.cross(n, goal - x)
     expected = np.cross(p / np.linalg.norm(p), n)
-    np.testing.assert_allclose(out.tangent_world, expected / np.linalg.norm(expected), atol=1e-12)
+    np.testing.assert_allclose(np.asarray(out.tangent_world), expected / np.linalg.norm(expected), atol=1e-12)
 
 
-def test_collinear_2d_side_is_seeded():
+def test_collinear_2d_side_is_seeded() -> None:
     goal, start = np.array([3.0, 0.0]), np.array([-3.0, 0.0])
     sides = set()
     for seed in range(12):
@@ -124,7 +127,7 @@ def _u_scenario() -> Scenario:
     return Scenario("u", None, np.array([-4.5, 0.1]), np.array([4.5, 0.0]), D_MIN, shape)
 
 
-def test_boundary_following_round_a_u_reaches_and_others_are_trapped():
+def test_boundary_following_round_a_u_reaches_and_others_are_trapped() -> None:
     sc = _u_scenario()
     bf = armbug.run_trial(sc, sim="point", max_time=90.0)
     assert bf.status == "reached"
@@ -135,7 +138,7 @@ def test_boundary_following_round_a_u_reaches_and_others_are_trapped():
     assert armbug.run_trial(sc, planner="potential-field", sim="point", max_time=60.0).status != "reached"
 
 
-def test_a_return_to_the_hit_point_is_a_loop():
+def test_a_return_to_the_hit_point_is_a_loop() -> None:
     """The goal inside a closed ring of boxes: the write-up's rules would circle for ever."""
     h, w = 3.0, 0.15
     ring = (BoxObstacle(np.array([h, 0.0]), half_extents_m=np.array([w, h + w])),
@@ -152,7 +155,7 @@ def test_a_return_to_the_hit_point_is_a_loop():
 
 @SETTINGS
 @given(yaw=st.floats(-math.pi, math.pi), vx=st.floats(-0.5, 0.5), vy=st.floats(-0.5, 0.5))
-def test_feedback_linearisation_tracks_within_its_bound(yaw, vx, vy):
+def test_feedback_linearisation_tracks_within_its_bound(yaw: float, vx: float, vy: float) -> None:
     """One step of the exact unicycle moves the reference point by v_ref dt up to the bound
     (|v| + b |w|) |w| dt^2 / 2, and within the limits the command is not scaled."""
     drive = DiffDriveController(husky.REFERENCE_AHEAD_M, husky.MAX_SPEED_M_S, husky.MAX_YAW_RATE_RAD_S)
@@ -170,7 +173,7 @@ def test_feedback_linearisation_tracks_within_its_bound(yaw, vx, vy):
         assert scale == pytest.approx(1.0, abs=1e-9)      # the default speed cap needs no scaling
 
 
-def test_kinematic_unicycle_follows_the_point_robot():
+def test_kinematic_unicycle_follows_the_point_robot() -> None:
     sc = make_scenario("seed-2d", 2)
     point = armbug.run_trial(sc, sim="point")
     uni = armbug.run_trial(sc, sim="kinematic")
@@ -179,7 +182,7 @@ def test_kinematic_unicycle_follows_the_point_robot():
     assert uni.metrics["min_clearance_body"] > 0.0
 
 
-def test_husky_in_pybullet_reaches_without_touching(tmp_path):
+def test_husky_in_pybullet_reaches_without_touching(tmp_path: Path) -> None:
     out = tmp_path / "run"
     assert main(["run", "--suite", "seed-2d", "--seed", "1", "--out", str(out)]) == 0
     result = json.loads((out / "result.json").read_text())
@@ -203,7 +206,7 @@ def test_husky_in_pybullet_reaches_without_touching(tmp_path):
      "obstacles[0].yaw"),
     ({"target": [3.0, 0.0, 0.0]}, "start"),
 ])
-def test_2d_scenario_validation_names_the_field(changes, field):
+def test_2d_scenario_validation_names_the_field(changes: dict[str, Any], field: str) -> None:
     data = {"start": [-3.0, 0.0], "target": [3.0, 0.0], "d_min": 1.0,
             "obstacles": [{"type": "sphere", "center": [0.0, 0.0], "radius": 0.3}], **changes}
     with pytest.raises(InputError) as info:
@@ -211,7 +214,8 @@ def test_2d_scenario_validation_names_the_field(changes, field):
     assert info.value.field == field
 
 
-def test_a_robot_that_does_not_fit_the_dimension_is_bad_input(tmp_path, capsys):
+def test_a_robot_that_does_not_fit_the_dimension_is_bad_input(tmp_path: Path,
+                                                            capsys: pytest.CaptureFixture[str]) -> None:
     out = tmp_path / "o"
     assert main(["run", "--suite", "seed-2d", "--robot", "iiwa", "--sim", "point", "--out", str(out)]) == 2
     assert main(["run", "--suite", "seed", "--robot", "husky", "--sim", "point", "--out", str(out)]) == 2
@@ -221,14 +225,14 @@ def test_a_robot_that_does_not_fit_the_dimension_is_bad_input(tmp_path, capsys):
 
 
 @pytest.mark.parametrize("suite", ["seed-2d", "clutter-2d", "concave-2d"])
-def test_2d_suites_are_seeded_planar_and_round_trip(suite):
+def test_2d_suites_are_seeded_planar_and_round_trip(suite: str) -> None:
     a, b = make_scenario(suite, 7), make_scenario(suite, 7)
     assert a == b and a.dim == 2 and a != make_scenario(suite, 8)
     assert Scenario.from_dict(json.loads(a.to_json())) == a
     assert planar_shortest_path_m(a.start, a.target, a.obstacles, a.d_min) is not None
 
 
-def test_visibility_graph_agrees_with_the_closed_form_round_a_disc():
+def test_visibility_graph_agrees_with_the_closed_form_round_a_disc() -> None:
     start, target, center = np.array([-4.0, 0.2]), np.array([4.0, -0.1]), np.zeros(2)
     exact = shortest_path_around_ball_m(start, target, center, 1.3)
     graph = visibility_shortest_path_m(start, target, (SphereObstacle(center, radius_m=0.3),), 1.0)
@@ -236,7 +240,7 @@ def test_visibility_graph_agrees_with_the_closed_form_round_a_disc():
     assert exact * (1.0 - 1e-3) <= graph <= exact     # inscribed polygon: a little shorter, never longer
 
 
-def test_visibility_graph_round_a_wall_is_tangent_arc_segment_arc_tangent():
+def test_visibility_graph_round_a_wall_is_tangent_arc_segment_arc_tangent() -> None:
     """A thin wall across the line: over its top, round the two d_min arcs of its corners,
     computed here by hand."""
     half_x, half_y, r = 0.1, 2.0, 1.0

@@ -28,17 +28,18 @@ from .core.config import (
     STATUSES,
     TrialConfig,
 )
+from .core.errors import InputError
 from .core.metrics import trial_metrics
 from .core.obstacles import Obstacle
 from .core.records import Trajectory, TrajectoryRecorder
 from .core.scenario import Scenario
-from .core.errors import InputError
 from .core.sensing import NoisySensor
 from .core.version import __version__
 from .planners import MODE_NAMES, Planner, PlannerOutput, make_planner
 from .robots import ArmSimulation, PointSimulation, Simulation
-from .robots.wheeled import UnicycleSimulation, WheeledSimulation
+from .robots.husky import HuskySimulation
 from .robots.ik import raise_arm_clearance, solve_position_ik
+from .robots.wheeled import UnicycleSimulation, WheeledSimulation
 
 __all__ = ["STATUSES", "StepObserver", "TrialConfig", "TrialObserver", "TrialResult", "run_trial",
            "run_trial_config"]
@@ -113,7 +114,6 @@ def _make_sim(scenario: Scenario, config: TrialConfig, gui: bool,
     if robot == "husky":
         if config.sim == "kinematic":
             return UnicycleSimulation(scenario.obstacles, scenario.start, scenario.target), None, None
-        from .robots.husky import HuskySimulation     # PyBullet, only when a Husky runs
         return HuskySimulation(scenario.obstacles, scenario.start, scenario.target, gui=gui), None, None
     sim = ArmSimulation(scenario.obstacles, config.sim, gui=gui)
     try:

@@ -192,9 +192,9 @@ class BoundaryFollowingPlanner(Planner):
             for r in (WORLD_UP, self._up_preference(obstacle)):
                 if tangent_projection(r, n)[1] > COLLINEAR_SIN:
                     return r
-        r = self.rotation @ n
-        if tangent_projection(r, n)[1] > COLLINEAR_SIN:
-            return r
+        r_seed = np.asarray(self.rotation @ n, dtype=float)
+        if tangent_projection(r_seed, n)[1] > COLLINEAR_SIN:
+            return r_seed
         # R n parallel to n (R's axis along n): any axis not parallel to n will do.
         return np.asarray(np.eye(3)[int(np.argmin(np.abs(n)))])
 

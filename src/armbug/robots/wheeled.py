@@ -14,13 +14,14 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..core import husky
-from ..core.planar import footprint_box, footprint_clearance_m, reference_point_world, unicycle_step
 from ..core.obstacles import Obstacle
+from ..core.planar import footprint_box, footprint_clearance_m, reference_point_world, unicycle_step
 from ..core.proximity import LinkProximity
 from .base import Simulation
 
 
-def start_pose(start_world: NDArray[np.float64], target_world: NDArray[np.float64], ahead_m: float) -> NDArray[np.float64]:
+def start_pose(start_world: NDArray[np.float64], target_world: NDArray[np.float64],
+               ahead_m: float) -> NDArray[np.float64]:
     """The base pose (x [m], y [m], yaw [rad]) facing the target whose reference point is the start."""
     heading = target_world - start_world
     yaw = math.atan2(float(heading[1]), float(heading[0]))
