@@ -84,6 +84,7 @@ nav:
       - Boundary-following choices: results/boundary-following.md
       - Whole-arm safety (QP): results/qp.md
       - Clutter and moving obstacles: results/clutter-moving.md
+      - 2-D (Husky, wheeled robots): results/plane.md
       - Sensing noise and chattering: results/noise.md
       - Performance and throughput: results/performance.md
       - Known limits: results/limits.md

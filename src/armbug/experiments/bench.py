@@ -23,7 +23,7 @@ from .summary import BENCH_HEADER, bench_cells, group_rows, markdown
 
 METRIC_COLUMNS = ("time", "path_length", "shortest_path", "path_ratio", "time_ratio", "min_clearance_ee",
                   "min_clearance_arm", "mode_switches", "max_joint_speed_ratio", "min_joint_limit_margin",
-                  "longest_stall", "final_error")
+                  "longest_stall", "final_error", "min_clearance_body")
 CSV_COLUMNS: tuple[str, ...] = (
     "planner", "controller", "sim", "suite", "seed", "status", *METRIC_COLUMNS, "wall_time", "key",
     *(c for c in CONFIG_COLUMNS if c not in ("planner", "controller", "sim", "suite", "seed")), "params", "error")
