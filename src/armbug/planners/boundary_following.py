@@ -48,8 +48,10 @@ the same x_tau. A return to within LOOP_RETURN_FRACTION d_min of the hit point a
 left it by LOOP_DEPART_FRACTION d_min, still following, sets `gave_up = "loop"`: the
 write-up's rules would go round for ever (the trial stops with status `loop`). Leaving also
 asks for the clear shot from every boundary the robot is on (a concave corner has two) and
-that no obstacle blocks the way on (the entry test): else the robot could leave and start
-again at once with a fresh x_tau, shuttling between the corners of a U's pocket. With a
+that no obstacle joined to the followed one (`_component`) blocks the way on (the entry
+test): else the robot could leave and start again at once with a fresh x_tau, shuttling
+between the corners of a U's pocket. (A separate obstacle in the way does not hold it: it
+leaves and heads for that one's tangent, as when it started.) With a
 single ball (the seed suites) these two extra tests never differ from the write-up's.
 
 Look-ahead (`lookahead` [m]): with 0 the automaton is the write-up's exactly -- following
@@ -255,7 +257,8 @@ class BoundaryFollowingPlanner(Planner):
         if self.mode == Mode.FOLLOW_BOUNDARY and self.followed is not None:
             d, n = self._nearest_of_union(x, obstacles, self.followed)
             if self._may_leave(x, to_goal, n) and self._clear_of_union(x, to_goal, obstacles):
-                leave = not any(self._blocked(x, to_goal, o)[0] for o in obstacles)
+                leave = not any(self._blocked(x, to_goal, obstacles[k])[0]
+                                for k in self._component(obstacles, self.followed))
             else:
                 leave = False
             if leave:
@@ -294,12 +297,25 @@ class BoundaryFollowingPlanner(Planner):
             self._switch_to(followed, best, obstacles)
         return d, n
 
+    def _component(self, obstacles: Sequence[Obstacle], followed: int) -> list[int]:
+        """The obstacles joined to the followed one: transitively, those whose bounding balls
+        come within 2 d_min of each other's (touching boxes of a U; never two obstacles of a
+        clutter suite, whose inflated bounding balls are kept apart)."""
+        members, frontier = [followed], [followed]
+        while frontier:
+            i = frontier.pop()
+            for j, other in enumerate(obstacles):
+                if j not in members:
+                    gap = other.center_world - obstacles[i].center_world
+                    reach = other.bounding_radius_m + obstacles[i].bounding_radius_m + 2.0 * self.d_min
+                    if float(gap @ gap) <= reach * reach:
+                        members.append(j)
+                        frontier.append(j)
+        return members
+
     def _clear_of_union(self, x: np.ndarray, to_goal: np.ndarray, obstacles: Sequence[Obstacle]) -> bool:
         """The clear shot for the union: the goal lies outside every boundary the robot is on
-        (d <= d_min + eps), not only the followed one's -- in a concave corner both count. (The
-        caller also asks that no obstacle block the way on, as for starting to follow: so the
-        robot never leaves only to start again at once, with a new x_tau, which would let it
-        shuttle between the two corners of a U's pocket.)"""
+        (d <= d_min + eps), not only the followed one's -- in a concave corner both count."""
         band = self.d_min + self.params.fat_guard
         for obstacle in obstacles:
             d, n = obstacle.distance_and_normal(x)
