@@ -20,10 +20,16 @@ MAX_YAW_RATE_RAD_S = 2.0
 """Turn-rate limit of Clearpath's drive configuration [rad/s]."""
 WHEEL_RADIUS_M = 0.1651
 """Nominal wheel radius (330 mm tyres) [m]."""
+EFFECTIVE_WHEEL_RADIUS_M = 0.1767
+"""The radius that the PyBullet Husky's wheels roll with on plane.urdf [m]: 0.5 m/s commanded
+with the nominal radius gave 0.535 m/s (2 s straight run, benchmarks/husky_response.py)."""
 WHEEL_TRACK_M = 0.5708
 """Distance between the left and right wheel centres in the URDF [m]."""
 SKID_TRACK_MULTIPLIER = 1.875
-"""Effective track / geometric track of the skid-steer (Clearpath's wheel_separation_multiplier)."""
+"""Effective track / geometric track of the real skid-steer (Clearpath's wheel_separation_multiplier)."""
+PYBULLET_TRACK_MULTIPLIER = 2.88
+"""The same for the PyBullet Husky on plane.urdf: with 1.875 a commanded 1 rad/s turned it at
+0.70 rad/s (benchmarks/husky_response.py), so the wheels are driven as for a 2.88 x 0.5708 m track."""
 HALF_LENGTH_M = 0.505
 """Half the footprint's length along x (bumper to bumper) [m] ..."""
 HALF_WIDTH_M = 0.346

@@ -84,7 +84,8 @@ class HuskySimulation(WheeledSimulation):
         return np.copy(self._pose)
 
     def _drive(self, u: NDArray[np.float64]) -> None:
-        left, right = wheel_speeds_rad_s(u, husky.WHEEL_TRACK_M * husky.SKID_TRACK_MULTIPLIER, husky.WHEEL_RADIUS_M)
+        left, right = wheel_speeds_rad_s(u, husky.WHEEL_TRACK_M * husky.PYBULLET_TRACK_MULTIPLIER,
+                                         husky.EFFECTIVE_WHEEL_RADIUS_M)
         speeds = [left if j in husky.LEFT_WHEELS else right for j in husky.WHEEL_JOINTS]
         pb.setJointMotorControlArray(self.robot_id, list(husky.WHEEL_JOINTS), pb.VELOCITY_CONTROL,
                                      targetVelocities=speeds, forces=[husky.WHEEL_MOTOR_FORCE_N_M] * 4,
