@@ -87,6 +87,7 @@ nav:
       - 2-D (Husky, wheeled robots): results/plane.md
       - Sensing noise and chattering: results/noise.md
       - Performance and throughput: results/performance.md
+      - Control step against mink: performance.md
       - Known limits: results/limits.md
   - Design:
       - Layers and data flow: design/index.md
