@@ -92,9 +92,12 @@ class TrialResult:
         m = self.metrics
         ratio = "n/a" if m["path_ratio"] is None else f"{m['path_ratio']:.3f}"
         arm = "n/a" if m["min_clearance_arm"] is None else f"{m['min_clearance_arm']:.3f} m"
+        body = "arm" if m.get("robot") != "husky" else "body"
+        if body == "body":
+            arm = f"{m['min_clearance_body']:.3f} m"
         return (f"{self.scenario.name} {self.config.planner} [{self.config.sim}]: {self.status} in "
                 f"{m['time']:.2f} s, path ratio {ratio}, min clearance EE {m['min_clearance_ee']:.3f} m, "
-                f"arm {arm}, {m['mode_switches']} mode switches")
+                f"{body} {arm}, {m['mode_switches']} mode switches")
 
 
 def resolve_robot(scenario: Scenario, robot: str) -> str:
