@@ -43,8 +43,8 @@ The reference r (`tangent`):
 
 Concave obstacles (several touching boxes, 2-D): the boundary followed is that of the union, the
 closest surface over all obstacles -- when another obstacle's surface comes nearer than the
-followed one's (within d_min + eps), it is followed instead, with the same plane and side and
-the same x_tau. A return to within LOOP_RETURN_FRACTION d_min of the hit point after having
+followed one's (within d_min + eps), it is followed instead: with the same plane, side and
+x_tau when it is joined to the followed one (`_component`), as a new episode otherwise. A return to within LOOP_RETURN_FRACTION d_min of the hit point after having
 left it by LOOP_DEPART_FRACTION d_min, still following, sets `gave_up = "loop"`: the
 write-up's rules would go round for ever (the trial stops with status `loop`). Leaving also
 asks for the clear shot from every boundary the robot is on (a concave corner has two) and
@@ -280,7 +280,9 @@ class BoundaryFollowingPlanner(Planner):
         """Distance [m] and normal of the followed surface of the union (2-D): the followed obstacle's,
         unless another one's surface is nearer and within d_min + eps while the robot is on the
         followed boundary too (a concave corner) or heading into the other (then that one is
-        followed; an obstacle merely passed on the way to the followed one is not)."""
+        followed; an obstacle merely passed on the way to the followed one is not). Within the
+        followed one's component (touching boxes) the side and x_tau are kept; a separate
+        obstacle starts a new episode (its own x_tau and side), as on first contact."""
         d, n = obstacles[followed].distance_and_normal(x)
         if x.shape[0] == 3:             # 3-D: the hand-over below (today's rule) instead
             return d, n
@@ -293,8 +295,11 @@ class BoundaryFollowingPlanner(Planner):
                 heading_in = float(self._v_prev @ n_j) < 0.0
                 if d_j < d and d_j <= band and (on_boundary or heading_in):
                     d, n, best = d_j, n_j, j
-        if best != followed:
-            self._switch_to(followed, best, obstacles)
+        if best in self._component(obstacles, followed):
+            if best != followed:
+                self._switch_to(followed, best, obstacles)
+        else:                           # a separate obstacle: it gets its own x_tau and side
+            self._enter(best, x, n, self.goal_world - x, obstacles[best])
         return d, n
 
     def _component(self, obstacles: Sequence[Obstacle], followed: int) -> list[int]:
