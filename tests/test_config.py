@@ -42,6 +42,7 @@ NON_DEFAULT: dict[str, Any] = {
     "deadlock_time": 1.25,
     "sensing_filter": 0.02,
     "actuation": "velocity",
+    "robot": "iiwa",
 }
 """A non-default value of every TrialConfig field but `actuation` (the first test checks this
 covers them all)."""

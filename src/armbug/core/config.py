@@ -22,7 +22,7 @@ from .validate import check_choice, check_integer, check_number
 
 SIM_MODES = ("dynamic", "kinematic", "point")
 """`dynamic`: PyBullet physics; `kinematic`: perfect tracking; `point`: the EE alone."""
-PLANNER_NAMES = ("go-to-goal", "potential-field", "boundary-following", "boundary-following-smooth")
+PLANNER_NAMES = ("go-to-goal", "potential-field", "boundary-following", "boundary-following-smooth", "bug2")
 """The planners' registry names (armbug.planners.PLANNERS has one class for each; a test checks it)."""
 CONTROLLER_NAMES = ("dls", "qp")
 """The controllers' registry names (armbug.control.CONTROLLERS; a test checks it)."""
@@ -34,7 +34,8 @@ DEADLOCK_SPEED_M_S = 0.001
 """Below this EE speed [m/s] the robot counts as standing still ..."""
 DEADLOCK_TIME_S = 2.0
 """... and standing still this long [s] away from the goal ends the trial as a deadlock."""
-STATUSES = ("reached", "timeout", "deadlock", "collision")
+STATUSES = ("reached", "timeout", "deadlock", "collision", "loop")
+"""`loop`: the planner came back to where it began following the boundary (it would circle for ever)."""
 MAX_NOISE_M = 0.1
 """Sensing noise above 10 cm [m] is half the seed's d_min: no planner is meant to work there."""
 MAX_SIM_TIME_S = 3600.0
@@ -46,6 +47,8 @@ MAX_SEED_VALUE = 2**32 - 1
 ACTUATIONS = ("velocity", "torque")
 """`velocity`: PyBullet's velocity motors track the controller's joint speeds; `torque`:
 computed-torque control through TORQUE_CONTROL (dynamic sim only)."""
+ROBOT_NAMES = ("auto", "iiwa", "husky")
+"""`auto`: from the scenario's dimension (3-D -> iiwa, 2-D -> husky)."""
 
 
 @dataclass(frozen=True)
@@ -160,6 +163,8 @@ class TrialConfig:
                                    reason="a slower filter lags the whole trial")
     actuation: str = option("velocity", "str", "how the arm's joints are driven (torque: dynamic sim only)",
                             choices=ACTUATIONS, grid_key="actuations")
+    robot: str = option("auto", "str", "robot (auto: iiwa for a 3-D scenario, husky for a 2-D one)",
+                        choices=ROBOT_NAMES, grid_key="robots")
 
     def __post_init__(self) -> None:
         for name, opt in config_options():

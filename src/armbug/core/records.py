@@ -19,7 +19,7 @@ class Trajectory:
     t: NDArray[np.float64]          # (T,) time [s]
     q: NDArray[np.float64]          # (T, n) joint positions [rad] in URDF joint order; n = 0 for the point sim
     qd: NDArray[np.float64]         # (T, n) joint velocities [rad/s]
-    x: NDArray[np.float64]          # (T, 3) end-effector position [m]
+    x: NDArray[np.float64]          # (T, dim) the planner's reference point [m] (the EE; 2-D: ahead of a base)
     mode: NDArray[np.int8]       # (T,) planner mode codes (names in result.json's `modes`)
     v_des: NDArray[np.float64]      # (T, 3) commanded EE velocity [m/s]
     tangent: NDArray[np.float64]    # (T, 3) followed tangent direction (zeros outside FOLLOW_BOUNDARY)
@@ -36,12 +36,23 @@ class Trajectory:
     """(T, n) gravity torque g(q) at this row's q [N m] (NaN where not computed)."""
     x_ref: NDArray[np.float64] = field(default_factory=lambda: _UNSET)
     """(T, 3) the EE position of the joint reference q_ref [m] (torque actuation; else NaN)."""
+    pose: NDArray[np.float64] = field(default_factory=lambda: np.zeros((0, 0)))
+    """(T, 3) base x [m], y [m], yaw [rad] of a wheeled robot; (T, 0) otherwise."""
+    u: NDArray[np.float64] = field(default_factory=lambda: np.zeros((0, 0)))
+    """(T, 2) commanded forward speed [m/s] and yaw rate [rad/s] of a wheeled robot; (T, 0) otherwise."""
+    d_body: NDArray[np.float64] = field(default_factory=lambda: np.zeros(0))
+    """(T,) whole-body clearance of a wheeled robot [m] (empty for the others)."""
 
     def __post_init__(self) -> None:
         rows, joints = self.q.shape
         for name, width in (("tau", joints), ("tau_gravity", joints), ("x_ref", 3)):
             if getattr(self, name).shape[0] != rows:
                 setattr(self, name, np.full((rows, width), np.nan))
+
+    @property
+    def dim(self) -> int:
+        """2 for a planar trial, 3 otherwise."""
+        return int(self.x.shape[1])
 
     def __len__(self) -> int:
         return int(self.t.shape[0])
@@ -64,15 +75,19 @@ NO_LINK = -2
 class TrajectoryRecorder:
     """Preallocated buffers filled one step at a time (no per-step list growth)."""
 
-    def __init__(self, capacity: int, num_joints: int, num_obstacles: int) -> None:
+    def __init__(self, capacity: int, num_joints: int, num_obstacles: int, dim: int = 3,
+                 wheeled: bool = False) -> None:
         self.n = 0
         self.t = np.zeros(capacity)
         self.q = np.zeros((capacity, num_joints))
         self.qd = np.zeros((capacity, num_joints))
-        self.x = np.zeros((capacity, 3))
+        self.x = np.zeros((capacity, dim))
         self.mode = np.zeros(capacity, dtype=np.int8)
-        self.v_des = np.zeros((capacity, 3))
-        self.tangent = np.zeros((capacity, 3))
+        self.v_des = np.zeros((capacity, dim))
+        self.tangent = np.zeros((capacity, dim))
+        self.pose = np.zeros((capacity, 3 if wheeled else 0))
+        self.u = np.zeros((capacity, 2 if wheeled else 0))
+        self.d_body = np.zeros(capacity if wheeled else 0)
         self.d_ee = np.zeros(capacity)
         self.d_arm = np.full(capacity, np.nan)
         self.d_arm_obstacles = np.full((capacity, num_obstacles), np.nan)
@@ -85,3 +100,4 @@ class TrajectoryRecorder:
     def finish(self) -> Trajectory:
         """The recorded rows (copies) as a Trajectory."""
         return Trajectory(**{f.name: getattr(self, f.name)[:self.n].copy() for f in fields(Trajectory)})
+

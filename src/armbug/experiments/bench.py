@@ -23,7 +23,7 @@ from .summary import BENCH_HEADER, bench_cells, group_rows, markdown
 
 METRIC_COLUMNS = ("time", "path_length", "shortest_path", "path_ratio", "time_ratio", "min_clearance_ee",
                   "min_clearance_arm", "mode_switches", "max_joint_speed_ratio", "min_joint_limit_margin",
-                  "longest_stall", "final_error")
+                  "longest_stall", "final_error", "min_clearance_body")
 EFFORT_COLUMNS = ("effort_torque", "effort_dynamic", "energy", "effort_accel", "jerk_ee", "max_torque_ratio",
                   "tracking_error", "saturated_steps")
 """The effort metrics of DESIGN.md's "Actuation and effort" (core.metrics.effort_metrics)."""

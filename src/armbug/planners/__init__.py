@@ -10,12 +10,13 @@ from ..core.errors import InputError
 from .base import MODE_NAMES, Mode, Planner, PlannerOutput, PlannerParams
 from .boundary_following import BoundaryFollowingPlanner
 from .boundary_following_smooth import SmoothBoundaryFollowingPlanner
+from .bug2 import Bug2Planner
 from .go_to_goal import GoToGoalPlanner
 from .potential_field import PotentialFieldPlanner
 
 PLANNERS: dict[str, type[Planner]] = {
     cls.name: cls for cls in (GoToGoalPlanner, PotentialFieldPlanner, BoundaryFollowingPlanner,
-                              SmoothBoundaryFollowingPlanner)}
+                              SmoothBoundaryFollowingPlanner, Bug2Planner)}
 
 
 def planner_class(name: str) -> type[Planner]:
