@@ -149,6 +149,7 @@ def run_trial_config(scenario: Scenario, config: TrialConfig, seed: int | None =
         simulation.close()
     metrics = trial_metrics(traj, scenario, GOAL_TOLERANCE_M, plan.params.max_speed)
     metrics.update(_controller_metrics(ctrl, traj, loop.safe_stop_reason))
+    metrics["ee_link_clearance"] = ctrl.ee_link_clearance_m(scenario.d_min) if config.sim != "point" else None
     return TrialResult(status=status, metrics=metrics, trajectory=traj, scenario=scenario,
                        config=config, seed=trial_seed, q_start=q_start, q_target=q_target)
 

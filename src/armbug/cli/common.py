@@ -75,7 +75,9 @@ PARAM_SHORTCUTS = (
                   Option("str", "boundary-following: how the following plane is chosen",
                          choices=("seed", "goal", "up"))),
     ParamShortcut("--arm-clearance", "controller_params", "arm_clearance", "qp",
-                  Option("float", "qp: distance every link keeps from every obstacle", unit="m", minimum=0.0,
+                  Option("float", "qp: distance every link keeps from every obstacle; the end-effector link "
+                         "keeps min(D, d_min - its reach from the EE point) (result.json: ee_link_clearance)",
+                         unit="m", minimum=0.0,
                          metavar="D")),
 )
 

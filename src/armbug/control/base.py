@@ -103,6 +103,10 @@ class Controller(ABC):
         """Link-obstacle pairs nearer than this [m] must be in ControlInput.proximities."""
         return 0.0
 
+    def ee_link_clearance_m(self, d_min_m: float | None) -> float | None:
+        """The clearance [m] the end-effector link keeps at this d_min (None: not constrained)."""
+        return None
+
     def start_clearance_m(self) -> float | None:
         """Arm clearance [m] the start configuration should have (None: any IK answer)."""
         return None

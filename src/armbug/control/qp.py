@@ -5,8 +5,9 @@ Each step, over z = [qd (n), sigma (1)]:
     min  1/2 |J qd - v_des|^2 + 1/2 lambda |qd|^2 + 1/2 w sigma^2
     s.t. n_k^T J_k qd + sigma >= -xi (d_k - d_s) / (d_i - d_s) + n_k^T v_obs,k   for every
                                         link-obstacle pair k closer than d_i = d_s + margin
-                                        (d_s = arm_clearance; ee_link_clearance for the EE link,
-                                        whose EE point the planner keeps d_min away), and the
+                                        (d_s = arm_clearance; for the EE link, whose EE point the
+                                        planner keeps d_min away, min(arm_clearance, d_min - its
+                                        reach from the EE point): `ee_link_clearance_rule`), and the
                                         same for the EE point itself with d_s = d_min - 3 mm
          lower <= qd <= upper           joint speed limits and position-limit dampers
          0 <= sigma <= sigma_max
@@ -28,16 +29,18 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..core.errors import InputError
-from ..core.iiwa import IIWA14, RobotSpec
+from ..core.iiwa import EE_LINK_REACH_CAPSULE_M, EE_LINK_REACH_MESH_M, IIWA14, RobotSpec
 from .base import ControlInput, Controller, ControlOutput
 from .constraints import Constraint, EeClearance, JointPositionLimit, JointSpeedLimit, LinkClearance, RowBuffer
 from .solvers import make_qp_solver
 
 ARM_CLEARANCE_M = 0.1
 """d_s: the distance every link keeps from every obstacle surface [m] (`--arm-clearance`)."""
-EE_LINK_CLEARANCE_M = 0.02
-"""d_s for the end-effector link itself [m]: the planner keeps the EE point d_min away, and
-a larger d_s here would fight it whenever d_min < d_s + the flange's ~5 cm radius."""
+EE_LINK_CLEARANCE_AUTO = -1.0
+"""`ee_link_clearance` default: d_s for the end-effector link itself follows the rule
+`ee_link_clearance_rule` (min(arm_clearance, d_min - the link's reach from the EE point)):
+the planner keeps the EE point d_min away, and a larger d_s would fight it. A value >= 0
+given as a parameter overrides the rule."""
 INFLUENCE_MARGIN_M = 0.2
 """d_i = d_s + this [m]: pairs farther than d_i are not constrained."""
 APPROACH_GAIN_M_S = 0.5
@@ -71,7 +74,7 @@ class QpParams:
     """The QP's distances [m], gains [m/s], weights and solver name (see the constants)."""
 
     arm_clearance: float = ARM_CLEARANCE_M
-    ee_link_clearance: float = EE_LINK_CLEARANCE_M
+    ee_link_clearance: float = EE_LINK_CLEARANCE_AUTO
     influence_margin: float = INFLUENCE_MARGIN_M
     ee_influence: float = EE_INFLUENCE_M
     ee_hard_margin: float = EE_HARD_MARGIN_M
@@ -83,18 +86,31 @@ class QpParams:
     link_model: str = LINK_MODEL
 
     def __post_init__(self) -> None:
-        for name in ("arm_clearance", "ee_link_clearance", "influence_margin", "ee_influence",
+        for name in ("arm_clearance", "influence_margin", "ee_influence",
                      "ee_hard_margin", "approach_gain", "regularisation",
                      "slack_weight", "slack_max"):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) \
                     or value < 0.0:
                 raise InputError(f"qp.{name}", f"must be a finite number >= 0, got {value!r}")
+        ee = self.ee_link_clearance
+        if isinstance(ee, bool) or not isinstance(ee, (int, float)) or not math.isfinite(ee) \
+                or (ee < 0.0 and ee != EE_LINK_CLEARANCE_AUTO):
+            raise InputError("qp.ee_link_clearance", f"must be a finite number >= 0 (or {EE_LINK_CLEARANCE_AUTO}: "
+                                                     f"the rule), got {ee!r}")
         if self.link_model not in LINK_MODELS:
             raise InputError("qp.link_model", f"unknown link model {self.link_model!r}; use one of "
                                               f"{list(LINK_MODELS)}")
         if self.influence_margin <= 0.0:
             raise InputError("qp.influence_margin", "must be > 0")
+
+
+def ee_link_clearance_rule(arm_clearance_m: float, d_min_m: float, link_model: str = LINK_MODEL) -> float:
+    """d_s of the end-effector link [m]: as much as d_min and the link's own size allow,
+    min(arm_clearance, d_min - reach), reach = how far the link (in `link_model`'s geometry)
+    extends from the EE point; never below 0."""
+    reach = EE_LINK_REACH_CAPSULE_M if link_model == "capsules" else EE_LINK_REACH_MESH_M
+    return max(0.0, min(arm_clearance_m, d_min_m - reach))
 
 
 class QpController(Controller):
@@ -109,8 +125,11 @@ class QpController(Controller):
         self.params = p = QpParams() if params is None else params
         self.spec = spec
         self._solver = make_qp_solver(p.solver, spec.num_joints + 1)
+        self._link_clearance = LinkClearance(p.arm_clearance, max(p.ee_link_clearance, 0.0), p.influence_margin,
+                                             p.approach_gain, spec)
+        self._ee_d_min_m: float | None = None
         self.clearance_constraints: list[Constraint] = [
-            LinkClearance(p.arm_clearance, p.ee_link_clearance, p.influence_margin, p.approach_gain, spec),
+            self._link_clearance,
             EeClearance(p.ee_influence, p.ee_hard_margin, p.approach_gain)]
         self.bound_constraints: list[Constraint] = [JointSpeedLimit(spec), JointPositionLimit(spec)]
         n = spec.num_joints
@@ -137,6 +156,15 @@ class QpController(Controller):
     def proximity_radius_m(self) -> float:
         p = self.params
         return max(p.arm_clearance, p.ee_link_clearance) + p.influence_margin
+
+    def ee_link_clearance_m(self, d_min_m: float | None) -> float | None:
+        """The d_s the end-effector link keeps [m] at this d_min (the parameter, else the rule)."""
+        p = self.params
+        if p.ee_link_clearance != EE_LINK_CLEARANCE_AUTO:
+            return float(p.ee_link_clearance)
+        if d_min_m is None:
+            return None
+        return ee_link_clearance_rule(p.arm_clearance, d_min_m, p.link_model)
 
     def start_clearance_m(self) -> float | None:
         return self.params.arm_clearance + START_CLEARANCE_MARGIN_M
@@ -173,6 +201,10 @@ class QpController(Controller):
         qd [rad/s], or a safe stop (qd = 0) with the reason when the QP is infeasible."""
         n = self.spec.num_joints
         jac = inp.ee_jacobian                                      # (3, n)
+        if inp.d_min is not None and inp.d_min != self._ee_d_min_m:
+            self._ee_d_min_m = inp.d_min
+            found = self.ee_link_clearance_m(inp.d_min)
+            self._link_clearance.ee_link_clearance_m = self.params.arm_clearance if found is None else found
         g_qd, h = self.constraint_rows(inp)
         self._fill_bounds(inp)
         np.add(jac.T @ jac, self._regularisation, out=self._p_qd)   # J^T J + lambda I

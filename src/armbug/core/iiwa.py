@@ -28,6 +28,14 @@ JOINT_EFFORT_NM = np.full(NUM_JOINTS, 300.0)
 HOME_Q_RAD = np.array([0.0, -0.6, 0.0, 1.4, 0.0, -0.9, 0.0])
 """Rest configuration the IK starts from and is pulled towards (elbow up, leaning to -x)."""
 
+EE_LINK_REACH_MESH_M = 0.056
+"""How far the end-effector link's mesh (kuka_iiwa/meshes/link_7.stl) reaches from the EE
+point [m] (measured: 0.0557; tests/test_qp.py checks it): when the EE point keeps d_min, this
+link keeps d_min - this."""
+EE_LINK_REACH_CAPSULE_M = 0.062
+"""The same reach of the end-effector link's conservative capsule (robots/link_capsules.py,
+measured 0.0614 with its 2 mm pad; tests/test_qp.py checks it) [m]."""
+
 SHOULDER_WORLD_M = np.array([0.0, 0.0, 0.36])
 """Joint 2's axis (the shoulder) in the world frame [m]: 0.1575 + 0.2025 above the base."""
 
