@@ -22,8 +22,11 @@ from .validate import check_choice, check_integer, check_number
 
 SIM_MODES = ("dynamic", "kinematic", "point")
 """`dynamic`: PyBullet physics; `kinematic`: perfect tracking; `point`: the EE alone."""
-PLANNER_NAMES = ("go-to-goal", "potential-field", "boundary-following")
-"""The planners' registry names (armbug.planners.PLANNERS has one class for each; a test checks it)."""
+PLANNER_NAMES = ("go-to-goal", "potential-field", "boundary-following", "arm-aware", "rrt-connect")
+"""The planners' registry names (armbug.planners.PLANNERS has one class for each; a test checks it).
+`arm-aware` and `rrt-connect` run with a supervisor (armbug.supervisors) over the trial loop."""
+SUPERVISED_PLANNERS = ("arm-aware", "rrt-connect")
+"""Planners whose trials an armbug.supervisors supervisor watches (arm simulations only)."""
 CONTROLLER_NAMES = ("dls", "qp")
 """The controllers' registry names (armbug.control.CONTROLLERS; a test checks it)."""
 GOAL_TOLERANCE_M = 0.005
@@ -34,7 +37,8 @@ DEADLOCK_SPEED_M_S = 0.001
 """Below this EE speed [m/s] the robot counts as standing still ..."""
 DEADLOCK_TIME_S = 2.0
 """... and standing still this long [s] away from the goal ends the trial as a deadlock."""
-STATUSES = ("reached", "timeout", "deadlock", "collision")
+STATUSES = ("reached", "timeout", "deadlock", "collision", "no_path")
+"""`no_path`: a supervised planner's joint-space planner found no path within its time cap."""
 
 
 @dataclass(frozen=True)

@@ -1,4 +1,4 @@
-"""The three planners, by their CLI names."""
+"""The planners, by their CLI names."""
 
 from __future__ import annotations
 
@@ -7,13 +7,15 @@ from typing import Any
 import numpy as np
 
 from ..core.errors import InputError
+from .arm_aware import ArmAwarePlanner, RrtConnectPlanner
 from .base import MODE_NAMES, Mode, Planner, PlannerOutput, PlannerParams
 from .boundary_following import BoundaryFollowingPlanner
 from .go_to_goal import GoToGoalPlanner
 from .potential_field import PotentialFieldPlanner
 
 PLANNERS: dict[str, type[Planner]] = {
-    cls.name: cls for cls in (GoToGoalPlanner, PotentialFieldPlanner, BoundaryFollowingPlanner)}
+    cls.name: cls for cls in (GoToGoalPlanner, PotentialFieldPlanner, BoundaryFollowingPlanner, ArmAwarePlanner,
+                               RrtConnectPlanner)}
 
 
 def planner_class(name: str) -> type[Planner]:

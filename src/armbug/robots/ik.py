@@ -8,11 +8,13 @@ somewhere else.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numpy.typing import NDArray
 
 from ..core import iiwa
-from ..core.errors import UnreachableError
+from ..core.errors import InputError, UnreachableError
 from ._pybullet import pb
 from .iiwa import ArmSimulation
 
@@ -125,3 +127,47 @@ def solve_position_ik(sim: ArmSimulation, x_target_world: NDArray[np.float64],
         raise UnreachableError(field, f"{x_target_world.round(4).tolist()} is not reachable by the "
                                       f"arm (best IK residual {residual * 1000:.1f} mm)")
     return q
+
+
+CLEAR_IK_RESTARTS = 60
+"""Random restarts of the clear-IK search after the home-seeded answer (drawn from the trial's generator)."""
+CLEAR_IK_TOLERANCE_M = 0.002
+"""A configuration is clear when every link is within this [m] of its clearance or farther."""
+
+
+def clearance_shortfall_m(sim: ArmSimulation, arm_clearance_m: float, ee_link_clearance_m: float) -> float:
+    """The largest amount [m] by which a link at the arm's current q is nearer an obstacle than
+    its clearance (the EE link: `ee_link_clearance_m`, the others `arm_clearance_m`); <= 0: clear."""
+    links, _, distance, _, _ = sim.arm_proximity_arrays(max(arm_clearance_m, ee_link_clearance_m))
+    keep = links >= 0
+    need = np.where(links[keep] == iiwa.EE_LINK_INDEX, ee_link_clearance_m, arm_clearance_m)
+    return float(np.max(need - distance[keep])) if np.any(keep) else -math.inf
+
+
+def solve_clear_ik(sim: ArmSimulation, x_world: NDArray[np.float64], arm_clearance_m: float,
+                   ee_link_clearance_m: float, rng: np.random.Generator, field: str) -> NDArray[np.float64]:
+    """Joint positions [rad] (7,) putting the EE at x [m] (0.1 mm) with every link at its
+    clearance [m] (within CLEAR_IK_TOLERANCE_M): the home-seeded IK answer moved in its null
+    space (`raise_arm_clearance`), then random restarts. InputError naming `field` when none is
+    found: the trial cannot start (or end) with the whole arm clear."""
+    x_world = np.asarray(x_world, dtype=float)
+    q = raise_arm_clearance(sim, solve_position_ik(sim, x_world, field), x_world, arm_clearance_m)
+    best = clearance_shortfall_m(sim, arm_clearance_m, ee_link_clearance_m)
+    for _ in range(CLEAR_IK_RESTARTS):
+        if best <= CLEAR_IK_TOLERANCE_M:
+            return q
+        q_seed = rng.uniform(iiwa.JOINT_LOWER_RAD, iiwa.JOINT_UPPER_RAD)
+        candidate, residual = _refine(sim, x_world, q_seed, nullspace_gain=0.0)
+        if residual > IK_TOLERANCE_M:
+            continue
+        candidate = raise_arm_clearance(sim, candidate, x_world, arm_clearance_m)
+        if float(np.linalg.norm(x_world - sim.ee_position_world())) > IK_TOLERANCE_M:
+            continue
+        shortfall = clearance_shortfall_m(sim, arm_clearance_m, ee_link_clearance_m)
+        if shortfall < best:
+            q, best = candidate, shortfall
+    if best <= CLEAR_IK_TOLERANCE_M:
+        sim.reset(q)
+        return q
+    raise InputError(field, f"no configuration puts the end effector at {x_world.round(4).tolist()} with every "
+                            f"link {arm_clearance_m:.3f} m from the obstacles (best: {best * 1000:.0f} mm short)")

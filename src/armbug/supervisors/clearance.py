@@ -1,0 +1,89 @@
+"""Whole-arm validity of a configuration at the arm clearance: cheap capsules first, meshes near the margin.
+
+A configuration q is valid when it is inside the joint limits, the EE point keeps d_min
+(less the QP's hard margin) from every obstacle surface, every link keeps `arm_clearance`
+and the EE link keeps `ee_link_clearance` (all [m], mesh distances). The conservative capsule
+model (robots/link_capsules.py) is never farther than the mesh, so a capsule answer at or
+beyond the clearance proves the mesh clear; only configurations whose capsules come nearer
+pay for PyBullet's mesh query (~0.2 ms). The checker owns its own kinematic ArmSimulation
+(its own PyBullet client): checking never moves the trial's arm. Obstacles are taken as
+they are when the checker is built (a plan is for the scene now).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..core import iiwa
+from ..core.obstacles import Obstacle
+from ..robots import ArmSimulation
+
+CHECK_INFLATION_M = 0.005
+"""Plans are checked this much [m] beyond the clearances: between two checked states the
+clearance may dip by a few mm (the motion is checked at a finite resolution)."""
+RELAXED_BELOW_M = 0.008
+"""Near a plan's start and goal (where the arm stalled, wedged at its clearances) states may
+come this much [m] inside the clearances: the arm must be able to leave where it is."""
+EE_POINT_MARGIN_M = 0.003
+"""The EE point may come this much [m] inside d_min (the QP's hard margin, control/qp.py)."""
+
+
+@dataclass
+class CheckCounters:
+    """How many configurations were checked, and how many needed the mesh query."""
+
+    checks: int = 0
+    mesh_checks: int = 0
+
+
+class ArmClearanceChecker:
+    """`valid(q)`: see the module docstring. Clearances in [m]."""
+
+    def __init__(self, obstacles: Sequence[Obstacle], d_min_m: float, arm_clearance_m: float,
+                 ee_link_clearance_m: float, inflation_m: float = CHECK_INFLATION_M) -> None:
+        self.obstacles = [o.clone() for o in obstacles]
+        self.sim = ArmSimulation(self.obstacles, "kinematic")
+        self.d_min_m = d_min_m
+        self.arm_clearance_m = arm_clearance_m
+        self.ee_link_clearance_m = ee_link_clearance_m
+        self.inflation_m = inflation_m
+        self.ee_point_clearance_m = d_min_m - EE_POINT_MARGIN_M
+        self.counters = CheckCounters()
+        self._lower = iiwa.JOINT_LOWER_RAD
+        self._upper = iiwa.JOINT_UPPER_RAD
+
+    def _ee_point_clear(self) -> bool:
+        x = self.sim.ee_position_world()
+        return all(o.surface_distance_m(x) >= self.ee_point_clearance_m for o in self.obstacles)
+
+    @staticmethod
+    def _links_clear(links: np.ndarray, distance: np.ndarray, arm_m: float, ee_m: float) -> bool:
+        keep = links >= 0
+        need = np.where(links[keep] == iiwa.EE_LINK_INDEX, ee_m, arm_m)
+        return bool(np.all(distance[keep] >= need))
+
+    def valid(self, q_rad: np.ndarray, relaxed: bool = False) -> bool:
+        """Whether q [rad] (7,) keeps every clearance plus the inflation (`relaxed`: less
+        RELAXED_BELOW_M instead), capsules first, the mesh when they come near."""
+        self.counters.checks += 1
+        if np.any(q_rad < self._lower) or np.any(q_rad > self._upper):
+            return False
+        self.sim.reset(q_rad)
+        if not self._ee_point_clear():
+            return False
+        shift = -RELAXED_BELOW_M if relaxed else self.inflation_m
+        arm_m, ee_m = self.arm_clearance_m + shift, max(self.ee_link_clearance_m + shift, 0.0)
+        within = max(arm_m, ee_m)
+        links, _, distance, _, _ = self.sim.capsule_proximity_arrays(within)
+        if self._links_clear(links, distance, arm_m, ee_m):
+            return True
+        self.counters.mesh_checks += 1
+        links, _, distance, _, _ = self.sim.arm_proximity_arrays(within)
+        return self._links_clear(links, distance, arm_m, ee_m)
+
+    def close(self) -> None:
+        """Disconnect the checker's PyBullet client."""
+        self.sim.close()
