@@ -24,17 +24,19 @@ from .core.config import (
     GOAL_TOLERANCE_M,
     MAX_TIME_S,
     STATUSES,
+    SUPERVISED_PLANNERS,
     TrialConfig,
 )
-from .core.metrics import trial_metrics
+from .core.metrics import straight_line_ratio, trial_metrics
 from .core.obstacles import Obstacle
 from .core.records import Trajectory, TrajectoryRecorder
 from .core.scenario import Scenario
 from .core.sensing import NoisySensor
 from .core.version import __version__
-from .planners import MODE_NAMES, Planner, PlannerOutput, make_planner
+from .planners import MODE_NAMES, Mode, Planner, PlannerOutput, make_planner
 from .robots import ArmSimulation, PointSimulation, Simulation
-from .robots.ik import raise_arm_clearance, solve_position_ik
+from .robots.ik import raise_arm_clearance, solve_clear_ik, solve_position_ik
+from .supervisors import SUPERVISOR_METRICS, ArmAwareSupervisor, make_supervisor, supervision_clearances
 
 __all__ = ["STATUSES", "StepObserver", "TrialConfig", "TrialObserver", "TrialResult", "run_trial",
            "run_trial_config"]
@@ -91,12 +93,20 @@ class TrialResult:
                 f"arm {arm}, {m['mode_switches']} mode switches")
 
 
-def _make_sim(scenario: Scenario, config: TrialConfig, gui: bool,
-              start_clearance_m: float | None) -> tuple[Simulation, np.ndarray | None, np.ndarray | None]:
+def _make_sim(scenario: Scenario, config: TrialConfig, gui: bool, start_clearance_m: float | None,
+              clear_ik: tuple[float, float, np.random.Generator] | None = None,
+              ) -> tuple[Simulation, np.ndarray | None, np.ndarray | None]:
+    """The simulation with the arm at q_start; `clear_ik` (arm and EE-link clearance [m], a
+    generator): start and target configurations with every link clear, or InputError."""
     if config.sim == "point":
         return PointSimulation(scenario.obstacles, scenario.start), None, None
     sim = ArmSimulation(scenario.obstacles, config.sim, gui=gui)
     try:
+        if clear_ik is not None:
+            q_target = solve_clear_ik(sim, scenario.target, *clear_ik, field="target")
+            q_start = solve_clear_ik(sim, scenario.start, *clear_ik, field="start")
+            sim.reset(q_start)
+            return sim, q_start, q_target
         q_target = solve_position_ik(sim, scenario.target, "target")
         q_start = solve_position_ik(sim, scenario.start, "start")
         if start_clearance_m is not None:
@@ -129,12 +139,17 @@ def run_trial_config(scenario: Scenario, config: TrialConfig, seed: int | None =
                      observers: Sequence[TrialObserver] = ()) -> TrialResult:
     """`run_trial` with a prepared TrialConfig."""
     trial_seed = seed if seed is not None else (scenario.seed if scenario.seed is not None else 0)
-    planner_rng, noise_rng = (np.random.default_rng(s) for s in np.random.SeedSequence(trial_seed).spawn(2))
+    planner_rng, noise_rng, ik_rng = (np.random.default_rng(s) for s in np.random.SeedSequence(trial_seed).spawn(3))
     ctrl = make_controller(config.controller, config.controller_params)
-    simulation, q_start, q_target = _make_sim(scenario, config, gui, ctrl.start_clearance_m())
+    supervised = config.planner in SUPERVISED_PLANNERS and config.sim != "point"
+    clearances = supervision_clearances(ctrl, scenario.d_min) if supervised else None
+    simulation, q_start, q_target = _make_sim(scenario, config, gui, ctrl.start_clearance_m(),
+                                              None if clearances is None else (*clearances, ik_rng))
     plan = make_planner(config.planner, scenario.target, scenario.d_min, config.planner_params,
                         robot_base_world=simulation.base_world)
     plan.reset(planner_rng)
+    supervisor = (make_supervisor(plan, scenario.obstacles, scenario.d_min, *clearances, q_target, simulation.timestep_s)
+                  if clearances is not None and q_target is not None else None)
     watchers: list[TrialObserver] = list(observers)
     if on_step is not None:
         watchers.append(_CallbackObserver(on_step))
@@ -143,13 +158,17 @@ def run_trial_config(scenario: Scenario, config: TrialConfig, seed: int | None =
             watcher.on_start(simulation, scenario)
         sensor = (NoisySensor(config.noise, noise_rng, simulation.timestep_s, config.sensing_filter)
                   if config.noise > 0.0 else None)
-        loop = _TrialLoop(simulation, plan, ctrl, scenario, config, sensor, watchers)
+        loop = _TrialLoop(simulation, plan, ctrl, scenario, config, sensor, watchers, supervisor)
         status, traj = loop.run()
     finally:
         simulation.close()
+        if supervisor is not None:
+            supervisor.close()
     metrics = trial_metrics(traj, scenario, GOAL_TOLERANCE_M, plan.params.max_speed)
     metrics.update(_controller_metrics(ctrl, traj, loop.safe_stop_reason))
+    metrics["straight_ratio"] = straight_line_ratio(metrics["path_length"], scenario)
     metrics["ee_link_clearance"] = ctrl.ee_link_clearance_m(scenario.d_min) if config.sim != "point" else None
+    metrics.update(supervisor.metrics() if supervisor is not None else dict.fromkeys(SUPERVISOR_METRICS))
     return TrialResult(status=status, metrics=metrics, trajectory=traj, scenario=scenario,
                        config=config, seed=trial_seed, q_start=q_start, q_target=q_target)
 
@@ -179,8 +198,12 @@ class _TrialLoop:
     """One trial's control loop: measure, check the stops, sense, plan, act, step."""
 
     def __init__(self, sim: Simulation, planner: Planner, controller: Controller, scenario: Scenario,
-                 config: TrialConfig, sensor: NoisySensor | None, observers: Sequence[TrialObserver]) -> None:
+                 config: TrialConfig, sensor: NoisySensor | None, observers: Sequence[TrialObserver],
+                 supervisor: ArmAwareSupervisor | None = None) -> None:
         self.sim, self.planner, self.controller = sim, planner, controller
+        self.supervisor = supervisor
+        """Supervised runs (arm-aware, rrt-connect): it may drive the arm, and its window rule
+        replaces the per-step deadlock rule."""
         self.scenario, self.config, self.sensor, self.observers = scenario, config, sensor, observers
         self.dt = sim.timestep_s
         self.max_steps = int(math.ceil(config.max_time / self.dt)) + 1
@@ -258,6 +281,8 @@ class _TrialLoop:
             return "reached"
         if touching:
             return "collision"
+        if self.supervisor is not None:
+            return self.supervisor.status
         if x_prev is not None:
             slow = np.linalg.norm(x - x_prev) < DEADLOCK_SPEED_M_S * self.dt
             self.slow_time_s = self.slow_time_s + self.dt if slow else 0.0
@@ -279,6 +304,8 @@ class _TrialLoop:
         """Plan at x, turn the plan into a command, tell the observers, step the simulation."""
         sim, rec = self.sim, self.rec
         i_rec = rec.n - 1
+        if self.supervisor is not None and self._supervise(x, i_rec):
+            return
         out = self._sense_and_plan(x)
         rec.mode[i_rec] = int(out.mode)
         rec.v_des[i_rec] = out.v_des_world
@@ -305,3 +332,20 @@ class _TrialLoop:
         for observer in self.observers:
             observer.on_step(sim.time_s, x, out)
         sim.step(cmd)
+
+    def _supervise(self, x: np.ndarray, i_rec: int) -> bool:
+        """Let the supervisor drive this step (True: it did, the arm has been stepped)."""
+        if self.supervisor is None:
+            return False
+        qd = self.supervisor.override(x, self.rec.q[i_rec])
+        if qd is None and self.supervisor.status is None:
+            return False
+        if qd is None:
+            qd = np.zeros(self.sim.num_joints)            # the trial ends at the next check
+        v_world = self.sim.ee_jacobian_world() @ qd
+        self.rec.v_des[i_rec] = v_world
+        out = PlannerOutput(v_world, Mode(int(self.rec.mode[i_rec])))
+        for observer in self.observers:
+            observer.on_step(self.sim.time_s, x, out)
+        self.sim.step(qd)
+        return True

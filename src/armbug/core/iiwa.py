@@ -61,3 +61,55 @@ IIWA14 = RobotSpec(name="iiwa", joint_lower_rad=JOINT_LOWER_RAD, joint_upper_rad
                    joint_speed_limit_rad_s=JOINT_SPEED_LIMIT_RAD_S, home_q_rad=HOME_Q_RAD,
                    ee_link_index=EE_LINK_INDEX)
 """The simulated iiwa 14 R820."""
+
+
+JOINT_ORIGINS_XYZ_M = np.array([[0.0, 0.0, 0.1575], [0.0, 0.0, 0.2025], [0.0, 0.2045, 0.0], [0.0, 0.0, 0.2155],
+                                [0.0, 0.1845, 0.0], [0.0, 0.0, 0.2155], [0.0, 0.081, 0.0]])
+"""Each joint's origin in its parent link's frame [m] (kuka_iiwa/model.urdf); every axis is the joint frame's z."""
+_HALF_PI, _PI = 1.57079632679, 3.14159265359
+JOINT_ORIGINS_RPY_RAD = np.array([[0.0, 0.0, 0.0], [_HALF_PI, 0.0, _PI], [_HALF_PI, 0.0, _PI], [_HALF_PI, 0.0, 0.0],
+                                  [-_HALF_PI, _PI, 0.0], [_HALF_PI, 0.0, 0.0], [-_HALF_PI, _PI, 0.0]])
+"""Each joint origin's roll, pitch, yaw [rad] (URDF convention: R = Rz(yaw) Ry(pitch) Rx(roll))."""
+LINK_CAPSULES_M = (
+    ((0.0, -0.002, 0.053), (0.002, -0.053, 0.203), 0.106),
+    ((-0.001, 0.013, 0.037), (-0.001, 0.205, 0.037), 0.109),
+    ((0.0, -0.001, 0.051), (0.0, 0.054, 0.217), 0.090),
+    ((-0.001, 0.136, 0.004), (0.0, -0.004, 0.055), 0.091),
+    ((0.0, -0.004, 0.034), (-0.001, 0.07, 0.188), 0.083),
+    ((0.0, -0.025, -0.004), (0.0, 0.028, -0.004), 0.080),
+    ((0.0, 0.0, 0.0), (0.0, 0.0, 0.007), 0.056))
+"""Per moving link (0..6): a capsule (end a, end b in the link's URDF frame [m], radius [m])
+holding robots/link_capsules.py's fitted capsule (hence the mesh), rounded outwards for pure-numpy
+checks (tests/test_clutter_hard.py checks it holds the fitted one)."""
+
+
+def _rotation_rpy(rpy: NDArray[np.float64]) -> NDArray[np.float64]:
+    cr, sr, cp, sp, cy, sy = (np.cos(rpy[0]), np.sin(rpy[0]), np.cos(rpy[1]), np.sin(rpy[1]),
+                              np.cos(rpy[2]), np.sin(rpy[2]))
+    return np.array([[cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+                     [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+                     [-sp, cp * sr, cp * cr]])
+
+
+_JOINT_ROTATIONS = [_rotation_rpy(r) for r in JOINT_ORIGINS_RPY_RAD]
+
+
+def link_frames_world(q_rad: NDArray[np.float64]) -> list[tuple[NDArray[np.float64], NDArray[np.float64]]]:
+    """Forward kinematics in pure numpy: (rotation (3, 3), position (3,) [m]) of every moving
+    link's URDF frame (0..6) at q [rad], base at the origin. Link 6's position is the EE point."""
+    rotation, position = np.eye(3), np.zeros(3)
+    frames = []
+    for k in range(NUM_JOINTS):
+        position = position + rotation @ JOINT_ORIGINS_XYZ_M[k]
+        c, s = np.cos(q_rad[k]), np.sin(q_rad[k])
+        rotation = rotation @ _JOINT_ROTATIONS[k] @ np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+        frames.append((rotation, position))
+    return frames
+
+
+def link_capsules_world(q_rad: NDArray[np.float64]) -> list[tuple[NDArray[np.float64], NDArray[np.float64], float]]:
+    """LINK_CAPSULES_M placed at q [rad]: (end a (3,), end b (3,) [m], radius [m]) per link."""
+    out = []
+    for (rotation, position), (a, b, radius) in zip(link_frames_world(q_rad), LINK_CAPSULES_M):
+        out.append((position + rotation @ np.asarray(a), position + rotation @ np.asarray(b), radius))
+    return out

@@ -83,3 +83,10 @@ def trial_metrics(traj: Trajectory, scenario: Scenario, goal_tolerance_m: float,
         "longest_stall": longest_stall_s(traj, scenario.target, goal_tolerance_m),
         "steps": len(traj),
     }
+
+
+def straight_line_ratio(path_length_m: float, scenario: Scenario) -> float | None:
+    """Path length over the straight start-target distance (the yardstick where no analytic
+    shortest path exists, e.g. clutter); None when start and target coincide."""
+    straight = float(np.linalg.norm(scenario.target - scenario.start))
+    return path_length_m / straight if straight > 0.0 else None

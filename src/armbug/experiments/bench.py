@@ -24,8 +24,12 @@ from .summary import BENCH_HEADER, bench_cells, group_rows, markdown
 METRIC_COLUMNS = ("time", "path_length", "shortest_path", "path_ratio", "time_ratio", "min_clearance_ee",
                   "min_clearance_arm", "mode_switches", "max_joint_speed_ratio", "min_joint_limit_margin",
                   "longest_stall", "final_error")
+SUPERVISION_COLUMNS = ("straight_ratio", "ee_link_clearance", "fallback_count", "fallback_time", "planning_time")
+"""Issue 13's columns: path over the straight line, the EE link's clearance [m], and the
+arm-aware supervisor's fallbacks (count, tracked time [s], planning wall time [s])."""
 CSV_COLUMNS: tuple[str, ...] = (
-    "planner", "controller", "sim", "suite", "seed", "status", *METRIC_COLUMNS, "wall_time", "key",
+    "planner", "controller", "sim", "suite", "seed", "status", *METRIC_COLUMNS, *SUPERVISION_COLUMNS, "wall_time",
+    "key",
     *(c for c in CONFIG_COLUMNS if c not in ("planner", "controller", "sim", "suite", "seed")), "params", "error")
 """results.csv: the columns of the write-up's table first (as before), then the key and the rest of the config."""
 STORE_NAME = "results.sqlite"

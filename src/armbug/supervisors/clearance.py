@@ -26,7 +26,11 @@ CHECK_INFLATION_M = 0.005
 clearance may dip by a few mm (the motion is checked at a finite resolution)."""
 RELAXED_BELOW_M = 0.008
 """Near a plan's start and goal (where the arm stalled, wedged at its clearances) states may
-come this much [m] inside the clearances: the arm must be able to leave where it is."""
+come this much [m] inside the clearances -- or, if the arm already is deeper, as deep as it is
+less RELAXED_EXTRA_M: the arm must be able to leave where it is."""
+RELAXED_EXTRA_M = 0.001
+RELAXED_EE_POINT_M = 0.01
+"""In the relaxed zone the EE point may come this much [m] inside d_min."""
 EE_POINT_MARGIN_M = 0.003
 """The EE point may come this much [m] inside d_min (the QP's hard margin, control/qp.py)."""
 
@@ -50,20 +54,25 @@ class ArmClearanceChecker:
         self.arm_clearance_m = arm_clearance_m
         self.ee_link_clearance_m = ee_link_clearance_m
         self.inflation_m = inflation_m
-        self.ee_point_clearance_m = d_min_m - EE_POINT_MARGIN_M
+        self.relaxed_shift_m = -RELAXED_BELOW_M
         self.counters = CheckCounters()
         self._lower = iiwa.JOINT_LOWER_RAD
         self._upper = iiwa.JOINT_UPPER_RAD
 
-    def _ee_point_clear(self) -> bool:
+    def _ee_point_clear(self, margin_m: float) -> bool:
         x = self.sim.ee_position_world()
-        return all(o.surface_distance_m(x) >= self.ee_point_clearance_m for o in self.obstacles)
+        return all(o.surface_distance_m(x) >= self.d_min_m - margin_m for o in self.obstacles)
 
     @staticmethod
     def _links_clear(links: np.ndarray, distance: np.ndarray, arm_m: float, ee_m: float) -> bool:
         keep = links >= 0
         need = np.where(links[keep] == iiwa.EE_LINK_INDEX, ee_m, arm_m)
         return bool(np.all(distance[keep] >= need))
+
+    def relax_for(self, q_rad: np.ndarray) -> None:
+        """Set the relaxed zone's depth so that q [rad] (where the arm is) passes it."""
+        margin = self.margin_m(q_rad, RELAXED_BELOW_M)
+        self.relaxed_shift_m = min(-RELAXED_BELOW_M, margin - RELAXED_EXTRA_M)
 
     def valid(self, q_rad: np.ndarray, relaxed: bool = False) -> bool:
         """Whether q [rad] (7,) keeps every clearance plus the inflation (`relaxed`: less
@@ -72,9 +81,9 @@ class ArmClearanceChecker:
         if np.any(q_rad < self._lower) or np.any(q_rad > self._upper):
             return False
         self.sim.reset(q_rad)
-        if not self._ee_point_clear():
+        if not self._ee_point_clear(RELAXED_EE_POINT_M if relaxed else EE_POINT_MARGIN_M):
             return False
-        shift = -RELAXED_BELOW_M if relaxed else self.inflation_m
+        shift = self.relaxed_shift_m if relaxed else self.inflation_m
         arm_m, ee_m = self.arm_clearance_m + shift, max(self.ee_link_clearance_m + shift, 0.0)
         within = max(arm_m, ee_m)
         links, _, distance, _, _ = self.sim.capsule_proximity_arrays(within)
@@ -83,6 +92,15 @@ class ArmClearanceChecker:
         self.counters.mesh_checks += 1
         links, _, distance, _, _ = self.sim.arm_proximity_arrays(within)
         return self._links_clear(links, distance, arm_m, ee_m)
+
+    def margin_m(self, q_rad: np.ndarray, within_m: float) -> float:
+        """The smallest link clearance less its requirement at q [rad] [m] (mesh distances of the
+        pairs nearer than `within_m` beyond the clearance; within_m when none is)."""
+        self.sim.reset(q_rad)
+        links, _, distance, _, _ = self.sim.arm_proximity_arrays(self.arm_clearance_m + within_m)
+        keep = links >= 0
+        need = np.where(links[keep] == iiwa.EE_LINK_INDEX, self.ee_link_clearance_m, self.arm_clearance_m)
+        return float(min(np.min(distance[keep] - need), within_m)) if np.any(keep) else within_m
 
     def close(self) -> None:
         """Disconnect the checker's PyBullet client."""

@@ -65,6 +65,7 @@ def plan_joint_path(checker: ArmClearanceChecker, q_from_rad: np.ndarray, q_to_r
     simplification, within `time_cap_s` [s] in all; JointPlan(None, ...) when none is found."""
     ob, og, _ = _ompl()
     started = time.perf_counter()
+    checker.relax_for(q_from_rad)
     n = iiwa.NUM_JOINTS
     space = ob.RealVectorStateSpace(n)  # type: ignore[attr-defined]
     bounds = ob.RealVectorBounds(n)  # type: ignore[attr-defined]

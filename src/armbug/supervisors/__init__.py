@@ -1,0 +1,42 @@
+"""Supervisors: what watches a trial with the robot model and collision checks.
+
+They sit above planners, control and robots and beside the trial loop (which asks them each
+step): a planner stays pure. `arm-aware` and `rrt-connect` (core.config.SUPERVISED_PLANNERS)
+run with an `ArmAwareSupervisor`; see supervisors.arm_aware.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from ..control import Controller
+from ..control.qp import ARM_CLEARANCE_M, LINK_MODELS, ee_link_clearance_rule
+from ..core.obstacles import Obstacle
+from ..planners import Planner
+from .arm_aware import ArmAwareSupervisor, SupervisorCounters
+from .clearance import ArmClearanceChecker
+
+SUPERVISOR_METRICS = ("fallback_count", "fallback_time", "planning_time", "planning_attempts", "rechoices")
+"""The supervisor's result.json metrics (None for unsupervised trials)."""
+
+
+def supervision_clearances(controller: Controller, d_min_m: float) -> tuple[float, float]:
+    """(arm clearance, EE-link clearance) [m] that plans and clear IK keep: the QP's own, or
+    for a controller without whole-arm clearance (dls) the QP defaults with the mesh rule."""
+    arm_m = float(getattr(getattr(controller, "params", None), "arm_clearance", ARM_CLEARANCE_M))
+    ee_m = controller.ee_link_clearance_m(d_min_m)
+    return arm_m, ee_link_clearance_rule(arm_m, d_min_m, LINK_MODELS[1]) if ee_m is None else ee_m
+
+
+def make_supervisor(planner: Planner, obstacles: Sequence[Obstacle], d_min_m: float, arm_clearance_m: float,
+                    ee_link_clearance_m: float, q_target_rad: np.ndarray, dt_s: float) -> ArmAwareSupervisor:
+    """The supervisor of an `arm-aware` or `rrt-connect` trial (the latter plans at once);
+    clearances [m] as the controller keeps them, the target configuration q [rad] clear."""
+    checker = ArmClearanceChecker(obstacles, d_min_m, arm_clearance_m, ee_link_clearance_m)
+    return ArmAwareSupervisor(planner, checker, q_target_rad, dt_s, plan_at_start=planner.name == "rrt-connect")
+
+
+__all__ = ["SUPERVISOR_METRICS", "ArmAwareSupervisor", "ArmClearanceChecker", "SupervisorCounters",
+           "make_supervisor", "supervision_clearances"]

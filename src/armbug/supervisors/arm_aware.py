@@ -1,0 +1,168 @@
+"""The arm-aware supervisor: reactive first, a joint-space plan when the reactive planner stalls.
+
+Each control step the trial loop asks `override(x, q)`. REACTIVE: the planner and the
+controller act (None); a `StallDetector` watches progress over a window. On a stall while
+following a boundary, the arm-aware planner's direction is re-chosen (at most
+MAX_RECHOICES times in a row): CANDIDATE_DIRECTIONS tangents round the obstacle normal are
+scored by the link clearance predicted PREDICT_STEP_M ahead (a damped pseudo-inverse step of
+the whole arm in the checker's model) plus PROGRESS_WEIGHT times their progress towards the
+goal, and the best one steers the planner. A stall after that -- or any stall not on a
+boundary -- calls the global fallback: an OMPL RRT-Connect plan from q to the clear target
+configuration (supervisors.ompl_fallback), tracked in joint space (TRACKING; the command
+overrides the controller's), then back to REACTIVE. No plan within the time cap ends the trial
+as `no_path`; more than MAX_FALLBACKS fallbacks as `deadlock`. `rrt-connect` plans at once.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..core import iiwa
+from ..planners import Mode, Planner
+from .clearance import ArmClearanceChecker
+from .ompl_fallback import plan_joint_path
+from .tracking import JointPathTracker, StallDetector
+
+PLANNING_TIME_CAP_S = 2.0
+"""Wall time one joint-space planning attempt may take [s]."""
+MAX_FALLBACKS = 3
+"""Joint-space plans per trial before a further stall ends it as a deadlock."""
+MAX_RECHOICES = 1
+"""Direction re-choices per stall before the fallback runs."""
+CANDIDATE_DIRECTIONS = 8
+"""Tangent directions scored at a re-choice, evenly round the obstacle normal."""
+PREDICT_STEP_M = 0.05
+"""How far ahead [m] of the EE a candidate direction's link clearance is predicted."""
+PREDICT_WITHIN_M = 0.1
+"""Clearance beyond the requirement that counts fully in a candidate's score [m]."""
+PROGRESS_WEIGHT = 0.02
+"""Score per unit of progress (cosine of the angle to the goal direction) [m]."""
+PREDICT_DAMPING_M = 0.02
+"""Damping of the prediction's pseudo-inverse step [m]."""
+
+
+@dataclass
+class SupervisorCounters:
+    """What the supervisor did: fallbacks, their tracked time [s], planning wall time [s], re-choices."""
+
+    fallback_count: int = 0
+    fallback_time_s: float = 0.0
+    planning_time_s: float = 0.0
+    planning_attempts: int = 0
+    rechoices: int = 0
+
+
+class ArmAwareSupervisor:
+    """See the module docstring. `planner` is the trial's (arm-aware or rrt-connect) planner."""
+
+    def __init__(self, planner: Planner, checker: ArmClearanceChecker, q_target_rad: np.ndarray, dt_s: float,
+                 plan_at_start: bool, time_cap_s: float = PLANNING_TIME_CAP_S) -> None:
+        self.planner, self.checker = planner, checker
+        self.q_target_rad = np.array(q_target_rad, dtype=float)
+        self.dt_s, self.time_cap_s = dt_s, time_cap_s
+        self.stall = StallDetector(dt_s)
+        self.tracker: JointPathTracker | None = None
+        self.pending_plan = plan_at_start
+        self.status: str | None = None
+        self.counters = SupervisorCounters()
+        self._rechoices_in_row = 0
+
+    def override(self, x_world: np.ndarray, q_rad: np.ndarray) -> np.ndarray | None:
+        """This step's joint-velocity command [rad/s] when the supervisor drives the arm; None:
+        the planner and controller act. Sets `status` when the trial must end."""
+        if self.tracker is not None:
+            return self._track(q_rad)
+        goal_m = float(np.linalg.norm(self.planner.goal_world - x_world))
+        if self.pending_plan or self.stall.update(x_world, goal_m):
+            self.pending_plan = False
+            if self._rechoose(x_world, q_rad):
+                return None
+            self._fallback(q_rad)
+            if self.tracker is not None:
+                return self._track(q_rad)
+        return None
+
+    def _track(self, q_rad: np.ndarray) -> np.ndarray:
+        assert self.tracker is not None
+        self.counters.fallback_time_s += self.dt_s
+        qd = self.tracker.command(q_rad)
+        if self.tracker.done:
+            self.tracker = None
+            self.stall.clear()
+            resume = getattr(self.planner, "resume", None)
+            if resume is not None:
+                resume()
+        return qd
+
+    def _fallback(self, q_rad: np.ndarray) -> None:
+        if self.counters.fallback_count >= MAX_FALLBACKS:
+            self.status = "deadlock"
+            return
+        self.counters.planning_attempts += 1
+        plan = plan_joint_path(self.checker, q_rad, self.q_target_rad, self.time_cap_s)
+        self.counters.planning_time_s += plan.planning_time_s
+        if plan.path_rad is None:
+            self.status = "no_path"
+            return
+        self.counters.fallback_count += 1
+        self._rechoices_in_row = 0
+        self.tracker = JointPathTracker(plan.path_rad, iiwa.JOINT_SPEED_LIMIT_RAD_S)
+
+    def _rechoose(self, x_world: np.ndarray, q_rad: np.ndarray) -> bool:
+        """Steer the arm-aware planner along the best-scored tangent; False when it is not
+        following a boundary or has re-chosen MAX_RECHOICES times since the last fallback."""
+        steer = getattr(self.planner, "steer", None)
+        following = getattr(self.planner, "mode", None) == Mode.FOLLOW_BOUNDARY
+        if steer is None or not following or self._rechoices_in_row >= MAX_RECHOICES:
+            return False
+        obstacle = self.checker.obstacles[int(getattr(self.planner, "followed", 0) or 0)]
+        _, normal = obstacle.distance_and_normal(x_world)
+        best = self._best_direction(x_world, q_rad, normal)
+        if best is None or not steer(best, normal):
+            return False
+        self._rechoices_in_row += 1
+        self.counters.rechoices += 1
+        self.stall.clear()
+        return True
+
+    def _best_direction(self, x_world: np.ndarray, q_rad: np.ndarray, normal: np.ndarray) -> np.ndarray | None:
+        """The candidate tangent (3,) with the best predicted clearance + progress score."""
+        helper = np.eye(3)[int(np.argmin(np.abs(normal)))]
+        u = np.cross(normal, helper)
+        u /= np.linalg.norm(u)
+        w = np.cross(normal, u)
+        to_goal = self.planner.goal_world - x_world
+        to_goal /= max(float(np.linalg.norm(to_goal)), 1e-12)
+        best, best_score = None, -math.inf
+        for k in range(CANDIDATE_DIRECTIONS):
+            angle = 2.0 * math.pi * k / CANDIDATE_DIRECTIONS
+            direction = math.cos(angle) * u + math.sin(angle) * w
+            score = self._predicted_margin_m(q_rad, direction) + PROGRESS_WEIGHT * float(direction @ to_goal)
+            if score > best_score:
+                best, best_score = direction, score
+        return best
+
+    def _predicted_margin_m(self, q_rad: np.ndarray, direction: np.ndarray) -> float:
+        """Link clearance less its requirement [m] after moving the EE PREDICT_STEP_M along `direction`."""
+        sim = self.checker.sim
+        sim.reset(q_rad)
+        jac = sim.ee_jacobian_world()                                   # (3, 7)
+        step = jac.T @ np.linalg.solve(jac @ jac.T + PREDICT_DAMPING_M ** 2 * np.eye(3), PREDICT_STEP_M * direction)
+        q_next = np.clip(q_rad + step, iiwa.JOINT_LOWER_RAD, iiwa.JOINT_UPPER_RAD)
+        return self.checker.margin_m(q_next, PREDICT_WITHIN_M)
+
+    def metrics(self) -> dict[str, float | int]:
+        """result.json's supervisor metrics: fallback_count, fallback_time [s], planning_time [s]
+        (wall time, summed), planning_attempts, rechoices."""
+        c = self.counters
+        return {"fallback_count": c.fallback_count, "fallback_time": c.fallback_time_s,
+                "planning_time": c.planning_time_s, "planning_attempts": c.planning_attempts,
+                "rechoices": c.rechoices}
+
+    def close(self) -> None:
+        """Release the checker's PyBullet client."""
+        self.checker.close()
