@@ -8,6 +8,7 @@ point obstacle at the midpoint with d_min = 0.2 m.
 
 from __future__ import annotations
 
+import functools
 import json
 import math
 from collections.abc import Callable
@@ -18,6 +19,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from .clutter_hard import HARD_D_MIN_M, clutter_hard_parts
 from .errors import InputError
 from .geometry import random_quaternion_xyzw, random_unit_perpendicular
 from .obstacles import OBSTACLE_TYPES, BoxObstacle, Obstacle, PointObstacle, SphereObstacle
@@ -325,8 +327,24 @@ def moving_scenario(seed: int) -> Scenario:
                     d_min=MOVING_D_MIN_M, obstacles=(obstacle,))
 
 
+@functools.lru_cache(maxsize=64)
+def _clutter_hard_cached(seed: int) -> Scenario:
+    start, target, obstacles, _, _ = clutter_hard_parts(np.random.default_rng(seed))
+    return Scenario(name=f"clutter-hard-{seed}", seed=seed, start=start, target=target,
+                    d_min=HARD_D_MIN_M, obstacles=tuple(obstacles))
+
+
+def clutter_hard_scenario(seed: int) -> Scenario:
+    """4-8 obstacles where the whole arm passes (core.clutter_hard: boxes across the line,
+    posts by the elbow, balls by the links, a shelf slot), start and target in a wide part of the
+    workspace; solvable by construction at arm clearance HARD_ARM_CLEARANCE_M (a witness motion)."""
+    cached = _clutter_hard_cached(_check_seed(seed))      # drawing one takes ~1 s: once per process
+    return Scenario.from_dict(json.loads(cached.to_json()))
+
+
 SUITES: dict[str, Callable[[int], Scenario]] = {
-    "seed": seed_scenario, "wide": wide_scenario, "clutter": clutter_scenario, "moving": moving_scenario}
+    "seed": seed_scenario, "wide": wide_scenario, "clutter": clutter_scenario, "moving": moving_scenario,
+    "clutter-hard": clutter_hard_scenario}
 
 
 def make_scenario(suite: str, seed: int) -> Scenario:
