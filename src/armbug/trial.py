@@ -148,8 +148,8 @@ def run_trial_config(scenario: Scenario, config: TrialConfig, seed: int | None =
     plan = make_planner(config.planner, scenario.target, scenario.d_min, config.planner_params,
                         robot_base_world=simulation.base_world)
     plan.reset(planner_rng)
-    supervisor = (make_supervisor(plan, scenario.obstacles, scenario.d_min, *clearances, q_target, simulation.timestep_s)
-                  if clearances is not None and q_target is not None else None)
+    supervisor = (make_supervisor(plan, scenario.obstacles, scenario.d_min, *clearances, q_target,
+                                  simulation.timestep_s) if clearances is not None and q_target is not None else None)
     watchers: list[TrialObserver] = list(observers)
     if on_step is not None:
         watchers.append(_CallbackObserver(on_step))

@@ -58,6 +58,8 @@ POST_HALF_M = (0.02, 0.03)
 POST_HALF_HEIGHT_M = (0.06, 0.2)
 """Posts shorter than the lower bound [m] (half height) are drawn again."""
 SIDE_RADIUS_M = (0.03, 0.06)
+SIDE_EXTRA_M = 0.03
+"""Side balls start this much [m] beyond the link's capsule plus the clearances."""
 MIN_HALF_M = 0.015
 """Boxes thinner than this [m] (half extent) are drawn again."""
 NEAR_EXTRA_M = (0.02, 0.12)
@@ -167,17 +169,17 @@ def _candidate(rng: np.random.Generator, kind: str, start: NDArray[np.float64], 
         heading /= np.linalg.norm(heading)
         reach = radius + HARD_ARM_CLEARANCE_M + WITNESS_MARGIN_M + rng.uniform(*POST_REACH_EXTRA_M)
         center = 0.5 * (a + b) + reach * np.array([heading[0], heading[1], 0.0])
-        half = rng.uniform(*POST_HALF_M)
-        free = _free_radius_m(center, sweep, d_min)
-        height = min(POST_HALF_HEIGHT_M[1], math.sqrt(max(free * free - 2.0 * half * half, 0.0)))
-        return BoxObstacle(center, half_extents_m=np.array([half, half, max(height, 1e-3)]))
+        post_half = float(rng.uniform(*POST_HALF_M))
+        post_free = _free_radius_m(center, sweep, d_min)
+        height = min(POST_HALF_HEIGHT_M[1], math.sqrt(max(post_free * post_free - 2.0 * post_half * post_half, 0.0)))
+        return BoxObstacle(center, half_extents_m=np.array([post_half, post_half, max(height, MIN_HALF_M)]))
     if kind == "side":
         a, b, radius = capsules[int(rng.integers(2, 6))]
         direction = rng.normal(size=3)
         direction -= (direction @ (b - a)) / max(float((b - a) @ (b - a)), 1e-12) * (b - a)
         direction /= max(float(np.linalg.norm(direction)), 1e-12)
         ball = rng.uniform(*SIDE_RADIUS_M)
-        reach = radius + ball + HARD_ARM_CLEARANCE_M + WITNESS_MARGIN_M + 0.03 + rng.uniform(*NEAR_EXTRA_M)
+        reach = radius + ball + HARD_ARM_CLEARANCE_M + WITNESS_MARGIN_M + SIDE_EXTRA_M + rng.uniform(*NEAR_EXTRA_M)
         return SphereObstacle(a + rng.uniform() * (b - a) + reach * direction, radius_m=ball)
     sign = 1.0 if rng.random() < 0.5 else -1.0                           # slot: one plate of the pair
     offset = np.array([0.0, 0.0, sign * (d_min + SLOT_GAP_M + SLOT_HALF_M[2])])

@@ -9,15 +9,24 @@ choices it made: `steer` (the following direction the whole arm can take) and `r
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
 import numpy as np
 
-from .base import Mode
+from ..core.obstacles import Obstacle
+from .base import Mode, PlannerOutput, attractive_velocity, cap_speed
 from .boundary_following import BoundaryFollowingParams, BoundaryFollowingPlanner, _unit, cross3
 from .go_to_goal import GoToGoalPlanner
 
 STEER_PARALLEL_SIN = 1e-3
 """A steering direction within this sine of the obstacle normal cannot fix a plane."""
+SLIDE_MIN_SIN = 0.1
+"""Slide (servo with the inward part removed) unless the goal lies within ~6 deg of dead
+behind the obstacle (sine of the angle between -n and the goal direction below this): then
+boundary following decides the way round (the seed experiment's head-on case)."""
+SLIDE_GAIN_1_S = 3.0
+"""Within the look-ahead, the speed towards an obstacle is at most this times the distance
+left to d_min [1/s]."""
 
 
 class ArmAwarePlanner(BoundaryFollowingPlanner):
@@ -28,6 +37,30 @@ class ArmAwarePlanner(BoundaryFollowingPlanner):
 
     name = "arm-aware"
     Params = BoundaryFollowingParams
+
+    def plan(self, x_world: np.ndarray, obstacles: Sequence[Obstacle]) -> PlannerOutput:
+        """Boundary following when it is following (or a head-on approach starts it); otherwise
+        the attractive velocity slid along every obstacle it would head into: within the
+        look-ahead its speed towards an obstacle is capped by SLIDE_GAIN_1_S (d - d_min), its
+        tangential part kept (the shortest way past, as a whole-arm servo slides)."""
+        if self.mode == Mode.FOLLOW_BOUNDARY:
+            return super().plan(x_world, obstacles)
+        v = attractive_velocity(x_world, self.goal_world, self.params)
+        to_goal = self.goal_world - x_world
+        goal_m = math.sqrt(float(to_goal @ to_goal))
+        for obstacle in obstacles:
+            d, n = obstacle.distance_and_normal(x_world)
+            if d > self.d_min + self.params.lookahead or obstacle.segment_clearance_m(x_world, self.goal_world) \
+                    >= self.d_min:
+                continue
+            inward = float(v @ n)
+            sin_off = math.sqrt(max(0.0, 1.0 - (float(to_goal @ n) / max(goal_m, 1e-12)) ** 2))
+            if sin_off < SLIDE_MIN_SIN:
+                return super().plan(x_world, obstacles)
+            allowed = -SLIDE_GAIN_1_S * max(d - self.d_min, 0.0)
+            if inward < allowed:
+                v = v + (allowed - inward) * n
+        return PlannerOutput(cap_speed(v, self.params.max_speed), Mode.GO_TO_GOAL)
 
     def steer(self, direction_world: np.ndarray, normal_world: np.ndarray) -> bool:
         """Follow along `direction_world` (3,) round the boundary whose outward unit normal at

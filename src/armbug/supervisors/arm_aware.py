@@ -16,7 +16,6 @@ as `no_path`; more than MAX_FALLBACKS fallbacks as `deadlock`. `rrt-connect` pla
 from __future__ import annotations
 
 import math
-import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -75,7 +74,7 @@ class ArmAwareSupervisor:
         """This step's joint-velocity command [rad/s] when the supervisor drives the arm; None:
         the planner and controller act. Sets `status` when the trial must end."""
         if self.tracker is not None:
-            return self._track(q_rad)
+            return self._track(self.tracker, q_rad)
         goal_m = float(np.linalg.norm(self.planner.goal_world - x_world))
         if self.pending_plan or self.stall.update(x_world, goal_m):
             self.pending_plan = False
@@ -83,14 +82,13 @@ class ArmAwareSupervisor:
                 return None
             self._fallback(q_rad)
             if self.tracker is not None:
-                return self._track(q_rad)
+                return self._track(self.tracker, q_rad)
         return None
 
-    def _track(self, q_rad: np.ndarray) -> np.ndarray:
-        assert self.tracker is not None
+    def _track(self, tracker: JointPathTracker, q_rad: np.ndarray) -> np.ndarray:
         self.counters.fallback_time_s += self.dt_s
-        qd = self.tracker.command(q_rad)
-        if self.tracker.done:
+        qd = tracker.command(q_rad)
+        if tracker.done:
             self.tracker = None
             self.stall.clear()
             resume = getattr(self.planner, "resume", None)

@@ -43,9 +43,9 @@ class JointPlan:
 
 
 def _ompl() -> tuple[object, object, object]:
-    from ompl import base as ob  # type: ignore[import-not-found, unused-ignore]
-    from ompl import geometric as og  # type: ignore[import-not-found, unused-ignore]
-    from ompl import util as ou  # type: ignore[import-not-found, unused-ignore]
+    from ompl import base as ob
+    from ompl import geometric as og
+    from ompl import util as ou
     ou.setLogLevel(ou.LOG_NONE)
     return ob, og, ou
 
