@@ -129,10 +129,12 @@ def solve_position_ik(sim: ArmSimulation, x_target_world: NDArray[np.float64],
     return q
 
 
-CLEAR_IK_RESTARTS = 60
+CLEAR_IK_RESTARTS = 30
 """Random restarts of the clear-IK search after the home-seeded answer (drawn from the trial's generator)."""
 CLEAR_IK_TOLERANCE_M = 0.002
 """A configuration is clear when every link is within this [m] of its clearance or farther."""
+CLEAR_IK_PREFER_MARGIN_M = 0.015
+"""The clear-IK search stops early once a configuration keeps this much [m] beyond the clearances."""
 
 
 def clearance_shortfall_m(sim: ArmSimulation, arm_clearance_m: float, ee_link_clearance_m: float) -> float:
@@ -145,17 +147,20 @@ def clearance_shortfall_m(sim: ArmSimulation, arm_clearance_m: float, ee_link_cl
 
 
 def solve_clear_ik(sim: ArmSimulation, x_world: NDArray[np.float64], arm_clearance_m: float,
-                   ee_link_clearance_m: float, rng: np.random.Generator, field: str) -> NDArray[np.float64]:
+                   ee_link_clearance_m: float, rng: np.random.Generator, field: str,
+                   prefer_margin_m: float = CLEAR_IK_PREFER_MARGIN_M) -> NDArray[np.float64]:
     """Joint positions [rad] (7,) putting the EE at x [m] (0.1 mm) with every link at its
     clearance [m] (within CLEAR_IK_TOLERANCE_M): the home-seeded IK answer moved in its null
-    space (`raise_arm_clearance`), then random restarts. InputError naming `field` when none is
-    found: the trial cannot start (or end) with the whole arm clear."""
+    space (`raise_arm_clearance`), then random restarts until one keeps `prefer_margin_m` [m]
+    beyond the clearances (a joint-space plan must leave it) or the restarts run out; the one
+    with the most clearance wins. InputError naming `field` when none is clear: the trial cannot
+    start (or end) with the whole arm clear."""
     x_world = np.asarray(x_world, dtype=float)
     q = raise_arm_clearance(sim, solve_position_ik(sim, x_world, field), x_world, arm_clearance_m)
     best = clearance_shortfall_m(sim, arm_clearance_m, ee_link_clearance_m)
     for _ in range(CLEAR_IK_RESTARTS):
-        if best <= CLEAR_IK_TOLERANCE_M:
-            return q
+        if best <= -prefer_margin_m:
+            break
         q_seed = rng.uniform(iiwa.JOINT_LOWER_RAD, iiwa.JOINT_UPPER_RAD)
         candidate, residual = _refine(sim, x_world, q_seed, nullspace_gain=0.0)
         if residual > IK_TOLERANCE_M:

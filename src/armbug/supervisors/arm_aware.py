@@ -10,7 +10,7 @@ goal, and the best one steers the planner. A stall after that -- or any stall no
 boundary -- calls the global fallback: an OMPL RRT-Connect plan from q to the clear target
 configuration (supervisors.ompl_fallback), tracked in joint space (TRACKING; the command
 overrides the controller's), then back to REACTIVE. No plan within the time cap ends the trial
-as `no_path`; more than MAX_FALLBACKS fallbacks as `deadlock`. `rrt-connect` plans at once.
+as `no_path` (MAX_PLAN_FAILURES attempts; `rrt-connect`: one); more than MAX_FALLBACKS fallbacks as `deadlock`. `rrt-connect` plans at once.
 """
 
 from __future__ import annotations
@@ -30,6 +30,9 @@ PLANNING_TIME_CAP_S = 2.0
 """Wall time one joint-space planning attempt may take [s]."""
 MAX_FALLBACKS = 3
 """Joint-space plans per trial before a further stall ends it as a deadlock."""
+MAX_PLAN_FAILURES = 2
+"""Planning attempts that find nothing before the trial ends as `no_path` (after a failure the
+reactive planner goes on, and the next stall plans again from where the arm is then)."""
 MAX_RECHOICES = 1
 """Direction re-choices per stall before the fallback runs."""
 CANDIDATE_DIRECTIONS = 8
@@ -69,6 +72,7 @@ class ArmAwareSupervisor:
         self.status: str | None = None
         self.counters = SupervisorCounters()
         self._rechoices_in_row = 0
+        self._failures = 0
 
     def override(self, x_world: np.ndarray, q_rad: np.ndarray) -> np.ndarray | None:
         """This step's joint-velocity command [rad/s] when the supervisor drives the arm; None:
@@ -104,7 +108,10 @@ class ArmAwareSupervisor:
         plan = plan_joint_path(self.checker, q_rad, self.q_target_rad, self.time_cap_s)
         self.counters.planning_time_s += plan.planning_time_s
         if plan.path_rad is None:
-            self.status = "no_path"
+            self._failures += 1
+            self.stall.clear()
+            if self._failures >= MAX_PLAN_FAILURES or self.planner.name == "rrt-connect":
+                self.status = "no_path"
             return
         self.counters.fallback_count += 1
         self._rechoices_in_row = 0

@@ -27,7 +27,7 @@ SIMPLIFY_MAX_S = 0.3
 """... and at most this long [s] (wall time)."""
 WAYPOINT_STEP_RAD = 0.01
 """The returned path moves no joint more than this [rad] between waypoints."""
-RELAXED_RADIUS_RAD = 0.1
+RELAXED_RADIUS_RAD = 0.2
 """States within this [rad] (every joint) of the start or goal are checked relaxed
 (ArmClearanceChecker.valid(relaxed=True)): the arm may leave a wedged configuration."""
 LIMIT_MARGIN_RAD = 0.02
@@ -69,9 +69,10 @@ def plan_joint_path(checker: ArmClearanceChecker, q_from_rad: np.ndarray, q_to_r
     n = iiwa.NUM_JOINTS
     space = ob.RealVectorStateSpace(n)  # type: ignore[attr-defined]
     bounds = ob.RealVectorBounds(n)  # type: ignore[attr-defined]
-    for j in range(n):
-        bounds.setLow(j, float(iiwa.JOINT_LOWER_RAD[j]) + LIMIT_MARGIN_RAD)
-        bounds.setHigh(j, float(iiwa.JOINT_UPPER_RAD[j]) - LIMIT_MARGIN_RAD)
+    for j in range(n):                   # the margin, widened to hold start and goal (the QP may end nearer)
+        ends = (float(q_from_rad[j]), float(q_to_rad[j]))
+        bounds.setLow(j, min(float(iiwa.JOINT_LOWER_RAD[j]) + LIMIT_MARGIN_RAD, *ends))
+        bounds.setHigh(j, max(float(iiwa.JOINT_UPPER_RAD[j]) - LIMIT_MARGIN_RAD, *ends))
     space.setBounds(bounds)
     setup = og.SimpleSetup(space)  # type: ignore[attr-defined]
     buffer = np.zeros(n)

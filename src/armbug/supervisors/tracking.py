@@ -17,13 +17,13 @@ from collections import deque
 
 import numpy as np
 
-LOOKAHEAD_RAD = 0.03
+LOOKAHEAD_RAD = 0.02
 """A waypoint counts as passed within this [rad] (every joint)."""
 FINAL_TOLERANCE_RAD = 0.002
 """The last waypoint is reached within this [rad] (every joint)."""
 TRACK_GAIN_1_S = 8.0
 """Proportional gain towards the carrot waypoint [1/s]."""
-TRACK_SPEED_FRACTION = 0.5
+TRACK_SPEED_FRACTION = 0.3
 """No joint is commanded faster than this fraction of its speed limit."""
 STALL_WINDOW_S = 1.0
 STALL_MOVE_M = 0.01
