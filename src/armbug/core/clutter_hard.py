@@ -191,8 +191,9 @@ def _candidate(rng: np.random.Generator, kind: str, start: NDArray[np.float64], 
 
 
 def clutter_hard_parts(rng: np.random.Generator, d_min: float = HARD_D_MIN_M) -> tuple[
-        NDArray[np.float64], NDArray[np.float64], list[Obstacle], NDArray[np.float64], NDArray[np.float64]]:
-    """(start, target [m], obstacles, q_s, q_t [rad]) of one clutter-hard scenario (see the module docstring)."""
+        NDArray[np.float64], NDArray[np.float64], list[Obstacle], list[NDArray[np.float64]]]:
+    """(start, target [m], obstacles, the witness motion's configurations [rad]) of one
+    clutter-hard scenario (see the module docstring)."""
     for _ in range(MAX_DRAWS):
         ends = _ends(rng)
         if ends is None:
@@ -222,5 +223,5 @@ def clutter_hard_parts(rng: np.random.Generator, d_min: float = HARD_D_MIN_M) ->
         blocking = any(float(np.min(surface_distances_m(o, start + np.linspace(0, 1, 50)[:, None] * (target - start))))
                        < d_min for o in obstacles)
         if len(obstacles) >= COUNT[0] and blocking:      # `count` is the aim; 4 is the least
-            return start, target, obstacles, q_s, q_t
+            return start, target, obstacles, witness
     raise RuntimeError(f"clutter_hard_parts: no valid draw in {MAX_DRAWS} tries")

@@ -329,7 +329,7 @@ def moving_scenario(seed: int) -> Scenario:
 
 @functools.lru_cache(maxsize=64)
 def _clutter_hard_cached(seed: int) -> Scenario:
-    start, target, obstacles, _, _ = clutter_hard_parts(np.random.default_rng(seed))
+    start, target, obstacles, _ = clutter_hard_parts(np.random.default_rng(seed))
     return Scenario(name=f"clutter-hard-{seed}", seed=seed, start=start, target=target,
                     d_min=HARD_D_MIN_M, obstacles=tuple(obstacles))
 

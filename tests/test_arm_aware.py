@@ -1,0 +1,168 @@
+"""Issue 13: arm-aware avoidance -- clear IK, the stall window, the OMPL fallback, no_path, the planner."""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import pytest
+
+from armbug.control.qp import ee_link_clearance_rule
+from armbug.core.config import PLANNER_NAMES, STATUSES
+from armbug.core.obstacles import SphereObstacle
+from armbug.core.scenario import Scenario, clutter_scenario, seed_scenario
+from armbug.robots import ArmSimulation
+from armbug.robots.ik import solve_clear_ik
+from armbug.supervisors import arm_aware
+from armbug.supervisors.clearance import ArmClearanceChecker
+from armbug.supervisors.ompl_fallback import RELAXED_RADIUS_RAD, JointPlan, plan_joint_path
+from armbug.supervisors.tracking import StallDetector
+from armbug.trial import run_trial
+
+ARM_CLEARANCE_M = 0.05
+DT_S = 1.0 / 240.0
+
+
+def test_names_and_status_are_declared() -> None:
+    assert {"arm-aware", "rrt-connect"} <= set(PLANNER_NAMES)
+    assert "no_path" in STATUSES
+
+
+def test_stall_window_sees_creeping_with_speed_blips() -> None:
+    """0.2 mm/s with a 2 mm/s blip every 0.5 s: the per-step rule never fires, the window does."""
+    detector = StallDetector(DT_S)
+    x, stalled_at = np.zeros(3), None
+    for k in range(int(3.0 / DT_S)):
+        speed = 0.002 if k % 120 == 0 else 0.0002
+        x = x + np.array([speed * DT_S, 0.0, 0.0])
+        if detector.update(x, 1.0 - x[0]) and stalled_at is None:
+            stalled_at = k * DT_S
+    assert stalled_at is not None and stalled_at < 1.1
+    moving = StallDetector(DT_S)
+    assert not any(moving.update(np.array([0.05 * k * DT_S, 0.0, 0.0]), 1.0 - 0.05 * k * DT_S)
+                   for k in range(int(3.0 / DT_S)))
+
+
+def _elbow_scenario() -> Scenario:
+    """A ball where the home-seeded IK puts the elbow, far (0.45 m) from the end effector's line."""
+    start, target = np.array([-0.45, -0.3, 0.45]), np.array([-0.45, 0.3, 0.45])
+    ball = SphereObstacle(np.array([-0.13, 0.0, 0.76]), radius_m=0.05)
+    return Scenario(name="elbow", seed=0, start=start, target=target, d_min=0.1, obstacles=(ball,))
+
+
+def test_clear_start_ik_where_the_plain_ik_puts_a_link_inside() -> None:
+    """Failure (a): boundary following starts with a link in the ball; arm-aware finds a clear start."""
+    params = {"arm_clearance": ARM_CLEARANCE_M}
+    plain = run_trial(_elbow_scenario(), planner="boundary-following", controller="qp", sim="kinematic",
+                      controller_params=params, max_time=5.0)
+    assert plain.status == "collision" and plain.metrics["time"] == 0.0
+    aware = run_trial(_elbow_scenario(), planner="arm-aware", controller="qp", sim="kinematic",
+                      controller_params=params, max_time=5.0)
+    assert aware.status == "reached"
+    assert aware.metrics["min_clearance_arm"] >= ARM_CLEARANCE_M - 0.01
+
+
+@pytest.mark.slow
+def test_local_minimum_that_boundary_following_fails_and_arm_aware_reaches() -> None:
+    """clutter seed 2 at 5 cm: the arm wedges (a link at its clearance blocks the EE's chosen way)."""
+    scenario = clutter_scenario(2)
+    params = {"arm_clearance": ARM_CLEARANCE_M}
+    plain = run_trial(scenario, planner="boundary-following", controller="qp", controller_params=params)
+    assert plain.status in ("deadlock", "timeout")
+    aware = run_trial(scenario, planner="arm-aware", controller="qp", controller_params=params)
+    assert aware.status == "reached"
+    assert aware.metrics["min_clearance_arm"] >= ARM_CLEARANCE_M - 0.01
+    assert aware.metrics["fallback_count"] + aware.metrics["rechoices"] >= 1
+
+
+def _plan_on(scenario: Scenario, seed: int) -> tuple[JointPlan, np.ndarray, np.ndarray, float]:
+    ee = ee_link_clearance_rule(ARM_CLEARANCE_M, scenario.d_min, "mesh")
+    sim = ArmSimulation(list(scenario.obstacles), "kinematic")
+    rng = np.random.default_rng(seed)
+    try:
+        q_s = solve_clear_ik(sim, scenario.start, ARM_CLEARANCE_M, ee, rng, "start")
+        q_t = solve_clear_ik(sim, scenario.target, ARM_CLEARANCE_M, ee, rng, "target")
+    finally:
+        sim.close()
+    checker = ArmClearanceChecker(scenario.obstacles, scenario.d_min, ARM_CLEARANCE_M, ee)
+    try:
+        return plan_joint_path(checker, q_s, q_t, 5.0), q_s, q_t, ee
+    finally:
+        checker.close()
+
+
+def test_ompl_path_keeps_the_clearance_in_an_independent_check() -> None:
+    """Every waypoint, and 4 points between each, checked with a fresh simulation's mesh distances."""
+    scenario = clutter_scenario(2)
+    plan, q_s, q_t, ee = _plan_on(scenario, 0)
+    assert plan.path_rad is not None
+    path = plan.path_rad
+    assert np.allclose(path[0], q_s) and np.allclose(path[-1], q_t)
+    sim = ArmSimulation(list(scenario.obstacles), "kinematic")
+    try:
+        for a, b in zip(path[:-1], path[1:]):
+            for s in np.linspace(0.0, 1.0, 5):
+                q = a + s * (b - a)
+                sim.reset(q)
+                links, _, distance, _, _ = sim.arm_proximity_arrays(0.2)
+                need = np.where(links == 6, ee, ARM_CLEARANCE_M)
+                interior = min(np.max(np.abs(q - q_s)), np.max(np.abs(q - q_t))) >= RELAXED_RADIUS_RAD
+                slack = 0.001 if interior else 0.01
+                assert np.all(distance[links >= 0] >= need[links >= 0] - slack)
+                x = sim.ee_position_world()
+                assert min(o.surface_distance_m(x) for o in scenario.obstacles) >= scenario.d_min - 0.01
+    finally:
+        sim.close()
+
+
+class _DisconnectedChecker:
+    """Valid only within 0.3 rad of two configurations 2 rad apart: no path exists."""
+
+    def __init__(self, q_a: np.ndarray, q_b: np.ndarray) -> None:
+        self.q_a, self.q_b = q_a, q_b
+
+    def relax_for(self, q_rad: np.ndarray) -> None:
+        pass
+
+    def valid(self, q_rad: np.ndarray, relaxed: bool = False) -> bool:
+        return min(float(np.max(np.abs(q_rad - self.q_a))), float(np.max(np.abs(q_rad - self.q_b)))) < 0.3
+
+
+def test_impossible_problem_ends_without_a_plan_within_the_cap() -> None:
+    q_a, q_b = np.zeros(7), np.full(7, 2.0 / 7.0 ** 0.5)
+    cap_s = 0.5
+    started = time.perf_counter()
+    plan = plan_joint_path(_DisconnectedChecker(q_a, q_b), q_a, q_b, cap_s)   # type: ignore[arg-type]
+    assert plan.path_rad is None
+    assert time.perf_counter() - started < cap_s + 0.5
+
+
+def test_no_plan_ends_the_trial_as_no_path(monkeypatch: pytest.MonkeyPatch) -> None:
+    """rrt-connect on a scenario whose joint space is cut in two (the checker above): status no_path."""
+    def disconnected(checker: object, q_from: np.ndarray, q_to: np.ndarray, cap_s: float) -> JointPlan:
+        return plan_joint_path(_DisconnectedChecker(q_from, q_to), q_from, q_to, 0.3)   # type: ignore[arg-type]
+
+    monkeypatch.setattr(arm_aware, "plan_joint_path", disconnected)
+    result = run_trial(clutter_scenario(0), planner="rrt-connect", controller="qp", sim="kinematic",
+                       controller_params={"arm_clearance": ARM_CLEARANCE_M}, max_time=5.0)
+    assert result.status == "no_path"
+    assert result.metrics["time"] < 0.1
+    assert 0.0 < result.metrics["planning_time"] < 1.0
+
+
+def test_rrt_connect_plans_and_tracks_to_the_target() -> None:
+    result = run_trial(clutter_scenario(1), planner="rrt-connect", controller="qp", sim="kinematic",
+                       controller_params={"arm_clearance": ARM_CLEARANCE_M})
+    assert result.status == "reached"
+    assert result.metrics["fallback_count"] == 1
+    assert result.metrics["min_clearance_arm"] >= ARM_CLEARANCE_M - 0.01
+
+
+@pytest.mark.slow
+def test_seed_experiment_runs_no_fallback() -> None:
+    """On seed scenarios arm-aware is boundary following: no fallback, the same path ratio."""
+    for seed in range(5):
+        result = run_trial(seed_scenario(seed), planner="arm-aware")
+        assert result.status == "reached"
+        assert result.metrics["fallback_count"] == 0
+        assert result.metrics["path_ratio"] <= 1.02
