@@ -26,7 +26,7 @@ from .clearance import ArmClearanceChecker
 from .ompl_fallback import plan_joint_path
 from .tracking import JointPathTracker, StallDetector
 
-PLANNING_TIME_CAP_S = 2.0
+PLANNING_TIME_CAP_S = 5.0
 """Wall time one joint-space planning attempt may take [s]."""
 MAX_FALLBACKS = 3
 """Joint-space plans per trial before a further stall ends it as a deadlock."""
