@@ -84,8 +84,10 @@ nav:
       - Boundary-following choices: results/boundary-following.md
       - Whole-arm safety (QP): results/qp.md
       - Clutter and moving obstacles: results/clutter-moving.md
+      - Arm-aware avoidance in clutter: results/clutter.md
       - Sensing noise and chattering: results/noise.md
       - Performance and throughput: results/performance.md
+      - "Performance: the control step": performance.md
       - Known limits: results/limits.md
   - Design:
       - Layers and data flow: design/index.md

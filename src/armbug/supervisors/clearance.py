@@ -94,8 +94,8 @@ class ArmClearanceChecker:
         return self._links_clear(links, distance, arm_m, ee_m)
 
     def margin_m(self, q_rad: np.ndarray, within_m: float) -> float:
-        """The smallest link clearance less its requirement at q [rad] [m] (mesh distances of the
-        pairs nearer than `within_m` beyond the clearance; within_m when none is)."""
+        """The smallest link clearance less its requirement, in m, at q [rad] (mesh distances of
+        the pairs nearer than `within_m` beyond the clearance; within_m when none is)."""
         self.sim.reset(q_rad)
         links, _, distance, _, _ = self.sim.arm_proximity_arrays(self.arm_clearance_m + within_m)
         keep = links >= 0
