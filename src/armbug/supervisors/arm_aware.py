@@ -10,7 +10,8 @@ goal, and the best one steers the planner. A stall after that -- or any stall no
 boundary -- calls the global fallback: an OMPL RRT-Connect plan from q to the clear target
 configuration (supervisors.ompl_fallback), tracked in joint space (TRACKING; the command
 overrides the controller's), then back to REACTIVE. No plan within the time cap ends the trial
-as `no_path` (MAX_PLAN_FAILURES attempts; `rrt-connect`: one); more than MAX_FALLBACKS fallbacks as `deadlock`. `rrt-connect` plans at once.
+as `no_path` (MAX_PLAN_FAILURES attempts; `rrt-connect`: one); more than MAX_FALLBACKS
+fallbacks as `deadlock`. `rrt-connect` plans at once.
 """
 
 from __future__ import annotations
