@@ -2,7 +2,11 @@
 
 from __future__ import annotations
 
+import json
+import subprocess
+import sys
 import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -166,3 +170,19 @@ def test_seed_experiment_runs_no_fallback() -> None:
         assert result.status == "reached"
         assert result.metrics["fallback_count"] == 0
         assert result.metrics["path_ratio"] <= 1.02
+
+
+def test_no_clear_start_is_bad_input(tmp_path: Path) -> None:
+    """A plate between the base and a start above it: no configuration keeps every link clear: exit 2, one line."""
+    scenario = {"name": "no-clear", "seed": 0, "start": [-0.4, -0.25, 0.9], "target": [-0.5, 0.0, 0.3],
+                "d_min": 0.1, "obstacles": [{"type": "box", "center": [-0.5, 0.0, 0.75],
+                                             "half_extents": [0.6, 0.6, 0.01]}]}
+    path = tmp_path / "s.json"
+    path.write_text(json.dumps(scenario))
+    out = tmp_path / "out"
+    proc = subprocess.run([sys.executable, "-m", "armbug.cli", "run", "--scenario", str(path), "--planner",
+                           "arm-aware", "--controller", "qp", "--arm-clearance", "0.05", "--out", str(out)],
+                          capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 2
+    assert len(proc.stderr.strip().splitlines()) == 1 and "start" in proc.stderr
+    assert not out.exists()
