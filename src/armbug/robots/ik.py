@@ -156,7 +156,8 @@ def solve_clear_ik(sim: ArmSimulation, x_world: NDArray[np.float64], arm_clearan
     with the most clearance wins. InputError naming `field` when none is clear: the trial cannot
     start (or end) with the whole arm clear."""
     x_world = np.asarray(x_world, dtype=float)
-    q, best = iiwa.HOME_Q_RAD.copy(), math.inf
+    q: NDArray[np.float64] = np.array(iiwa.HOME_Q_RAD, dtype=float)
+    best = math.inf
     try:
         q = raise_arm_clearance(sim, solve_position_ik(sim, x_world, field), x_world, arm_clearance_m)
         best = clearance_shortfall_m(sim, arm_clearance_m, ee_link_clearance_m)
