@@ -53,7 +53,8 @@ def table_row(folder: Path) -> str:
     arm = [float(r["min_clearance_arm"]) for r in rows if r["min_clearance_arm"]]
     cells = [planner, controller, suite, f"{len(reached)}/{len(rows)}",
              str(sum(r["status"] == "collision" for r in rows)),
-             f"{min(arm):.3f}" if arm else "n/a", f"{min(float(r['min_clearance_ee']) for r in rows):.3f}",
+             f"{min(arm):.3f}" if arm else "n/a",
+             f"{min(float(r['min_clearance_ee']) for r in rows if r['min_clearance_ee']):.3f}",
              _median([float(r["straight_ratio"]) for r in reached]), _median([float(r["time"]) for r in reached]),
              str(len(fallback)), _median(planning), ", ".join(f"{k} {v}" for k, v in sorted(failures.items())) or "-"]
     return "| " + " | ".join(cells) + " |"
