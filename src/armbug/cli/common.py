@@ -115,8 +115,10 @@ PARAM_SHORTCUTS = (
                   Option("str", "boundary-following: how the following plane is chosen",
                          choices=("seed", "goal", "up"))),
     ParamShortcut("--arm-clearance", "controller_params", "arm_clearance", "qp",
-                  Option("float", "qp: distance every link keeps from every obstacle", unit="m", minimum=0.0,
-                         maximum=MAX_ARM_CLEARANCE_M, reason="the arm's reach is about 1.2 m", metavar="D")),
+                  Option("float", "qp: distance every link keeps from every obstacle; the end-effector link "
+                         "keeps min(D, d_min - its reach from the EE point) (result.json: ee_link_clearance)",
+                         unit="m", minimum=0.0, maximum=MAX_ARM_CLEARANCE_M, reason="the arm's reach is about 1.2 m",
+                         metavar="D")),
 )
 
 

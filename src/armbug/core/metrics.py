@@ -109,3 +109,10 @@ def effort_metrics(traj: Trajectory, torque_limit_n_m: NDArray[np.float64]) -> d
         "tracking_error": (float(np.max(np.linalg.norm(traj.x - traj.x_ref, axis=1))) if has_ref else None),
     }
     return out
+
+
+def straight_line_ratio(path_length_m: float, scenario: Scenario) -> float | None:
+    """Path length over the straight start-target distance (the yardstick where no analytic
+    shortest path exists, e.g. clutter); None when start and target coincide."""
+    straight = float(np.linalg.norm(scenario.target - scenario.start))
+    return path_length_m / straight if straight > 0.0 else None

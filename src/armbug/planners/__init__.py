@@ -7,6 +7,7 @@ from typing import Any
 import numpy as np
 
 from ..core.errors import InputError
+from .arm_aware import ArmAwarePlanner, RrtConnectPlanner
 from .base import MODE_NAMES, Mode, Planner, PlannerOutput, PlannerParams
 from .boundary_following import BoundaryFollowingPlanner
 from .boundary_following_smooth import SmoothBoundaryFollowingPlanner
@@ -16,7 +17,7 @@ from .potential_field import PotentialFieldPlanner
 
 PLANNERS: dict[str, type[Planner]] = {
     cls.name: cls for cls in (GoToGoalPlanner, PotentialFieldPlanner, BoundaryFollowingPlanner,
-                              SmoothBoundaryFollowingPlanner, Bug2Planner)}
+                              SmoothBoundaryFollowingPlanner, Bug2Planner, ArmAwarePlanner, RrtConnectPlanner)}
 
 
 def planner_class(name: str) -> type[Planner]:
