@@ -45,8 +45,9 @@ Concave obstacles (several touching boxes, 2-D): the boundary followed is that o
 closest surface over all obstacles -- when another obstacle's surface comes nearer than the
 followed one's (within d_min + eps), it is followed instead: with the same plane, side and
 x_tau when it is joined to the followed one (`_component`), as a new episode otherwise.
-A return to within LOOP_RETURN_FRACTION d_min of the hit point after having left it by LOOP_DEPART_FRACTION d_min, still following, sets `gave_up = "loop"`: the
-write-up's rules would go round for ever (the trial stops with status `loop`). Leaving also
+A return to within LOOP_RETURN_FRACTION d_min of the hit point after having left it by
+LOOP_DEPART_FRACTION d_min, still following, sets `gave_up = "loop"`: the write-up's rules
+would go round for ever (the trial stops with status `loop`). Leaving also
 asks for the clear shot from every boundary the robot is on (a concave corner has two) and
 that no obstacle joined to the followed one (`_component`) blocks the way on (the entry
 test): else the robot could leave and start again at once with a fresh x_tau, shuttling
