@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import functools
 import json
-import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -23,6 +22,7 @@ from .clutter_hard import HARD_D_MIN_M, clutter_hard_parts
 from .errors import InputError
 from .geometry import random_quaternion_xyzw, random_unit_perpendicular
 from .obstacles import OBSTACLE_TYPES, BoxObstacle, Obstacle, PointObstacle, SphereObstacle
+from .validate import check_number
 
 PLANE_X_M = -0.4
 """The seed's fixed x of start and target [m]."""
@@ -173,15 +173,8 @@ class Scenario:
 
 
 def _finite_float(value: Any, field: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise InputError(field, f"must be a number, got {type(value).__name__}")
-    try:
-        out = float(value)
-    except OverflowError:
-        raise InputError(field, f"must be finite, got a {len(str(abs(value)))}-digit integer") from None
-    if not math.isfinite(out):
-        raise InputError(field, f"must be finite, got {out}")
-    return out
+    """A finite number (JSON int or float, not a bool) as a float, or InputError naming `field`."""
+    return check_number(value, field)
 
 
 def _positive_float(value: Any, field: str, maximum: float = MAX_COORDINATE_M) -> float:

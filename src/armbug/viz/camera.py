@@ -140,3 +140,13 @@ def projected_radius_px(center_world: NDArray[np.float64], radius_m: float, came
     px = project_world_to_pixels(np.array([c, c + radius_m * right, c + radius_m * up]), camera,
                                  width_px, height_px)
     return float(np.linalg.norm(px[1] - px[0])), float(np.linalg.norm(px[2] - px[0]))
+
+
+def render_rgb(client_id: int, camera: CameraSpec, width_px: int, height_px: int) -> NDArray[np.uint8]:
+    """PyBullet client `client_id`'s scene through `camera`, rendered headless by the CPU
+    renderer: (height_px, width_px, 3) uint8 RGB, row 0 at the top."""
+    _, _, rgba, _, _ = pb.getCameraImage(width_px, height_px, camera.view_matrix_list(),
+                                         camera.projection_matrix_list(width_px, height_px),
+                                         renderer=pb.ER_TINY_RENDERER, flags=pb.ER_NO_SEGMENTATION_MASK,
+                                         physicsClientId=client_id)
+    return np.copy(np.reshape(np.asarray(rgba, dtype=np.uint8), (height_px, width_px, 4))[:, :, :3])

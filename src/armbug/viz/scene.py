@@ -18,7 +18,7 @@ from ..core.obstacles import Obstacle
 from ..robots import ArmSimulation
 from ..robots._pybullet import pb
 from ..robots.bodies import create_visual_shape
-from .camera import CameraSpec
+from .camera import CameraSpec, render_rgb
 
 POINT_OBSTACLE_VISUAL_RADIUS_M = 0.012
 """A point obstacle is drawn as a ball this big [m] (it has no size of its own)."""
@@ -101,11 +101,7 @@ class ReplayScene:
     # -- rendering ------------------------------------------------------------------------------
     def render_rgb(self, camera: CameraSpec, width_px: int, height_px: int) -> NDArray[np.uint8]:
         """The scene through `camera`: (height_px, width_px, 3) uint8 RGB, row 0 at the top."""
-        _, _, rgba, _, _ = pb.getCameraImage(width_px, height_px, camera.view_matrix_list(),
-                                             camera.projection_matrix_list(width_px, height_px),
-                                             renderer=pb.ER_TINY_RENDERER, flags=pb.ER_NO_SEGMENTATION_MASK,
-                                             physicsClientId=self._cid)
-        return np.copy(np.reshape(np.asarray(rgba, dtype=np.uint8), (height_px, width_px, 4))[:, :, :3])
+        return render_rgb(self._cid, camera, width_px, height_px)
 
     def render_segmentation(self, camera: CameraSpec, width_px: int, height_px: int) -> NDArray[np.int32]:
         """PyBullet's segmentation mask (height, width) int: body id + (link index + 1) << 24, -1 empty."""

@@ -20,7 +20,7 @@ from ..planners import Mode
 from ..robots._pybullet import pb
 from ..robots.bodies import create_obstacle_body
 from ..robots.husky import quiet_native_output
-from .camera import CameraSpec, project_world_to_pixels
+from .camera import CameraSpec, project_world_to_pixels, render_rgb
 from .records import TrialRecord, frame_sample_indices
 
 TOP_PITCH_DEG = -89.9
@@ -86,11 +86,7 @@ class PlaneScene:
 
     def render_rgb(self, camera: CameraSpec, width_px: int, height_px: int) -> NDArray[np.uint8]:
         """(height, width, 3) uint8 RGB through the camera."""
-        _, _, rgba, _, _ = pb.getCameraImage(width_px, height_px, camera.view_matrix_list(),
-                                             camera.projection_matrix_list(width_px, height_px),
-                                             renderer=pb.ER_TINY_RENDERER, flags=pb.ER_NO_SEGMENTATION_MASK,
-                                             physicsClientId=self._cid)
-        return np.copy(np.reshape(np.asarray(rgba, dtype=np.uint8), (height_px, width_px, 4))[:, :, :3])
+        return render_rgb(self._cid, camera, width_px, height_px)
 
     def close(self) -> None:
         """Disconnect the client."""
