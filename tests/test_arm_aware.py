@@ -186,3 +186,45 @@ def test_no_clear_start_is_bad_input(tmp_path: Path) -> None:
     assert proc.returncode == 2
     assert len(proc.stderr.strip().splitlines()) == 1 and "start" in proc.stderr
     assert not out.exists()
+
+
+def test_steer_turns_the_following_plane_through_where_the_arm_is() -> None:
+    """After `steer`, the EE moves along the chosen direction, not back towards the plane
+    through the old entry point (review finding: the stale plane point pulled 0.29 m/s across)."""
+    from armbug.core.obstacles import PointObstacle
+    from armbug.planners import make_planner
+
+    obstacle = PointObstacle(np.array([0.0, 0.0, 0.0]))
+    planner = make_planner("arm-aware", np.array([0.0, 0.5, 0.0]), 0.2)
+    x_entry = np.array([0.0, -0.2, 0.0])                       # on the d_min sphere, head on
+    planner.plan(x_entry, [obstacle])
+    x_now = np.array([0.0, -0.2 * np.cos(0.3), 0.2 * np.sin(0.3)])  # moved along the boundary
+    _, n = obstacle.distance_and_normal(x_now)
+    direction = np.array([1.0, 0.0, 0.0])                       # already tangent at x_now
+    assert planner.steer(direction, n, x_now)
+    v = planner.plan(x_now, [obstacle]).v_des_world
+    np.testing.assert_allclose(v / np.linalg.norm(v), direction, atol=1e-6)
+
+
+@pytest.mark.parametrize("options", [{"sim": "point"}, {"scenario": "seed-2d"}])
+def test_supervised_planners_need_the_arm(options) -> None:
+    from armbug.core.errors import InputError
+    from armbug.core.scenario import make_scenario
+
+    scenario = make_scenario(options.pop("scenario", "seed"), 0)
+    for planner in ("arm-aware", "rrt-connect"):
+        with pytest.raises(InputError, match="planner"):
+            run_trial(scenario, planner=planner, **options)
+
+
+def test_bad_planner_parameters_leave_no_pybullet_client() -> None:
+    import pybullet
+
+    from armbug.core.errors import InputError
+    from armbug.core.scenario import make_scenario
+
+    before = [c for c in range(16) if pybullet.getConnectionInfo(c)["isConnected"]]
+    for suite in ("seed", "seed-2d"):
+        with pytest.raises(InputError, match="bogus"):
+            run_trial(make_scenario(suite, 0), planner_params={"bogus": 1.0})
+    assert [c for c in range(16) if pybullet.getConnectionInfo(c)["isConnected"]] == before

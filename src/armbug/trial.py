@@ -9,6 +9,7 @@ progress display) is a `TrialObserver` passed in: this module imports no viz.
 
 from __future__ import annotations
 
+import importlib.util
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -37,7 +38,7 @@ from .core.records import Trajectory, TrajectoryRecorder
 from .core.scenario import Scenario
 from .core.sensing import NoisySensor
 from .core.version import __version__
-from .planners import MODE_NAMES, Mode, Planner, PlannerOutput, make_planner
+from .planners import MODE_NAMES, Mode, Planner, PlannerOutput, make_planner, planner_class
 from .robots import ArmSimulation, PointSimulation, Simulation
 from .robots.husky import HuskySimulation
 from .robots.ik import raise_arm_clearance, solve_clear_ik, solve_position_ik
@@ -112,6 +113,23 @@ def resolve_robot(scenario: Scenario, robot: str) -> str:
     return fits
 
 
+EXTRA_MODULES = {"torque": ("pinocchio", "dynamics"), "supervised": ("ompl", "plan")}
+"""Optional packages a trial needs, and the extra that installs them."""
+
+
+def _check_before_building(scenario: Scenario, config: TrialConfig, supervised: bool) -> None:
+    """Bad input that is known before any simulation exists: a supervised planner off the iiwa
+    arm simulations, or an optional extra the configuration needs and that is not installed."""
+    if supervised and (config.sim == "point" or scenario.dim != 3):
+        raise InputError("planner", f"{config.planner} supervises the iiwa's joints: it needs a 3-D scenario "
+                                    "and --sim dynamic or kinematic")
+    needs = [EXTRA_MODULES[k] for k, on in (("torque", config.actuation == "torque"),
+                                            ("supervised", supervised)) if on]
+    for module, extra in needs:
+        if importlib.util.find_spec(module) is None:
+            raise InputError("extra", f"{module} is not installed: pip install 'armbug[{extra}]'")
+
+
 def _make_sim(scenario: Scenario, config: TrialConfig, gui: bool, start_clearance_m: float | None,
               clear_ik: tuple[float, float, np.random.Generator] | None = None,
               ) -> tuple[Simulation, np.ndarray | None, np.ndarray | None]:
@@ -168,22 +186,27 @@ def run_trial_config(scenario: Scenario, config: TrialConfig, seed: int | None =
     trial_seed = seed if seed is not None else (scenario.seed if scenario.seed is not None else 0)
     planner_rng, noise_rng, ik_rng = (np.random.default_rng(s) for s in np.random.SeedSequence(trial_seed).spawn(3))
     ctrl = make_controller(config.controller, config.controller_params)
-    supervised = config.planner in SUPERVISED_PLANNERS and config.sim != "point"
+    supervised = config.planner in SUPERVISED_PLANNERS
+    _check_before_building(scenario, config, supervised)
+    planner_params = dict(config.planner_params)
+    if scenario.dim == 2:
+        planner_params.setdefault("max_speed", husky.PLANNER_SPEED_M_S)   # the Husky's scale, every 2-D sim
+    planner_class(config.planner).make_params(planner_params)            # bad parameters: before any client
     clearances = supervision_clearances(ctrl, scenario.d_min) if supervised else None
     simulation, q_start, q_target = _make_sim(scenario, config, gui, ctrl.start_clearance_m(),
                                               None if clearances is None else (*clearances, ik_rng))
-    planner_params = dict(config.planner_params)
-    base_world = simulation.base_world if simulation.base_world.shape == scenario.target.shape else None
-    if scenario.dim == 2:
-        planner_params.setdefault("max_speed", husky.PLANNER_SPEED_M_S)   # the Husky's scale, every 2-D sim
-    plan = make_planner(config.planner, scenario.target, scenario.d_min, planner_params, robot_base_world=base_world)
-    plan.reset(planner_rng)
-    supervisor = (make_supervisor(plan, scenario.obstacles, scenario.d_min, *clearances, q_target,
-                                  simulation.timestep_s) if clearances is not None and q_target is not None else None)
-    watchers: list[TrialObserver] = list(observers)
-    if on_step is not None:
-        watchers.append(_CallbackObserver(on_step))
+    supervisor = None
     try:
+        base_world = simulation.base_world if simulation.base_world.shape == scenario.target.shape else None
+        plan = make_planner(config.planner, scenario.target, scenario.d_min, planner_params,
+                            robot_base_world=base_world)
+        plan.reset(planner_rng)
+        if clearances is not None and q_target is not None:
+            supervisor = make_supervisor(plan, scenario.obstacles, scenario.d_min, *clearances, q_target,
+                                         simulation.timestep_s)
+        watchers: list[TrialObserver] = list(observers)
+        if on_step is not None:
+            watchers.append(_CallbackObserver(on_step))
         for watcher in watchers:
             watcher.on_start(simulation, scenario)
         sensor = (NoisySensor(config.noise, noise_rng, simulation.timestep_s, config.sensing_filter)
@@ -192,9 +215,11 @@ def run_trial_config(scenario: Scenario, config: TrialConfig, seed: int | None =
         loop.actuator = make_actuator(config, simulation, q_start)
         status, traj = loop.run()
     finally:
-        simulation.close()
-        if supervisor is not None:
-            supervisor.close()
+        try:
+            simulation.close()
+        finally:
+            if supervisor is not None:
+                supervisor.close()
     metrics = trial_metrics(traj, scenario, GOAL_TOLERANCE_M, plan.params.max_speed)
     metrics.update(_controller_metrics(ctrl, traj, loop.safe_stop_reason))
     metrics.update(effort_metrics(traj, iiwa.JOINT_TORQUE_LIMIT_NM))

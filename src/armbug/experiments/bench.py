@@ -84,10 +84,10 @@ def run_bench(specs: list[TrialSpec], workers: int, out_dir: Path | None = None,
               trial_fn: TrialFunction = run_armbug_trial) -> list[dict[str, Any]]:
     """Run the bench's trials on `workers` processes; the rows in spec order. With `out_dir`, each
     result also goes into out_dir/results.sqlite and each trajectory into out_dir/trajectories/."""
-    bar = TrialProgress("trials", len(specs), "not reached", progress)
     store = None
-    if out_dir is not None:
+    if out_dir is not None:                       # a bad store is bad input before the progress bar
         store = ResultsStore(out_dir / STORE_NAME, out_dir / TRAJECTORY_DIR)
+    bar = TrialProgress("trials", len(specs), "not reached", progress)
     sink = _BenchSink(specs, store, bar)
     try:
         execute_specs(specs, sink, workers, None, DEFAULT_TRIAL_TIMEOUT_S,

@@ -89,14 +89,17 @@ class ResultsStore:
             self.path.parent.mkdir(parents=True, exist_ok=True)
         except OSError as exc:
             raise InputError("--store", f"cannot create the folder of {self.path}: {exc.strerror}") from None
+        self._db = sqlite3.connect(self.path, timeout=BUSY_TIMEOUT_S)
         try:
-            self._db = sqlite3.connect(self.path, timeout=BUSY_TIMEOUT_S)
             self._db.execute("PRAGMA journal_mode=WAL")
             self._db.execute("PRAGMA synchronous=NORMAL")
             self._db.executescript(_schema())
             self._add_missing_columns()
             self._columns = self._check_schema()
-        except sqlite3.DatabaseError as exc:
+        except (sqlite3.DatabaseError, InputError) as exc:
+            self._db.close()                     # a refused store keeps no connection open
+            if isinstance(exc, InputError):
+                raise
             raise InputError("--store", f"{self.path} is not an armbug results store: {exc}") from None
 
     def _connect_readonly(self) -> sqlite3.Connection:

@@ -51,7 +51,7 @@ class ArmAwarePlanner(BoundaryFollowingPlanner):
         goal_m = math.sqrt(float(to_goal @ to_goal))
         for obstacle in obstacles:
             d, n = obstacle.distance_and_normal(x_world)
-            if d > self.d_min + self.params.lookahead or obstacle.segment_clearance_m(x_world, self.goal_world) \
+            if d > self.d_min + self.lookahead_m or obstacle.segment_clearance_m(x_world, self.goal_world) \
                     >= self.d_min:
                 continue
             inward = float(v @ n)
@@ -63,15 +63,31 @@ class ArmAwarePlanner(BoundaryFollowingPlanner):
                 v = v + (allowed - inward) * n
         return PlannerOutput(cap_speed(v, self.params.max_speed), Mode.GO_TO_GOAL)
 
-    def steer(self, direction_world: np.ndarray, normal_world: np.ndarray) -> bool:
+    def reset(self, rng: np.random.Generator) -> None:
+        """Start a new trial (no re-chosen plane pending)."""
+        super().reset(rng)
+        self._steered_at_world: np.ndarray | None = None
+
+    def steer(self, direction_world: np.ndarray, normal_world: np.ndarray,
+              x_world: np.ndarray | None = None) -> bool:
         """Follow along `direction_world` (3,) round the boundary whose outward unit normal at
-        the EE is `normal_world` (3,); False when the direction is along the normal."""
+        the EE is `normal_world` (3,), in the plane through `x_world` [m] (the EE now; None:
+        keep the plane's point); False when the direction is along the normal."""
         e2, norm = tangent_projection(direction_world, normal_world)
         if norm <= STEER_PARALLEL_SIN * math.sqrt(float(direction_world @ direction_world)):
             return False
         self.frame_e1_world = np.array(normal_world, dtype=float)
         self.frame_e2_world = e2
+        self._steered_at_world = None if x_world is None else np.array(x_world, dtype=float)
         return True
+
+    def _follow(self, x: np.ndarray, d: float, n: np.ndarray, obstacle: Obstacle) -> PlannerOutput:
+        """Boundary following; after a `steer`, the following plane passes through where the
+        EE was when it was re-chosen (not through the stale entry point)."""
+        if self._steered_at_world is not None:
+            self.plane_offset_from_obstacle = self._steered_at_world - obstacle.center_world
+            self._steered_at_world = None
+        return super()._follow(x, d, n, obstacle)
 
     def resume(self) -> None:
         """Back to GO_TO_GOAL after the supervisor moved the arm (its entry point is stale)."""

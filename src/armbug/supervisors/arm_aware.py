@@ -128,7 +128,7 @@ class ArmAwareSupervisor:
         obstacle = self.checker.obstacles[int(getattr(self.planner, "followed", 0) or 0)]
         _, normal = obstacle.distance_and_normal(x_world)
         best = self._best_direction(x_world, q_rad, normal)
-        if best is None or not steer(best, normal):
+        if best is None or not steer(best, normal, x_world):
             return False
         self._rechoices_in_row += 1
         self.counters.rechoices += 1
