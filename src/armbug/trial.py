@@ -9,7 +9,6 @@ progress display) is a `TrialObserver` passed in: this module imports no viz.
 
 from __future__ import annotations
 
-import importlib.util
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -17,7 +16,7 @@ from typing import Any, Protocol
 
 import numpy as np
 
-from .actuation import VelocityActuator, make_actuator, make_arm_simulation
+from .actuation import VelocityActuator, make_actuator
 from .control import ControlInput, Controller, make_controller
 from .control.base import ProximityArrays
 from .control.diff_drive import DiffDriveController
@@ -31,7 +30,6 @@ from .core.config import (
     SUPERVISED_PLANNERS,
     TrialConfig,
 )
-from .core.errors import InputError
 from .core.metrics import effort_metrics, straight_line_ratio, trial_metrics
 from .core.obstacles import Obstacle
 from .core.records import Trajectory, TrajectoryRecorder
@@ -39,11 +37,10 @@ from .core.scenario import Scenario
 from .core.sensing import NoisySensor
 from .core.version import __version__
 from .planners import MODE_NAMES, Mode, Planner, PlannerOutput, make_planner, planner_class
-from .robots import ArmSimulation, PointSimulation, Simulation
-from .robots.husky import HuskySimulation
-from .robots.ik import raise_arm_clearance, solve_clear_ik, solve_position_ik
-from .robots.wheeled import UnicycleSimulation, WheeledSimulation
+from .robots import ArmSimulation, Simulation
+from .robots.wheeled import WheeledSimulation
 from .supervisors import SUPERVISOR_METRICS, ArmAwareSupervisor, make_supervisor, supervision_clearances
+from .trial_setup import check_before_building, make_sim
 
 __all__ = ["STATUSES", "StepObserver", "TrialConfig", "TrialObserver", "TrialResult", "run_trial",
            "run_trial_config"]
@@ -104,65 +101,6 @@ class TrialResult:
                 f"{body} {arm}, {m['mode_switches']} mode switches")
 
 
-def resolve_robot(scenario: Scenario, robot: str) -> str:
-    """The robot for the scenario's dimension ("auto": 3-D -> iiwa, 2-D -> husky); InputError
-    when the robot does not fit the dimension."""
-    fits = {3: "iiwa", 2: "husky"}[scenario.dim]
-    if robot not in ("auto", fits):
-        raise InputError("robot", f"{robot} cannot run a {scenario.dim}-D scenario; use {fits} (or auto)")
-    return fits
-
-
-EXTRA_MODULES = {"torque": ("pinocchio", "dynamics"), "supervised": ("ompl", "plan")}
-"""Optional packages a trial needs, and the extra that installs them."""
-
-
-def _check_before_building(scenario: Scenario, config: TrialConfig, supervised: bool) -> None:
-    """Bad input that is known before any simulation exists: a supervised planner off the iiwa
-    arm simulations, or an optional extra the configuration needs and that is not installed."""
-    if supervised and (config.sim == "point" or scenario.dim != 3):
-        raise InputError("planner", f"{config.planner} supervises the iiwa's joints: it needs a 3-D scenario "
-                                    "and --sim dynamic or kinematic")
-    needs = [EXTRA_MODULES[k] for k, on in (("torque", config.actuation == "torque"),
-                                            ("supervised", supervised)) if on]
-    for module, extra in needs:
-        if importlib.util.find_spec(module) is None:
-            raise InputError("extra", f"{module} is not installed: pip install 'armbug[{extra}]'")
-
-
-def _make_sim(scenario: Scenario, config: TrialConfig, gui: bool, start_clearance_m: float | None,
-              clear_ik: tuple[float, float, np.random.Generator] | None = None,
-              ) -> tuple[Simulation, np.ndarray | None, np.ndarray | None]:
-    """The simulation with the arm at q_start; `clear_ik` (arm and EE-link clearance [m], a
-    generator): start and target configurations with every link clear, or InputError."""
-    robot = resolve_robot(scenario, config.robot)
-    if config.sim == "point":
-        return PointSimulation(scenario.obstacles, scenario.start), None, None
-    if robot == "husky":
-        if config.actuation != "velocity":
-            raise InputError("actuation", "torque actuation drives the iiwa's joints; the husky takes "
-                                          "wheel speed commands (use --actuation velocity)")
-        if config.sim == "kinematic":
-            return UnicycleSimulation(scenario.obstacles, scenario.start, scenario.target), None, None
-        return HuskySimulation(scenario.obstacles, scenario.start, scenario.target, gui=gui), None, None
-    sim = make_arm_simulation(scenario, config, gui)
-    try:
-        if clear_ik is not None:
-            q_target = solve_clear_ik(sim, scenario.target, *clear_ik, field="target")
-            q_start = solve_clear_ik(sim, scenario.start, *clear_ik, field="start")
-            sim.reset(q_start)
-            return sim, q_start, q_target
-        q_target = solve_position_ik(sim, scenario.target, "target")
-        q_start = solve_position_ik(sim, scenario.start, "start")
-        if start_clearance_m is not None:
-            q_start = raise_arm_clearance(sim, q_start, scenario.start, start_clearance_m)
-    except Exception:
-        sim.close()
-        raise
-    sim.reset(q_start)
-    return sim, q_start, q_target
-
-
 def run_trial(scenario: Scenario, planner: str = "boundary-following", sim: str = "dynamic",
               controller: str = "dls", planner_params: dict[str, Any] | None = None,
               controller_params: dict[str, Any] | None = None, noise: float = 0.0,
@@ -187,13 +125,13 @@ def run_trial_config(scenario: Scenario, config: TrialConfig, seed: int | None =
     planner_rng, noise_rng, ik_rng = (np.random.default_rng(s) for s in np.random.SeedSequence(trial_seed).spawn(3))
     ctrl = make_controller(config.controller, config.controller_params)
     supervised = config.planner in SUPERVISED_PLANNERS
-    _check_before_building(scenario, config, supervised)
+    check_before_building(scenario, config, supervised)
     planner_params = dict(config.planner_params)
     if scenario.dim == 2:
         planner_params.setdefault("max_speed", husky.PLANNER_SPEED_M_S)   # the Husky's scale, every 2-D sim
     planner_class(config.planner).make_params(planner_params)            # bad parameters: before any client
     clearances = supervision_clearances(ctrl, scenario.d_min) if supervised else None
-    simulation, q_start, q_target = _make_sim(scenario, config, gui, ctrl.start_clearance_m(),
+    simulation, q_start, q_target = make_sim(scenario, config, gui, ctrl.start_clearance_m(),
                                               None if clearances is None else (*clearances, ik_rng))
     supervisor = None
     try:
@@ -220,16 +158,23 @@ def run_trial_config(scenario: Scenario, config: TrialConfig, seed: int | None =
         finally:
             if supervisor is not None:
                 supervisor.close()
-    metrics = trial_metrics(traj, scenario, GOAL_TOLERANCE_M, plan.params.max_speed)
+    metrics = _trial_metrics(loop, traj, supervisor)
+    return TrialResult(status=status, metrics=metrics, trajectory=traj, scenario=scenario,
+                       config=config, seed=trial_seed, q_start=q_start, q_target=q_target)
+
+
+def _trial_metrics(loop: _TrialLoop, traj: Trajectory, supervisor: ArmAwareSupervisor | None) -> dict[str, Any]:
+    """Every metric of result.json for the finished loop's record."""
+    scenario, config, ctrl = loop.scenario, loop.config, loop.controller
+    metrics = trial_metrics(traj, scenario, GOAL_TOLERANCE_M, loop.planner.params.max_speed)
     metrics.update(_controller_metrics(ctrl, traj, loop.safe_stop_reason))
     metrics.update(effort_metrics(traj, iiwa.JOINT_TORQUE_LIMIT_NM))
     metrics["saturated_steps"] = loop.actuator.saturated_steps
-    metrics.update(_body_metrics(simulation, traj, metrics))
+    metrics.update(_body_metrics(loop.sim, traj, metrics))
     metrics["straight_ratio"] = straight_line_ratio(metrics["path_length"], scenario)
     metrics["ee_link_clearance"] = ctrl.ee_link_clearance_m(scenario.d_min) if config.sim != "point" else None
     metrics.update(supervisor.metrics() if supervisor is not None else dict.fromkeys(SUPERVISOR_METRICS))
-    return TrialResult(status=status, metrics=metrics, trajectory=traj, scenario=scenario,
-                       config=config, seed=trial_seed, q_start=q_start, q_target=q_target)
+    return metrics
 
 
 @dataclass

@@ -1,0 +1,78 @@
+"""Setting a trial up: which robot a scenario takes, what is bad input before any simulation
+exists, and the simulation with its start and target configurations."""
+
+from __future__ import annotations
+
+import importlib.util
+
+import numpy as np
+
+from .actuation import make_arm_simulation
+from .core.config import TrialConfig
+from .core.errors import InputError
+from .core.scenario import Scenario
+from .robots import PointSimulation, Simulation
+from .robots.husky import HuskySimulation
+from .robots.ik import raise_arm_clearance, solve_clear_ik, solve_position_ik
+from .robots.wheeled import UnicycleSimulation
+
+__all__ = ["EXTRA_MODULES", "check_before_building", "make_sim", "resolve_robot"]
+
+
+def resolve_robot(scenario: Scenario, robot: str) -> str:
+    """The robot for the scenario's dimension ("auto": 3-D -> iiwa, 2-D -> husky); InputError
+    when the robot does not fit the dimension."""
+    fits = {3: "iiwa", 2: "husky"}[scenario.dim]
+    if robot not in ("auto", fits):
+        raise InputError("robot", f"{robot} cannot run a {scenario.dim}-D scenario; use {fits} (or auto)")
+    return fits
+
+
+EXTRA_MODULES = {"torque": ("pinocchio", "dynamics"), "supervised": ("ompl", "plan")}
+"""Optional packages a trial needs, and the extra that installs them."""
+
+
+def check_before_building(scenario: Scenario, config: TrialConfig, supervised: bool) -> None:
+    """Bad input that is known before any simulation exists: a supervised planner off the iiwa
+    arm simulations, or an optional extra the configuration needs and that is not installed."""
+    if supervised and (config.sim == "point" or scenario.dim != 3):
+        raise InputError("planner", f"{config.planner} supervises the iiwa's joints: it needs a 3-D scenario "
+                                    "and --sim dynamic or kinematic")
+    needs = [EXTRA_MODULES[k] for k, on in (("torque", config.actuation == "torque"),
+                                            ("supervised", supervised)) if on]
+    for module, extra in needs:
+        if importlib.util.find_spec(module) is None:
+            raise InputError("extra", f"{module} is not installed: pip install 'armbug[{extra}]'")
+
+
+def make_sim(scenario: Scenario, config: TrialConfig, gui: bool, start_clearance_m: float | None,
+              clear_ik: tuple[float, float, np.random.Generator] | None = None,
+              ) -> tuple[Simulation, np.ndarray | None, np.ndarray | None]:
+    """The simulation with the arm at q_start; `clear_ik` (arm and EE-link clearance [m], a
+    generator): start and target configurations with every link clear, or InputError."""
+    robot = resolve_robot(scenario, config.robot)
+    if config.sim == "point":
+        return PointSimulation(scenario.obstacles, scenario.start), None, None
+    if robot == "husky":
+        if config.actuation != "velocity":
+            raise InputError("actuation", "torque actuation drives the iiwa's joints; the husky takes "
+                                          "wheel speed commands (use --actuation velocity)")
+        if config.sim == "kinematic":
+            return UnicycleSimulation(scenario.obstacles, scenario.start, scenario.target), None, None
+        return HuskySimulation(scenario.obstacles, scenario.start, scenario.target, gui=gui), None, None
+    sim = make_arm_simulation(scenario, config, gui)
+    try:
+        if clear_ik is not None:
+            q_target = solve_clear_ik(sim, scenario.target, *clear_ik, field="target")
+            q_start = solve_clear_ik(sim, scenario.start, *clear_ik, field="start")
+            sim.reset(q_start)
+            return sim, q_start, q_target
+        q_target = solve_position_ik(sim, scenario.target, "target")
+        q_start = solve_position_ik(sim, scenario.start, "start")
+        if start_clearance_m is not None:
+            q_start = raise_arm_clearance(sim, q_start, scenario.start, start_clearance_m)
+    except Exception:
+        sim.close()
+        raise
+    sim.reset(q_start)
+    return sim, q_start, q_target
