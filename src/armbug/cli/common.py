@@ -71,13 +71,7 @@ def _converter(name: str, opt: Option) -> Callable[[str], Any]:
     """argparse `type=`: the option's parse and check; a bad value is an ArgumentTypeError (exit 2)."""
     def convert(text: str) -> Any:
         try:
-            if opt.kind == "float":
-                return parse_number_text(text, name, opt.minimum, opt.strict, opt.allow_inf, opt.unit,
-                                         opt.maximum, opt.reason)
-            if opt.kind == "int":
-                return parse_integer_text(text, name, int(opt.minimum or 0),
-                                          None if opt.maximum is None else int(opt.maximum))
-            return opt.check(text, name)
+            return opt.parse_text(text, name)
         except InputError as exc:
             raise argparse.ArgumentTypeError(exc.problem) from None    # argparse names the flag
 

@@ -18,7 +18,7 @@ from typing import Any
 from .errors import InputError
 from .scenario import SUITES
 from .sensing import FILTER_TIME_S
-from .validate import check_choice, check_integer, check_number
+from .validate import check_choice, check_integer, check_number, parse_integer_text, parse_number_text
 
 SIM_MODES = ("dynamic", "kinematic", "point")
 """`dynamic`: PyBullet physics; `kinematic`: perfect tracking; `point`: the EE alone."""
@@ -92,6 +92,16 @@ rather than NaN metrics or an 18 GiB allocation."""
             return check_integer(value, name, int(self.minimum or 0),
                                  None if self.maximum is None else int(self.maximum))
         return check_params(value, name)
+
+    def parse_text(self, text: str, name: str) -> Any:
+        """A value typed on the command line, parsed and checked like `check`, or InputError."""
+        maximum = self.maximum
+        if self.kind == "float":
+            return parse_number_text(text, name, self.minimum, self.strict, self.allow_inf, self.unit,
+                                     maximum, self.reason)
+        if self.kind == "int":
+            return parse_integer_text(text, name, int(self.minimum or 0), None if maximum is None else int(maximum))
+        return self.check(text, name)
 
     def describe(self, default: Any) -> str:
         """Help text with the unit, the default and the allowed values, e.g. for `--help`."""

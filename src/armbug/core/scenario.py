@@ -22,7 +22,7 @@ from .clutter_hard import HARD_D_MIN_M, clutter_hard_parts
 from .errors import InputError
 from .geometry import random_quaternion_xyzw, random_unit_perpendicular
 from .obstacles import OBSTACLE_TYPES, BoxObstacle, Obstacle, PointObstacle, SphereObstacle
-from .validate import check_number
+from .validate import check_number, read_text_file
 
 PLANE_X_M = -0.4
 """The seed's fixed x of start and target [m]."""
@@ -153,16 +153,7 @@ class Scenario:
     def from_json(cls, path: str | Path) -> Scenario:
         """Read and validate a scenario.json file; InputError naming the field and the problem."""
         path = Path(path)
-        try:
-            raw = path.read_bytes()
-        except OSError as exc:
-            raise InputError("scenario", f"cannot read {path}: {exc.strerror}") from None
-        if len(raw) > MAX_SCENARIO_BYTES:
-            raise InputError("scenario", f"{path} is over {MAX_SCENARIO_BYTES // 1_000_000} MB: not a scenario")
-        try:
-            text = raw.decode("utf-8")
-        except UnicodeDecodeError:
-            raise InputError("scenario", f"{path} is not UTF-8 text (a scenario is a JSON file)") from None
+        text = read_text_file(path, "scenario", "a scenario JSON file", MAX_SCENARIO_BYTES)
         try:
             data = json.loads(text)
         except json.JSONDecodeError as exc:

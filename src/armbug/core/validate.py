@@ -69,6 +69,21 @@ def check_choice(value: Any, field: str, choices: Sequence[str]) -> str:
     return str(value)
 
 
+def read_text_file(path: Path, field: str, what: str, max_bytes: int | None = None) -> str:
+    """The UTF-8 text of an input file; InputError naming `field` when it cannot be read, is
+    over `max_bytes`, or is not UTF-8 (`what` says what the file should be, e.g. "a JSON file")."""
+    try:
+        raw = path.read_bytes()
+    except OSError as exc:
+        raise InputError(field, f"cannot read {path}: {exc.strerror}") from None
+    if max_bytes is not None and len(raw) > max_bytes:
+        raise InputError(field, f"{path} is over {max_bytes // 1_000_000} MB: not {what}")
+    try:
+        return raw.decode("utf-8")
+    except UnicodeDecodeError:
+        raise InputError(field, f"{path} is not UTF-8 text (expected {what})") from None
+
+
 def parse_number_text(text: str, field: str, minimum: float | None = None, strict: bool = False,
                       allow_inf: bool = False, unit: str = "", maximum: float | None = None,
                       reason: str = "") -> float:

@@ -42,7 +42,7 @@ from ..core.config import (
     scalar_options,
 )
 from ..core.errors import InputError
-from ..core.validate import check_integer, check_number
+from ..core.validate import check_integer, check_number, read_text_file
 from .executor import DEFAULT_TRIAL_TIMEOUT_S
 
 if sys.version_info >= (3, 11):
@@ -268,12 +268,7 @@ def parse_sweep_config(data: Any, source: str = "<config>", max_trials: int | No
 def load_sweep_config(path: str | Path, max_trials: int | None = None) -> SweepConfig:
     """Read, parse and validate CONFIG.toml."""
     path = Path(path)
-    try:
-        text = path.read_text()
-    except OSError as exc:
-        raise InputError("config", f"cannot read {path}: {exc.strerror}") from None
-    except UnicodeDecodeError:
-        raise InputError("config", f"{path} is not UTF-8 text") from None
+    text = read_text_file(path, "config", "a sweep config TOML file")
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
