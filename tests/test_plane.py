@@ -253,3 +253,28 @@ def test_visibility_graph_round_a_wall_is_tangent_arc_segment_arc_tangent() -> N
     graph = visibility_shortest_path_m(start, target, (wall,), r)
     assert graph is not None
     assert exact * (1.0 - 1e-3) <= graph <= exact
+
+
+def test_husky_build_failure_leaks_no_pybullet_client(monkeypatch: pytest.MonkeyPatch) -> None:
+    import pybullet as pb
+
+    from armbug.robots import husky as husky_sim
+
+    opened: list[int] = []
+    real_connect = pb.connect
+
+    def connect(*args: Any, **kwargs: Any) -> int:
+        cid = int(real_connect(*args, **kwargs))
+        opened.append(cid)
+        return cid
+
+    def broken_body(*args: Any, **kwargs: Any) -> int:
+        raise RuntimeError("no body")
+
+    monkeypatch.setattr(husky_sim.pb, "connect", connect)
+    monkeypatch.setattr(husky_sim, "create_obstacle_body", broken_body)
+    scenario = make_scenario("seed-2d", 0)
+    with pytest.raises(RuntimeError, match="no body"):
+        husky_sim.HuskySimulation(scenario.obstacles, scenario.start, scenario.target)
+    assert len(opened) == 1
+    assert not pb.isConnected(physicsClientId=opened[0])

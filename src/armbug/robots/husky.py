@@ -56,6 +56,14 @@ class HuskySimulation(WheeledSimulation):
         self._cid = cid = pb.connect(pb.GUI if gui else pb.DIRECT)
         if cid < 0:
             raise RuntimeError("could not connect to PyBullet")
+        try:
+            self._build_world(cid)
+        except BaseException:
+            pb.disconnect(physicsClientId=cid)   # a failed build leaks no client
+            raise
+
+    def _build_world(self, cid: int) -> None:
+        """Ground, the Husky at the start pose (settled), the obstacles (not colliding with it)."""
         pb.setAdditionalSearchPath(pybullet_data.getDataPath(), physicsClientId=cid)
         pb.setTimeStep(self.timestep_s, physicsClientId=cid)
         pb.setGravity(0.0, 0.0, -GRAVITY_M_S2, physicsClientId=cid)
