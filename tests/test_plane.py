@@ -278,3 +278,19 @@ def test_husky_build_failure_leaks_no_pybullet_client(monkeypatch: pytest.Monkey
         husky_sim.HuskySimulation(scenario.obstacles, scenario.start, scenario.target)
     assert len(opened) == 1
     assert not pb.isConnected(physicsClientId=opened[0])
+
+
+def test_smooth_boundary_following_runs_in_the_plane() -> None:
+    scenario = make_scenario("seed-2d", 0)
+    planner = make_planner("boundary-following-smooth", scenario.target, scenario.d_min)
+    planner.reset(np.random.default_rng(0))
+    x, dt, closest = scenario.start.copy(), 1.0 / 240.0, math.inf
+    for _ in range(int(60.0 / dt)):
+        out = planner.plan(x, scenario.obstacles)
+        assert out.v_des_world.shape == (2,)
+        x = x + out.v_des_world * dt
+        closest = min(closest, min(o.surface_distance_m(x) for o in scenario.obstacles))
+        if np.linalg.norm(x - scenario.target) < 0.01:
+            break
+    assert np.linalg.norm(x - scenario.target) < 0.01
+    assert closest > scenario.d_min - 1e-3

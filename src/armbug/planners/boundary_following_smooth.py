@@ -69,8 +69,8 @@ class SmoothBoundaryFollowingPlanner(BoundaryFollowingPlanner):
 
     def reset(self, rng: np.random.Generator) -> None:
         super().reset(rng)
-        self.v_filtered_world = np.zeros(3)   # v_f [m/s]
-        self.a_filtered_world = np.zeros(3)   # a_f [m/s^2]
+        self.v_filtered_world = np.zeros_like(self.goal_world)   # v_f [m/s] (2-D or 3-D)
+        self.a_filtered_world = np.zeros_like(self.goal_world)   # a_f [m/s^2]
 
     def plan(self, x_world: np.ndarray, obstacles: Sequence[Obstacle]) -> PlannerOutput:
         raw = super().plan(x_world, obstacles)
