@@ -8,18 +8,48 @@ from __future__ import annotations
 
 import math
 from abc import ABC, abstractmethod
+from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
+from . import floatvec as fv
+from .floatvec import FloatVec
 from .geometry import quat_xyzw_to_matrix, segment_ball_distance_m
 
 SEGMENT_SAMPLES = 64
 """Samples along a segment for shapes without an analytic segment distance."""
 
 IDENTITY_XYZW = np.array([0.0, 0.0, 0.0, 1.0])
+SEGMENT_FRACTIONS = np.linspace(0.0, 1.0, SEGMENT_SAMPLES).tolist()
+"""The sample fractions along a segment, as floats (the float path's samples are numpy's)."""
+
+
+def _fallback_normal_floats(dim: int) -> FloatVec:
+    """`_fallback_normal` as floats."""
+    return (0.0, 0.0, 1.0) if dim == 3 else (0.0, 1.0)
+
+
+def _ball_distance_and_normal_floats(x_world: Sequence[float], center_world: Sequence[float],
+                                     radius_m: float) -> tuple[float, FloatVec]:
+    """Signed distance [m] from the ball (centre [m], radius_m [m]; 0 for a point) and the unit
+    normal centre -> x, on floats: the numpy path's operations in its order (bit-identical)."""
+    rel = fv.sub(x_world, center_world)
+    r = _norm(rel)
+    if r == 0.0:
+        return r - radius_m, _fallback_normal_floats(len(rel))
+    return r - radius_m, fv.scale_div(rel, r)
+
+
+def _segment_ball_distance_floats(a_world: Sequence[float], b_world: Sequence[float],
+                                  center_world: Sequence[float]) -> float:
+    """`segment_ball_distance_m` on floats [m] (its dot products within ~1 ulp of numpy's)."""
+    ab = fv.sub(b_world, a_world)
+    denom = fv.dot(ab, ab)
+    s = 0.0 if denom == 0.0 else min(1.0, max(0.0, fv.dot(fv.sub(center_world, a_world), ab) / denom))
+    return fv.norm(fv.sub(fv.combine(1.0, a_world, s, ab), center_world))
 
 
 def _fallback_normal(dim: int) -> NDArray[np.float64]:
@@ -29,9 +59,9 @@ def _fallback_normal(dim: int) -> NDArray[np.float64]:
     return out
 
 
-def _norm(d: NDArray[np.float64]) -> float:
+def _norm(d: Sequence[float] | NDArray[np.float64]) -> float:
     """|d| for a 2- or 3-vector [m] (scalar arithmetic: cheaper than np.linalg.norm at this size)."""
-    if d.shape[0] == 3:
+    if len(d) == 3:
         return math.sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2])
     return math.sqrt(d[0] * d[0] + d[1] * d[1])
 
@@ -76,6 +106,18 @@ class Obstacle(ABC):
     @abstractmethod
     def distance_and_normal(self, x_world: NDArray[np.float64]) -> tuple[float, NDArray[np.float64]]:
         """Signed surface distance [m] and unit outward normal (obstacle -> x), shape (dim,)."""
+
+    def distance_and_normal_floats(self, x_world: Sequence[float]) -> tuple[float, FloatVec]:
+        """`distance_and_normal` on Python floats: x [m] a (dim,) sequence, the normal a tuple
+        (shapes override this with float arithmetic; this default goes through numpy)."""
+        d, n = self.distance_and_normal(np.array(x_world, dtype=float))
+        return float(d), tuple(n.tolist())
+
+    def segment_clearance_floats(self, a_world: Sequence[float], b_world: Sequence[float]) -> float:
+        """`segment_clearance_m` on floats [m]: the same samples, each by the float distance."""
+        pairs = list(zip(a_world, b_world))
+        return min(self.distance_and_normal_floats([a + s * (b - a) for a, b in pairs])[0]
+                   for s in SEGMENT_FRACTIONS)
 
     @property
     def orientation_xyzw(self) -> NDArray[np.float64]:
@@ -149,6 +191,14 @@ class PointObstacle(Obstacle):
         """Exact distance [m] from the segment a-b [m] to the point."""
         return segment_ball_distance_m(a_world, b_world, self.center_world)
 
+    def distance_and_normal_floats(self, x_world: Sequence[float]) -> tuple[float, FloatVec]:
+        """`distance_and_normal` on floats (bit-identical to it)."""
+        return _ball_distance_and_normal_floats(x_world, self.center_world.tolist(), 0.0)
+
+    def segment_clearance_floats(self, a_world: Sequence[float], b_world: Sequence[float]) -> float:
+        """`segment_clearance_m` on floats [m]."""
+        return _segment_ball_distance_floats(a_world, b_world, self.center_world.tolist())
+
 
 @dataclass
 class SphereObstacle(Obstacle):
@@ -182,6 +232,14 @@ class SphereObstacle(Obstacle):
         """Exact distance [m] from the segment a-b [m] to the sphere's surface."""
         return segment_ball_distance_m(a_world, b_world, self.center_world) - self.radius_m
 
+    def distance_and_normal_floats(self, x_world: Sequence[float]) -> tuple[float, FloatVec]:
+        """`distance_and_normal` on floats (bit-identical to it)."""
+        return _ball_distance_and_normal_floats(x_world, self.center_world.tolist(), self.radius_m)
+
+    def segment_clearance_floats(self, a_world: Sequence[float], b_world: Sequence[float]) -> float:
+        """`segment_clearance_m` on floats [m]."""
+        return _segment_ball_distance_floats(a_world, b_world, self.center_world.tolist()) - self.radius_m
+
 
 @dataclass
 class BoxObstacle(Obstacle):
@@ -199,6 +257,8 @@ class BoxObstacle(Obstacle):
             self._rotation_box_to_world = yaw_matrix(self.yaw_rad)      # (2, 2)
         else:
             self._rotation_box_to_world = quat_xyzw_to_matrix(self.quat_xyzw)  # (3, 3)
+        self._rotation_rows: list[list[float]] = self._rotation_box_to_world.tolist()
+        self._half_extents_list: list[float] = self.half_extents_m.tolist()
 
     @property
     def orientation_xyzw(self) -> NDArray[np.float64]:
@@ -231,6 +291,19 @@ class BoxObstacle(Obstacle):
         n_box = np.zeros(h.shape[0])
         n_box[axis] = 1.0 if p_box[axis] >= 0.0 else -1.0
         return float(excess[axis]), rot @ n_box
+
+    def distance_and_normal_floats(self, x_world: Sequence[float]) -> tuple[float, FloatVec]:
+        """`distance_and_normal` on floats (the rotations' sums in index order: within ~1 ulp)."""
+        rows = self._rotation_rows
+        p_box = fv.mat_t_vec(rows, fv.sub(x_world, self.center_world.tolist()))
+        excess = fv.sub([abs(p) for p in p_box], self._half_extents_list)
+        if max(excess) > 0.0:
+            outside = [math.copysign(e, p) if e > 0.0 else 0.0 for e, p in zip(excess, p_box)]
+            dist = fv.norm(outside)
+            return dist, fv.mat_vec(rows, fv.scale_div(outside, dist))
+        axis = excess.index(max(excess))         # the nearest face, from inside (first on ties)
+        sign = 1.0 if p_box[axis] >= 0.0 else -1.0
+        return excess[axis], tuple(sign * row[axis] for row in rows)
 
     def closest_point_world(self, x_world: NDArray[np.float64]) -> NDArray[np.float64]:
         """The point of the box's surface nearest to x [m], shape (dim,)."""
