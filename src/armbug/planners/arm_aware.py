@@ -13,6 +13,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from ..core.floatvec import FloatVec
 from ..core.obstacles import Obstacle
 from .base import Mode, PlannerOutput, attractive_velocity, cap_speed
 from .boundary_following import BoundaryFollowingParams, BoundaryFollowingPlanner, tangent_projection
@@ -81,7 +82,7 @@ class ArmAwarePlanner(BoundaryFollowingPlanner):
         self._steered_at_world = None if x_world is None else np.array(x_world, dtype=float)
         return True
 
-    def _follow(self, x: np.ndarray, d: float, n: np.ndarray, obstacle: Obstacle) -> PlannerOutput:
+    def _follow(self, x: FloatVec, d: float, n: FloatVec, obstacle: Obstacle) -> PlannerOutput:
         """Boundary following; after a `steer`, the following plane passes through where the
         EE was when it was re-chosen (not through the stale entry point)."""
         if self._steered_at_world is not None:

@@ -11,7 +11,9 @@ from typing import Any, ClassVar
 
 import numpy as np
 
+from ..core import floatvec as fv
 from ..core.errors import InputError
+from ..core.floatvec import FloatVec
 from ..core.obstacles import Obstacle
 
 MAX_SPEED_M_S = 0.3
@@ -61,6 +63,12 @@ def cap_speed(v: np.ndarray, max_speed: float) -> np.ndarray:
     """v scaled down (direction kept) so that |v| <= max_speed."""
     speed = math.sqrt(float(v @ v))
     return v * (max_speed / speed) if speed > max_speed else v
+
+
+def cap_speed_floats(v: FloatVec, max_speed: float) -> FloatVec:
+    """`cap_speed` on floats: v [m/s] scaled down (direction kept) so that |v| <= max_speed."""
+    speed = fv.norm(v)
+    return fv.scale(max_speed / speed, v) if speed > max_speed else v
 
 
 def attractive_velocity(x_world: np.ndarray, goal_world: np.ndarray, params: PlannerParams) -> np.ndarray:

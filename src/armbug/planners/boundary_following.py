@@ -70,10 +70,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..core import floatvec as fv
 from ..core.errors import InputError
+from ..core.floatvec import FloatVec
 from ..core.geometry import random_rotation
 from ..core.obstacles import Obstacle
-from .base import Mode, Planner, PlannerOutput, PlannerParams, attractive_velocity, cap_speed
+from .base import Mode, Planner, PlannerOutput, PlannerParams, cap_speed_floats
 
 TANGENT_CHOICES = ("seed", "goal", "up")
 COLLINEAR_SIN = 1e-3
@@ -82,8 +84,8 @@ points count as collinear and R decides the plane."""
 UP_COLLINEAR_SIN = 0.05
 """`up` tangent: the goal plane only when the goal is more than ~3 deg off the line through
 obstacle and robot; nearer, the vertical plane, so sensing noise cannot tilt the plane at random."""
-PARALLEL_EPS = 1e-9
-WORLD_UP = np.array([0.0, 0.0, 1.0])
+PARALLEL_EPS = fv.PARALLEL_EPS
+WORLD_UP: FloatVec = (0.0, 0.0, 1.0)
 AWAY_WEIGHT = 0.5
 """`up` tangent: weight of the horizontal robot-base-to-obstacle direction against +z."""
 LOOP_DEPART_FRACTION = 1.0
@@ -110,21 +112,29 @@ class BoundaryFollowingParams(PlannerParams):
                              f"unknown tangent {self.tangent!r}; use one of {list(TANGENT_CHOICES)}")
 
 
-def _unit(v: np.ndarray) -> tuple[np.ndarray, float]:
-    norm = math.sqrt(float(v @ v))
-    return (v / norm if norm > PARALLEL_EPS else v), norm
+def tangent_projection_floats(r: Sequence[float], n: Sequence[float]) -> tuple[FloatVec, float]:
+    """Unit projection of the reference direction r onto the tangent space of the unit normal
+    n, r - (r . n) n, and the projection's length (|r| sin(angle(r, n))); floats."""
+    return fv.unit(fv.combine(1.0, r, -fv.dot(r, n), n))
+
+
+def rotate_in_plane_floats(n: Sequence[float], e1: Sequence[float],
+                           e2: Sequence[float]) -> tuple[FloatVec, float]:
+    """n turned by +90 deg in the oriented plane of the orthonormal pair (e1, e2) -- the unit
+    tangent (n . e1) e2 - (n . e2) e1 -- and the length of n's in-plane part (2-D or 3-D); floats."""
+    return fv.unit(fv.combine(fv.dot(n, e1), e2, -fv.dot(n, e2), e1))
 
 
 def tangent_projection(r: np.ndarray, n: np.ndarray) -> tuple[np.ndarray, float]:
-    """Unit projection of the reference direction r onto the tangent space of the unit normal
-    n, r - (r . n) n, and the projection's length (|r| sin(angle(r, n)))."""
-    return _unit(r - float(r @ n) * n)
+    """`tangent_projection_floats` on arrays (dim,)."""
+    t, norm = tangent_projection_floats(r.tolist(), n.tolist())
+    return np.array(t), norm
 
 
 def rotate_in_plane(n: np.ndarray, e1: np.ndarray, e2: np.ndarray) -> tuple[np.ndarray, float]:
-    """n turned by +90 deg in the oriented plane of the orthonormal pair (e1, e2) -- the unit
-    tangent (n . e1) e2 - (n . e2) e1 -- and the length of n's in-plane part (2-D or 3-D)."""
-    return _unit(float(n @ e1) * e2 - float(n @ e2) * e1)
+    """`rotate_in_plane_floats` on arrays (dim,)."""
+    t, norm = rotate_in_plane_floats(n.tolist(), e1.tolist(), e2.tolist())
+    return np.array(t), norm
 
 
 def perpendicular_2d(n: np.ndarray) -> np.ndarray:
@@ -142,6 +152,7 @@ class BoundaryFollowingPlanner(Planner):
     def __init__(self, goal_world: np.ndarray, d_min: float, params: BoundaryFollowingParams | None = None,
                  robot_base_world: np.ndarray | None = None) -> None:
         super().__init__(goal_world, d_min, params, robot_base_world)
+        self._goal: FloatVec = tuple(self.goal_world.tolist())
         self.rotation = np.eye(3)
         self.reset(np.random.default_rng(0))
 
@@ -158,9 +169,9 @@ class BoundaryFollowingPlanner(Planner):
         self.frame_e1_world = np.zeros(dim)      # entry normal n0
         self.frame_e2_world = np.zeros(dim)      # entry tangent: r projected on n0's tangent space
         self.plane_offset_from_obstacle = np.zeros(dim)   # a point of the plane, relative to the centre
-        self.x_hit_world: np.ndarray | None = None   # where the boundary was first reached
+        self.x_hit_world: FloatVec | None = None     # where the boundary was first reached
         self._left_hit = False
-        self._v_prev = np.zeros(dim)                  # last command [m/s]
+        self._v_prev: FloatVec = (0.0,) * dim          # last command [m/s]
 
     @property
     def lookahead_m(self) -> float:
@@ -168,59 +179,59 @@ class BoundaryFollowingPlanner(Planner):
         return self.params.lookahead_plane if self.goal_world.shape[0] == 2 else self.params.lookahead
 
     # -- guards -----------------------------------------------------------------------------
-    def _blocked(self, x: np.ndarray, to_goal: np.ndarray, obstacle: Obstacle) -> tuple[bool, np.ndarray]:
-        d, n = obstacle.distance_and_normal(x)
+    def _blocked(self, x: FloatVec, to_goal: FloatVec, obstacle: Obstacle, d: float, n: FloatVec) -> bool:
+        """Whether `obstacle` (distance d [m], normal n at x) blocks the way to the goal: on its
+        boundary heading inwards, or the straight line passes within d_min inside the look-ahead."""
         if d <= self.d_min:
-            return float(n @ to_goal) < 0.0, n          # on the boundary heading inwards
+            return fv.dot(n, to_goal) < 0.0              # on the boundary heading inwards
         if d > self.d_min + self.lookahead_m:
-            return False, n
-        return obstacle.segment_clearance_m(x, self.goal_world) < self.d_min, n
+            return False
+        return obstacle.segment_clearance_floats(x, self._goal) < self.d_min
 
-    def _reference(self, n: np.ndarray, to_goal: np.ndarray, obstacle: Obstacle) -> np.ndarray:
+    def _reference(self, n: FloatVec, to_goal: FloatVec, obstacle: Obstacle) -> FloatVec:
         """The reference direction r whose projection onto n's tangent space starts the
         following (see the module docstring); never (nearly) parallel to n."""
         tangent = self.params.tangent
-        goal_sin = math.sqrt(float(to_goal @ to_goal))
         if tangent in ("goal", "up"):
             collinear_sin = COLLINEAR_SIN if tangent == "goal" else UP_COLLINEAR_SIN
-            t_goal, norm = tangent_projection(to_goal, n)
-            if norm > collinear_sin * goal_sin:
-                if (tangent == "up" and n.shape[0] == 3
-                        and float(t_goal @ self._up_preference(obstacle)) < 0.0):
-                    return -to_goal                          # same plane, the other way round
+            t_goal, norm = tangent_projection_floats(to_goal, n)
+            if norm > collinear_sin * fv.norm(to_goal):
+                if tangent == "up" and len(n) == 3 and fv.dot(t_goal, self._up_preference(obstacle)) < 0.0:
+                    return fv.scale(-1.0, to_goal)              # same plane, the other way round
                 return to_goal
-        if n.shape[0] == 2:
-            return self.side_sign * perpendicular_2d(n)     # collinear: the seeded side
+        if len(n) == 2:
+            return (-self.side_sign * n[1], self.side_sign * n[0])   # collinear: the seeded side
         if tangent == "up":
             for r in (WORLD_UP, self._up_preference(obstacle)):
-                if tangent_projection(r, n)[1] > COLLINEAR_SIN:
+                if tangent_projection_floats(r, n)[1] > COLLINEAR_SIN:
                     return r
-        r_seed = np.asarray(self.rotation @ n, dtype=float)
-        if tangent_projection(r_seed, n)[1] > COLLINEAR_SIN:
+        r_seed = fv.mat_vec(self.rotation.tolist(), n)
+        if tangent_projection_floats(r_seed, n)[1] > COLLINEAR_SIN:
             return r_seed
         # R n parallel to n (R's axis along n): any axis not parallel to n will do.
-        return np.asarray(np.eye(3)[int(np.argmin(np.abs(n)))])
+        magnitudes = [abs(c) for c in n]
+        axis = magnitudes.index(min(magnitudes))
+        return tuple(1.0 if i == axis else 0.0 for i in range(3))
 
-    def _set_frame(self, n: np.ndarray, to_goal: np.ndarray, obstacle: Obstacle) -> None:
+    def _set_frame(self, n: FloatVec, to_goal: FloatVec, obstacle: Obstacle) -> None:
         """The following plane's orthonormal pair: e1 = n, e2 = the reference's projection."""
-        self.frame_e1_world = n.copy()
-        self.frame_e2_world = tangent_projection(self._reference(n, to_goal, obstacle), n)[0]
+        self.frame_e1_world = np.array(n)
+        self.frame_e2_world = np.array(tangent_projection_floats(self._reference(n, to_goal, obstacle), n)[0])
 
-    def _up_preference(self, obstacle: Obstacle) -> np.ndarray:
+    def _up_preference(self, obstacle: Obstacle) -> FloatVec:
         """+z plus AWAY_WEIGHT times the horizontal unit direction from the robot's base (the
         iiwa's shoulder axis stands on it) to the obstacle."""
-        away = obstacle.center_world - self.robot_base_world
-        away[2] = 0.0
-        away_unit, norm = _unit(away)
-        return WORLD_UP + AWAY_WEIGHT * away_unit if norm > PARALLEL_EPS else WORLD_UP
+        away = fv.sub(obstacle.center_world.tolist(), self.robot_base_world.tolist())
+        away_unit, norm = fv.unit((away[0], away[1], 0.0))
+        return fv.combine(1.0, WORLD_UP, AWAY_WEIGHT, away_unit) if norm > PARALLEL_EPS else WORLD_UP
 
-    def _enter(self, k: int, x: np.ndarray, n: np.ndarray, to_goal: np.ndarray, obstacle: Obstacle) -> None:
+    def _enter(self, k: int, x: FloatVec, n: FloatVec, to_goal: FloatVec, obstacle: Obstacle) -> None:
         self.mode = Mode.FOLLOW_BOUNDARY
         self.followed = k
-        self.x_tau_world = x.copy()
-        self.goal_distance_at_entry = math.sqrt(float((x - self.goal_world) @ (x - self.goal_world)))
+        self.x_tau_world = np.array(x)
+        self.goal_distance_at_entry = fv.norm(fv.sub(x, self._goal))
         self._set_frame(n, to_goal, obstacle)
-        self.plane_offset_from_obstacle = x - obstacle.center_world
+        self.plane_offset_from_obstacle = np.array(fv.sub(x, obstacle.center_world.tolist()))
         self.x_hit_world = None
         self._left_hit = False
 
@@ -230,35 +241,38 @@ class BoundaryFollowingPlanner(Planner):
         self.followed = k
         self.plane_offset_from_obstacle = plane_point - obstacles[k].center_world
 
-    def _watch_loop(self, x: np.ndarray, d: float) -> None:
+    def _watch_loop(self, x: FloatVec, d: float) -> None:
         """Set `gave_up = "loop"` on a return to the hit point (where the boundary was first
         reached, d <= d_min) while following."""
         if self.x_hit_world is None:
             if d <= self.d_min:
-                self.x_hit_world = x.copy()
+                self.x_hit_world = x
             return
-        gap = math.sqrt(float((x - self.x_hit_world) @ (x - self.x_hit_world)))
+        gap = fv.norm(fv.sub(x, self.x_hit_world))
         if gap > LOOP_DEPART_FRACTION * self.d_min:
             self._left_hit = True
         elif self._left_hit and gap < LOOP_RETURN_FRACTION * self.d_min:
             self.gave_up = "loop"
 
-    def _may_leave(self, x: np.ndarray, to_goal: np.ndarray, n: np.ndarray) -> bool:
+    def _may_leave(self, x: FloatVec, to_goal: FloatVec, n: FloatVec) -> bool:
+        """Egerstedt's two rules with the fat guard: progress towards the goal since x_tau, and
+        a clear shot past the followed boundary (normal n at x)."""
         eps = self.params.fat_guard
-        dist_goal = math.sqrt(float(to_goal @ to_goal))
-        progress = dist_goal < self.goal_distance_at_entry - eps
-        clear_shot = float(n @ to_goal) > eps
+        progress = fv.norm(to_goal) < self.goal_distance_at_entry - eps
+        clear_shot = fv.dot(n, to_goal) > eps
         return progress and clear_shot
 
     # -- the step ---------------------------------------------------------------------------
     def plan(self, x_world: np.ndarray, obstacles: Sequence[Obstacle]) -> PlannerOutput:
-        """Desired velocity at x [m/s]: GO_TO_GOAL, or FOLLOW_BOUNDARY of the union's surface."""
-        x = x_world
-        to_goal = self.goal_world - x
+        """Desired velocity at x [m/s]: GO_TO_GOAL, or FOLLOW_BOUNDARY of the union's surface.
+        Each obstacle's distance and normal at x is computed once, on floats."""
+        x: FloatVec = tuple(x_world.tolist())
+        to_goal = fv.sub(self._goal, x)
+        clearances = [obstacle.distance_and_normal_floats(x) for obstacle in obstacles]
         if self.mode == Mode.FOLLOW_BOUNDARY and self.followed is not None:
-            d, n = self._nearest_of_union(x, obstacles, self.followed)
-            if self._may_leave(x, to_goal, n) and self._clear_of_union(x, to_goal, obstacles):
-                leave = not any(self._blocked(x, to_goal, obstacles[k])[0]
+            d, n = self._nearest_of_union(x, obstacles, clearances, self.followed)
+            if self._may_leave(x, to_goal, n) and self._clear_of_union(to_goal, clearances):
+                leave = not any(self._blocked(x, to_goal, obstacles[k], *clearances[k])
                                 for k in self._component(obstacles, self.followed))
             else:
                 leave = False
@@ -268,39 +282,39 @@ class BoundaryFollowingPlanner(Planner):
             else:
                 self._watch_loop(x, d)
                 out = self._follow(x, d, n, obstacles[self.followed])
-                return self._hand_over(x, to_goal, obstacles, out)
-        for k, obstacle in enumerate(obstacles):
-            blocked, n = self._blocked(x, to_goal, obstacle)
-            if blocked:
+                return self._hand_over(x, to_goal, obstacles, clearances, out)
+        for k, (obstacle, (d, n)) in enumerate(zip(obstacles, clearances)):
+            if self._blocked(x, to_goal, obstacle, d, n):
                 self._enter(k, x, n, to_goal, obstacle)
-                return self._follow(x, obstacle.surface_distance_m(x), n, obstacle)
-        return PlannerOutput(attractive_velocity(x, self.goal_world, self.params), Mode.GO_TO_GOAL)
+                return self._follow(x, d, n, obstacle)
+        v = cap_speed_floats(fv.scale(self.params.attractive_gain, to_goal), self.params.max_speed)
+        return PlannerOutput(np.array(v), Mode.GO_TO_GOAL)
 
-    def _nearest_of_union(self, x: np.ndarray, obstacles: Sequence[Obstacle],
-                          followed: int) -> tuple[float, np.ndarray]:
+    def _nearest_of_union(self, x: FloatVec, obstacles: Sequence[Obstacle],
+                          clearances: Sequence[tuple[float, FloatVec]], followed: int) -> tuple[float, FloatVec]:
         """Distance [m] and normal of the followed surface of the union (2-D): the followed obstacle's,
         unless another one's surface is nearer and within d_min + eps while the robot is on the
         followed boundary too (a concave corner) or heading into the other (then that one is
         followed; an obstacle merely passed on the way to the followed one is not). Within the
         followed one's component (touching boxes) the side and x_tau are kept; a separate
         obstacle starts a new episode (its own x_tau and side), as on first contact."""
-        d, n = obstacles[followed].distance_and_normal(x)
-        if x.shape[0] == 3:             # 3-D: the hand-over below (today's rule) instead
+        d, n = clearances[followed]
+        if len(x) == 3:                 # 3-D: the hand-over below (today's rule) instead
             return d, n
         best = followed
         band = self.d_min + self.params.fat_guard
         on_boundary = d <= band
-        for j, other in enumerate(obstacles):
+        for j, (d_j, n_j) in enumerate(clearances):
             if j != followed:
-                d_j, n_j = other.distance_and_normal(x)
-                heading_in = float(self._v_prev @ n_j) < 0.0
+                heading_in = fv.dot(self._v_prev, n_j) < 0.0
                 if d_j < d and d_j <= band and (on_boundary or heading_in):
                     d, n, best = d_j, n_j, j
+        if best == followed:
+            return d, n
         if best in self._component(obstacles, followed):
-            if best != followed:
-                self._switch_to(followed, best, obstacles)
+            self._switch_to(followed, best, obstacles)
         else:                           # a separate obstacle: it gets its own x_tau and side
-            self._enter(best, x, n, self.goal_world - x, obstacles[best])
+            self._enter(best, x, n, fv.sub(self._goal, x), obstacles[best])
         return d, n
 
     def _component(self, obstacles: Sequence[Obstacle], followed: int) -> list[int]:
@@ -319,51 +333,51 @@ class BoundaryFollowingPlanner(Planner):
                         frontier.append(j)
         return members
 
-    def _clear_of_union(self, x: np.ndarray, to_goal: np.ndarray, obstacles: Sequence[Obstacle]) -> bool:
+    def _clear_of_union(self, to_goal: FloatVec, clearances: Sequence[tuple[float, FloatVec]]) -> bool:
         """The clear shot for the union: the goal lies outside every boundary the robot is on
         (d <= d_min + eps), not only the followed one's -- in a concave corner both count."""
         band = self.d_min + self.params.fat_guard
-        for obstacle in obstacles:
-            d, n = obstacle.distance_and_normal(x)
-            if d <= band and float(n @ to_goal) <= self.params.fat_guard:
-                return False
-        return True
+        return not any(d <= band and fv.dot(n, to_goal) <= self.params.fat_guard for d, n in clearances)
 
-    def _hand_over(self, x: np.ndarray, to_goal: np.ndarray, obstacles: Sequence[Obstacle],
-                   out: PlannerOutput) -> PlannerOutput:
+    def _hand_over(self, x: FloatVec, to_goal: FloatVec, obstacles: Sequence[Obstacle],
+                   clearances: Sequence[tuple[float, FloatVec]], out: PlannerOutput) -> PlannerOutput:
         """In 3-D, while following one obstacle, meeting another one's boundary head-on (the
         command heads into it) starts following that one instead, with its own x_tau and plane.
         In 2-D the union rule alone decides (the side must be kept)."""
-        if x.shape[0] == 2:
+        if len(x) == 2 or len(obstacles) == 1:
             return out
-        for j, other in enumerate(obstacles):
-            if j == self.followed:
-                continue
-            d_j, n_j = other.distance_and_normal(x)
-            if d_j <= self.d_min and float(out.v_des_world @ n_j) < 0.0:
-                self._enter(j, x, n_j, to_goal, other)
-                return self._follow(x, d_j, n_j, other)
+        v = out.v_des_world.tolist()
+        for j, (d_j, n_j) in enumerate(clearances):
+            if j != self.followed and d_j <= self.d_min and fv.dot(v, n_j) < 0.0:
+                self._enter(j, x, n_j, to_goal, obstacles[j])
+                return self._follow(x, d_j, n_j, obstacles[j])
         return out
 
-    def _follow(self, x: np.ndarray, d: float, n: np.ndarray, obstacle: Obstacle) -> PlannerOutput:
+    def _follow(self, x: FloatVec, d: float, n: FloatVec, obstacle: Obstacle) -> PlannerOutput:
         """Velocity along the boundary in the following plane [m/s]."""
         p = self.params
-        tangent, norm = rotate_in_plane(n, self.frame_e1_world, self.frame_e2_world)
+        tangent, norm = rotate_in_plane_floats(n, self.frame_e1_world.tolist(), self.frame_e2_world.tolist())
         if norm <= PARALLEL_EPS:                         # n along the plane normal: re-plan
-            self._set_frame(n, self.goal_world - x, obstacle)
-            tangent = rotate_in_plane(n, self.frame_e1_world, self.frame_e2_world)[0]
+            self._set_frame(n, fv.sub(self._goal, x), obstacle)
+            tangent = rotate_in_plane_floats(n, self.frame_e1_world.tolist(), self.frame_e2_world.tolist())[0]
         excess = d - self.d_min
         if excess > 0.0:
             # Head along the tangent from x to the boundary (ball of radius R round the centre).
             radius = obstacle.curvature_radius_m + self.d_min
             sin_a = radius / (radius + excess)
             cos_a = math.sqrt(max(0.0, 1.0 - sin_a * sin_a))
-            v = p.max_speed * (sin_a * tangent - cos_a * n)
+            v = fv.scale(p.max_speed, fv.combine(sin_a, tangent, -cos_a, n))
         else:
-            v = p.max_speed * tangent - (p.radial_gain * excess) * n
-        if x.shape[0] == 3:                             # pull back into the following plane
-            w = x - (obstacle.center_world + self.plane_offset_from_obstacle)
-            e1, e2 = self.frame_e1_world, self.frame_e2_world
-            v = v - p.plane_gain * (w - float(w @ e1) * e1 - float(w @ e2) * e2)
-        self._v_prev = v = cap_speed(v, p.max_speed)
-        return PlannerOutput(v, Mode.FOLLOW_BOUNDARY, tangent, n)
+            v = fv.combine(p.max_speed, tangent, -(p.radial_gain * excess), n)
+        if len(x) == 3:
+            v = fv.combine(1.0, v, -p.plane_gain, self._off_plane(x, obstacle))
+        self._v_prev = v = cap_speed_floats(v, p.max_speed)
+        return PlannerOutput(np.array(v), Mode.FOLLOW_BOUNDARY, np.array(tangent), np.array(n))
+
+    def _off_plane(self, x: FloatVec, obstacle: Obstacle) -> FloatVec:
+        """The part of x's offset [m] from the following plane's point that is normal to the plane
+        (3-D): the plane gain pulls the robot back along it."""
+        point = fv.add(obstacle.center_world.tolist(), self.plane_offset_from_obstacle.tolist())
+        w = fv.sub(x, point)
+        e1, e2 = self.frame_e1_world.tolist(), self.frame_e2_world.tolist()
+        return fv.combine(1.0, fv.combine(1.0, w, -fv.dot(w, e1), e1), -fv.dot(w, e2), e2)

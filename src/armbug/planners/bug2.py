@@ -10,12 +10,13 @@ Planning Algorithms): path <= D + 1/2 sum n_i p_i (p_i: perimeters, n_i: m-line 
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
+from ..core import floatvec as fv
+from ..core.floatvec import FloatVec
 from ..core.obstacles import Obstacle
 from .base import PlannerOutput
 from .boundary_following import BoundaryFollowingParams, BoundaryFollowingPlanner
@@ -50,19 +51,19 @@ class Bug2Planner(BoundaryFollowingPlanner):
             self.m_line_start_world = x_world.copy()
         return super().plan(x_world, obstacles)
 
-    def _m_line_distance_m(self, x: np.ndarray) -> float:
-        """Distance [m] from x to the line through the start and the goal."""
-        start = self.m_line_start_world if self.m_line_start_world is not None else x
-        axis = self.goal_world - start
-        length_sq = float(axis @ axis)
-        rel = x - start
+    def _m_line_distance_m(self, x: FloatVec) -> float:
+        """Distance [m] from x [m] to the line through the start and the goal."""
+        start = x if self.m_line_start_world is None else tuple(self.m_line_start_world.tolist())
+        axis = fv.sub(self._goal, start)
+        length_sq = fv.dot(axis, axis)
+        rel = fv.sub(x, start)
         if length_sq == 0.0:
-            return math.sqrt(float(rel @ rel))
-        off = rel - (float(rel @ axis) / length_sq) * axis
-        return math.sqrt(float(off @ off))
+            return fv.norm(rel)
+        return fv.norm(fv.combine(1.0, rel, -(fv.dot(rel, axis) / length_sq), axis))
 
-    def _may_leave(self, x: np.ndarray, to_goal: np.ndarray, n: np.ndarray) -> bool:
+    def _may_leave(self, x: FloatVec, to_goal: FloatVec, n: FloatVec) -> bool:
+        """Bug2's rule: closer to the goal than the hit point, on the m-line, with a clear shot."""
         eps = self.params.fat_guard
-        closer = math.sqrt(float(to_goal @ to_goal)) < self.goal_distance_at_entry - eps
+        closer = fv.norm(to_goal) < self.goal_distance_at_entry - eps
         on_line = self._m_line_distance_m(x) < M_LINE_TOLERANCE_FRACTION * self.d_min
-        return closer and on_line and float(n @ to_goal) > eps
+        return closer and on_line and fv.dot(n, to_goal) > eps
