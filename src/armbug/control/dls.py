@@ -10,6 +10,7 @@ so that no joint exceeds its datasheet speed (direction kept).
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -18,12 +19,12 @@ from ..core.errors import InputError
 from ..core.iiwa import IIWA14, RobotSpec
 from .base import ControlInput, Controller, ControlOutput
 from .constraints import JointPositionLimit, JointSpeedLimit
+from .limits import POSITION_MARGIN_RAD
 
 DAMPING_MAX_M = 0.05
 """lambda_max [m]."""
 MANIPULABILITY_THRESHOLD_M3 = 0.005
 """w_0 [m^3]: damping starts below this manipulability (seed poses have w ~ 0.02 to 0.06)."""
-IDENTITY_3 = np.eye(3)
 
 
 @dataclass(frozen=True)
@@ -40,11 +41,28 @@ class DlsParams:
                 raise InputError(f"dls.{name}", f"must be a finite number >= 0, got {value}")
 
 
-def _solve_sym3(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, float]:
+Sym3 = tuple[float, float, float, float, float, float]
+"""A symmetric 3x3 matrix as its upper triangle (a00, a01, a02, a11, a12, a22)."""
+
+
+def _gram(rows: Sequence[Sequence[float]]) -> Sym3:
+    """J J^T [m^2] of the 3 x n Jacobian given by its rows (sums in joint order)."""
+    a00 = a01 = a02 = a11 = a12 = a22 = 0.0
+    for x, y, z in zip(*rows):                                    # one column of J
+        a00 += x * x
+        a01 += x * y
+        a02 += x * z
+        a11 += y * y
+        a12 += y * z
+        a22 += z * z
+    return a00, a01, a02, a11, a12, a22
+
+
+def _solve_sym3(a: Sym3, b: Sequence[float]) -> tuple[tuple[float, float, float], float]:
     """Solve the symmetric 3x3 system a y = b by cofactors; also return det(a).
 
-    A closed form: at 3x3, numpy's LAPACK call costs more than the arithmetic."""
-    (a00, a01, a02), (_, a11, a12), (_, _, a22) = a.tolist()
+    A closed form on floats: at 3x3, numpy's LAPACK call costs more than the arithmetic."""
+    a00, a01, a02, a11, a12, a22 = a
     c00 = a11 * a22 - a12 * a12
     c01 = a02 * a12 - a01 * a22
     c02 = a01 * a12 - a02 * a11
@@ -53,24 +71,31 @@ def _solve_sym3(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, float]:
     c22 = a00 * a11 - a01 * a01
     det = a00 * c00 + a01 * c01 + a02 * c02
     if det == 0.0:
-        return np.zeros(3), 0.0
-    b0, b1, b2 = b.tolist()
-    y = np.array([(c00 * b0 + c01 * b1 + c02 * b2) / det,
-                  (c01 * b0 + c11 * b1 + c12 * b2) / det,
-                  (c02 * b0 + c12 * b1 + c22 * b2) / det])
-    return y, det
+        return (0.0, 0.0, 0.0), 0.0
+    b0, b1, b2 = b
+    return ((c00 * b0 + c01 * b1 + c02 * b2) / det,
+            (c01 * b0 + c11 * b1 + c12 * b2) / det,
+            (c02 * b0 + c12 * b1 + c22 * b2) / det), det
 
 
-def dls_solve(jac: np.ndarray, v: np.ndarray, params: DlsParams) -> np.ndarray:
-    """qd = J^T (J J^T + lambda^2 I)^-1 v, shape (n,), with the manipulability-dependent lambda."""
-    jjt = jac @ jac.T                                             # (3, 3)
-    y, det = _solve_sym3(jjt, v)
+def dls_solve_floats(rows: Sequence[Sequence[float]], v: Sequence[float], params: DlsParams) -> list[float]:
+    """qd [rad/s] = J^T (J J^T + lambda^2 I)^-1 v, with the manipulability-dependent lambda,
+    on floats: J (3 x n) by its rows, v (3,) [m/s]."""
+    gram = _gram(rows)
+    y, det = _solve_sym3(gram, v)
     w = math.sqrt(max(det, 0.0))                                  # manipulability [m^3]
     w0 = params.manipulability_threshold
     if w < w0:
-        y, _ = _solve_sym3(jjt + params.damping_max**2 * (1.0 - (w / w0) ** 2) * IDENTITY_3, v)
-    qd: np.ndarray = jac.T @ y
-    return qd
+        lam_sq = params.damping_max**2 * (1.0 - (w / w0) ** 2)    # lambda^2 [m^2]
+        a00, a01, a02, a11, a12, a22 = gram
+        y, _ = _solve_sym3((a00 + lam_sq, a01, a02, a11 + lam_sq, a12, a22 + lam_sq), v)
+    y0, y1, y2 = y
+    return [y0 * c0 + y1 * c1 + y2 * c2 for c0, c1, c2 in zip(*rows)]
+
+
+def dls_solve(jac: np.ndarray, v: np.ndarray, params: DlsParams) -> np.ndarray:
+    """`dls_solve_floats` on arrays: jac (3, n), v (3,) [m/s] -> qd (n,) [rad/s]."""
+    return np.array(dls_solve_floats(jac.tolist(), v.tolist(), params))
 
 
 class DlsController(Controller):
@@ -82,17 +107,27 @@ class DlsController(Controller):
         super().__init__()
         self.params = DlsParams() if params is None else params
         self.spec = spec
-        self.position_limit = JointPositionLimit(spec)
+        self.position_limit = JointPositionLimit(spec, margin_rad=POSITION_MARGIN_RAD)
         self.speed_limit = JointSpeedLimit(spec)
+        self._low_list: list[float] = (spec.joint_lower_rad + POSITION_MARGIN_RAD).tolist()    # [rad]
+        self._high_list: list[float] = (spec.joint_upper_rad - POSITION_MARGIN_RAD).tolist()   # [rad]
+        self._speed_limit_list: list[float] = spec.joint_speed_limit_rad_s.tolist()          # [rad/s]
 
     def compute(self, inp: ControlInput) -> ControlOutput:
         """qd [rad/s]: DLS, joints at their position dampers clamped, then speed-scaled."""
-        jac = inp.ee_jacobian                                      # (3, 7)
+        qd_list = dls_solve_floats(inp.ee_jacobian.tolist(), inp.v_des_world.tolist(), self.params)
+        ratio = self._speed_ratio_within_dampers(qd_list, inp.q_rad.tolist(), inp.timestep_s)
+        if ratio is not None:
+            if ratio <= 1.0:
+                return ControlOutput(np.array(qd_list), speed_scale=1.0)
+            return ControlOutput(np.array([v / ratio for v in qd_list]), speed_scale=1.0 / ratio)
+        return self._clamped(inp, np.array(qd_list))
+
+    def _clamped(self, inp: ControlInput, qd: np.ndarray) -> ControlOutput:
+        """qd [rad/s] with the joints whose position damper binds clamped and the others
+        re-solved for what remains of v, then speed-scaled (the rare path, on arrays)."""
         low_list, high_list = self.position_limit.velocity_bound_lists(inp.q_rad, inp.timestep_s)
-        qd = dls_solve(jac, inp.v_des_world, self.params)
-        if _within(qd, low_list, high_list):
-            qd, scale = self.speed_limit.scale(qd)
-            return ControlOutput(qd, speed_scale=scale)
+        jac = inp.ee_jacobian                                      # (3, 7)
         lower, upper = np.array(low_list), np.array(high_list)
         locked = np.zeros(self.spec.num_joints, dtype=bool)
         for _ in range(self.spec.num_joints):
@@ -109,7 +144,17 @@ class DlsController(Controller):
         qd, scale = self.speed_limit.scale(qd)
         return ControlOutput(qd, speed_scale=scale)
 
-
-def _within(qd: np.ndarray, lower: list[float], upper: list[float]) -> bool:
-    """Whether lower <= qd <= upper elementwise (NaN counts as within, as numpy's < does)."""
-    return not any(v < lo or v > hi for v, lo, hi in zip(qd.tolist(), lower, upper))
+    def _speed_ratio_within_dampers(self, qd: list[float], q: list[float], timestep_s: float) -> float | None:
+        """max_i |qd_i| / (safety x limit_i) -- the factor JointSpeedLimit.scale divides by --
+        when qd [rad/s] lies within every joint's position-damper bounds at q [rad] (the same
+        arithmetic as JointPositionLimit.velocity_bound_lists, on floats); None when one binds."""
+        rate = min(self.position_limit.gain_1_s, 1.0 / timestep_s)
+        ratio = 0.0
+        for v, qi, low, high, limit in zip(qd, q, self._low_list, self._high_list, self._speed_limit_list):
+            # v < min(-rate (q - low), 0) is v < 0 and v < -rate (q - low); likewise above.
+            if (v < 0.0 and v < -rate * (qi - low)) or (v > 0.0 and v > rate * (high - qi)):
+                return None
+            v_ratio = abs(v) / limit
+            if v_ratio > ratio:
+                ratio = v_ratio
+        return ratio / self.speed_limit.safety

@@ -1,0 +1,63 @@
+"""The DLS controller's float path against independent numpy computations: the damped solve
+against np.linalg.solve, and the fast within-the-dampers test and speed scaling against
+JointPositionLimit.velocity_bounds and JointSpeedLimit.scale, on random inputs."""
+
+from __future__ import annotations
+
+import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from armbug.control import ControlInput
+from armbug.control.dls import DlsController, DlsParams, dls_solve_floats
+from armbug.core.iiwa import IIWA14
+
+SETTINGS = settings(max_examples=150, deadline=None)
+TIMESTEP_S = 1.0 / 240.0
+seeds = st.integers(0, 2**32 - 1)
+OVERSHOOT_RAD = 0.01
+"""How far past a position limit a drawn joint may lie [rad] (past the 0.02 rad margin too)."""
+
+
+def _reference_solve(jac: np.ndarray, v: np.ndarray, params: DlsParams) -> np.ndarray:
+    jjt = jac @ jac.T
+    w = np.sqrt(max(np.linalg.det(jjt), 0.0))
+    w0 = params.manipulability_threshold
+    lam_sq = params.damping_max**2 * (1.0 - (w / w0) ** 2) if w < w0 else 0.0
+    return np.asarray(jac.T @ np.linalg.solve(jjt + lam_sq * np.eye(3), v))
+
+
+@SETTINGS
+@given(seeds, st.floats(0.01, 1.0))
+def test_float_solve_matches_numpy(seed: int, jac_scale: float) -> None:
+    """Well and badly conditioned Jacobians (the damped branch below w_0) alike."""
+    rng = np.random.default_rng(seed)
+    jac = jac_scale * rng.normal(size=(3, 7))
+    v = rng.normal(0.0, 0.3, 3)
+    params = DlsParams()
+    got = np.array(dls_solve_floats(jac.tolist(), v.tolist(), params))
+    np.testing.assert_allclose(got, _reference_solve(jac, v, params), rtol=1e-9, atol=1e-12)
+
+
+@SETTINGS
+@given(seeds, st.floats(0.0, 3.0))
+def test_fast_path_agrees_with_the_limit_constraints(seed: int, max_room_rad: float) -> None:
+    """Joints drawn near (within max_room_rad [rad] of) a position limit, some past its margin:
+    where no damper binds, the command is JointSpeedLimit.scale of the solve; where one binds,
+    it lies within the damper bounds."""
+    rng = np.random.default_rng(seed)
+    ctrl = DlsController()
+    room_rad = rng.uniform(-OVERSHOOT_RAD, max_room_rad + OVERSHOOT_RAD, 7)
+    q = rng.choice([-1.0, 1.0], 7) * (IIWA14.joint_upper_rad - room_rad)
+    jac = rng.normal(0.0, 0.5, (3, 7))
+    v = rng.normal(0.0, 1.0, 3)
+    out = ctrl.compute(ControlInput(q, jac, v, TIMESTEP_S))
+    lower, upper = ctrl.position_limit.velocity_bounds(q, TIMESTEP_S)
+    raw = np.array(dls_solve_floats(jac.tolist(), v.tolist(), ctrl.params))
+    ratio = ctrl._speed_ratio_within_dampers(raw.tolist(), q.tolist(), TIMESTEP_S)
+    assert (ratio is not None) == bool(np.all((raw >= lower) & (raw <= upper)))
+    if ratio is not None:
+        expected, scale = ctrl.speed_limit.scale(raw)
+        assert np.array_equal(out.qd_rad_s, expected) and out.speed_scale == scale
+    assert np.all(out.qd_rad_s >= lower - 1e-12) and np.all(out.qd_rad_s <= upper + 1e-12)
+    assert np.all(np.abs(out.qd_rad_s) <= IIWA14.joint_speed_limit_rad_s * ctrl.speed_limit.safety + 1e-12)
