@@ -16,8 +16,9 @@ import numpy as np
 from ..core.floatvec import FloatVec
 from ..core.obstacles import Obstacle
 from .base import Mode, PlannerOutput, attractive_velocity, cap_speed
-from .boundary_following import BoundaryFollowingParams, BoundaryFollowingPlanner, tangent_projection
+from .boundary_following import BoundaryFollowingParams, BoundaryFollowingPlanner
 from .go_to_goal import GoToGoalPlanner
+from .tangents import tangent_projection
 
 STEER_PARALLEL_SIN = 1e-3
 """A steering direction within this sine of the obstacle normal cannot fix a plane."""

@@ -33,9 +33,10 @@ class Mode(IntEnum):
 MODE_NAMES = {int(m): m.name for m in Mode}
 
 
-@dataclass(frozen=True)
+@dataclass(slots=True)
 class PlannerOutput:
-    """What a planner commands this step, in the world frame."""
+    """What a planner commands this step, in the world frame (read-only by convention: not
+    frozen, because a frozen dataclass costs ~0.6 us more to build, every control step)."""
 
     v_des_world: np.ndarray              # (3,) desired EE velocity [m/s]
     mode: Mode

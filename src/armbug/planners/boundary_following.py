@@ -60,6 +60,10 @@ starts on the boundary, head-on. With L > 0, following starts as soon as the str
 to the goal is blocked and the boundary is nearer than L: the robot then heads along the
 tangent from x to the boundary within the same plane (Tangent Bug), which is exactly the
 boundary's tangent once on it, so the path is the shortest one round a ball.
+
+Cost: each plan() call computes every obstacle's distance and normal once (on floats,
+`Obstacle.distance_and_normal_floats`) and does its 3-vector arithmetic on tuples of floats
+(core.floatvec); numpy arrays only where they are kept (PlannerOutput, x_tau, the frame).
 """
 
 from __future__ import annotations
@@ -76,6 +80,7 @@ from ..core.floatvec import FloatVec
 from ..core.geometry import random_rotation
 from ..core.obstacles import Obstacle
 from .base import Mode, Planner, PlannerOutput, PlannerParams, cap_speed_floats
+from .tangents import rotate_in_plane_floats, tangent_projection_floats
 
 TANGENT_CHOICES = ("seed", "goal", "up")
 COLLINEAR_SIN = 1e-3
@@ -92,6 +97,8 @@ LOOP_DEPART_FRACTION = 1.0
 """Loop detection: the robot must first get this many d_min from the hit point ..."""
 LOOP_RETURN_FRACTION = 0.25
 """... and then come back within this many d_min of it, still following, to count as a loop."""
+GO_TO_GOAL, FOLLOW = Mode.GO_TO_GOAL, Mode.FOLLOW_BOUNDARY
+"""The modes as module names (an enum member looked up on its class costs ~0.1 us a step)."""
 
 
 @dataclass(frozen=True)
@@ -110,36 +117,6 @@ class BoundaryFollowingParams(PlannerParams):
         if self.tangent not in TANGENT_CHOICES:
             raise InputError("boundary-following.tangent",
                              f"unknown tangent {self.tangent!r}; use one of {list(TANGENT_CHOICES)}")
-
-
-def tangent_projection_floats(r: Sequence[float], n: Sequence[float]) -> tuple[FloatVec, float]:
-    """Unit projection of the reference direction r onto the tangent space of the unit normal
-    n, r - (r . n) n, and the projection's length (|r| sin(angle(r, n))); floats."""
-    return fv.unit(fv.combine(1.0, r, -fv.dot(r, n), n))
-
-
-def rotate_in_plane_floats(n: Sequence[float], e1: Sequence[float],
-                           e2: Sequence[float]) -> tuple[FloatVec, float]:
-    """n turned by +90 deg in the oriented plane of the orthonormal pair (e1, e2) -- the unit
-    tangent (n . e1) e2 - (n . e2) e1 -- and the length of n's in-plane part (2-D or 3-D); floats."""
-    return fv.unit(fv.combine(fv.dot(n, e1), e2, -fv.dot(n, e2), e1))
-
-
-def tangent_projection(r: np.ndarray, n: np.ndarray) -> tuple[np.ndarray, float]:
-    """`tangent_projection_floats` on arrays (dim,)."""
-    t, norm = tangent_projection_floats(r.tolist(), n.tolist())
-    return np.array(t), norm
-
-
-def rotate_in_plane(n: np.ndarray, e1: np.ndarray, e2: np.ndarray) -> tuple[np.ndarray, float]:
-    """`rotate_in_plane_floats` on arrays (dim,)."""
-    t, norm = rotate_in_plane_floats(n.tolist(), e1.tolist(), e2.tolist())
-    return np.array(t), norm
-
-
-def perpendicular_2d(n: np.ndarray) -> np.ndarray:
-    """n turned by +90 deg (counter-clockwise) in the plane: [-n_y, n_x]."""
-    return np.array([-n[1], n[0]])
 
 
 class BoundaryFollowingPlanner(Planner):
@@ -166,12 +143,39 @@ class BoundaryFollowingPlanner(Planner):
         self.gave_up = None
         self.x_tau_world = np.zeros(dim)
         self.goal_distance_at_entry = math.inf   # |x_tau - x_goal| [m]
-        self.frame_e1_world = np.zeros(dim)      # entry normal n0
-        self.frame_e2_world = np.zeros(dim)      # entry tangent: r projected on n0's tangent space
-        self.plane_offset_from_obstacle = np.zeros(dim)   # a point of the plane, relative to the centre
+        self._e1: FloatVec = (0.0,) * dim                # entry normal n0
+        self._e2: FloatVec = (0.0,) * dim                # entry tangent: r projected on n0's tangent space
+        self._plane_offset: FloatVec = (0.0,) * dim      # a point of the plane, relative to the centre [m]
         self.x_hit_world: FloatVec | None = None     # where the boundary was first reached
         self._left_hit = False
         self._v_prev: FloatVec = (0.0,) * dim          # last command [m/s]
+
+    @property
+    def frame_e1_world(self) -> np.ndarray:
+        """The following plane's e1, the entry normal n0 (dim,); a copy (assign, don't write into)."""
+        return np.array(self._e1)
+
+    @frame_e1_world.setter
+    def frame_e1_world(self, value: np.ndarray) -> None:
+        self._e1 = tuple(np.asarray(value, dtype=float).tolist())
+
+    @property
+    def frame_e2_world(self) -> np.ndarray:
+        """The following plane's e2 (dim,), the reference projected on n0's tangent space; a copy."""
+        return np.array(self._e2)
+
+    @frame_e2_world.setter
+    def frame_e2_world(self, value: np.ndarray) -> None:
+        self._e2 = tuple(np.asarray(value, dtype=float).tolist())
+
+    @property
+    def plane_offset_from_obstacle(self) -> np.ndarray:
+        """A point of the following plane relative to the followed obstacle's centre [m]; a copy."""
+        return np.array(self._plane_offset)
+
+    @plane_offset_from_obstacle.setter
+    def plane_offset_from_obstacle(self, value: np.ndarray) -> None:
+        self._plane_offset = tuple(np.asarray(value, dtype=float).tolist())
 
     @property
     def lookahead_m(self) -> float:
@@ -215,8 +219,8 @@ class BoundaryFollowingPlanner(Planner):
 
     def _set_frame(self, n: FloatVec, to_goal: FloatVec, obstacle: Obstacle) -> None:
         """The following plane's orthonormal pair: e1 = n, e2 = the reference's projection."""
-        self.frame_e1_world = np.array(n)
-        self.frame_e2_world = np.array(tangent_projection_floats(self._reference(n, to_goal, obstacle), n)[0])
+        self._e1 = n
+        self._e2 = tangent_projection_floats(self._reference(n, to_goal, obstacle), n)[0]
 
     def _up_preference(self, obstacle: Obstacle) -> FloatVec:
         """+z plus AWAY_WEIGHT times the horizontal unit direction from the robot's base (the
@@ -231,7 +235,7 @@ class BoundaryFollowingPlanner(Planner):
         self.x_tau_world = np.array(x)
         self.goal_distance_at_entry = fv.norm(fv.sub(x, self._goal))
         self._set_frame(n, to_goal, obstacle)
-        self.plane_offset_from_obstacle = np.array(fv.sub(x, obstacle.center_world.tolist()))
+        self._plane_offset = fv.sub(x, obstacle.center_world.tolist())
         self.x_hit_world = None
         self._left_hit = False
 
@@ -269,7 +273,7 @@ class BoundaryFollowingPlanner(Planner):
         x: FloatVec = tuple(x_world.tolist())
         to_goal = fv.sub(self._goal, x)
         clearances = [obstacle.distance_and_normal_floats(x) for obstacle in obstacles]
-        if self.mode == Mode.FOLLOW_BOUNDARY and self.followed is not None:
+        if self.mode == FOLLOW and self.followed is not None:
             d, n = self._nearest_of_union(x, obstacles, clearances, self.followed)
             if self._may_leave(x, to_goal, n) and self._clear_of_union(to_goal, clearances):
                 leave = not any(self._blocked(x, to_goal, obstacles[k], *clearances[k])
@@ -288,7 +292,7 @@ class BoundaryFollowingPlanner(Planner):
                 self._enter(k, x, n, to_goal, obstacle)
                 return self._follow(x, d, n, obstacle)
         v = cap_speed_floats(fv.scale(self.params.attractive_gain, to_goal), self.params.max_speed)
-        return PlannerOutput(np.array(v), Mode.GO_TO_GOAL)
+        return PlannerOutput(np.array(v), GO_TO_GOAL)
 
     def _nearest_of_union(self, x: FloatVec, obstacles: Sequence[Obstacle],
                           clearances: Sequence[tuple[float, FloatVec]], followed: int) -> tuple[float, FloatVec]:
@@ -356,10 +360,10 @@ class BoundaryFollowingPlanner(Planner):
     def _follow(self, x: FloatVec, d: float, n: FloatVec, obstacle: Obstacle) -> PlannerOutput:
         """Velocity along the boundary in the following plane [m/s]."""
         p = self.params
-        tangent, norm = rotate_in_plane_floats(n, self.frame_e1_world.tolist(), self.frame_e2_world.tolist())
+        tangent, norm = rotate_in_plane_floats(n, self._e1, self._e2)
         if norm <= PARALLEL_EPS:                         # n along the plane normal: re-plan
             self._set_frame(n, fv.sub(self._goal, x), obstacle)
-            tangent = rotate_in_plane_floats(n, self.frame_e1_world.tolist(), self.frame_e2_world.tolist())[0]
+            tangent = rotate_in_plane_floats(n, self._e1, self._e2)[0]
         excess = d - self.d_min
         if excess > 0.0:
             # Head along the tangent from x to the boundary (ball of radius R round the centre).
@@ -372,12 +376,11 @@ class BoundaryFollowingPlanner(Planner):
         if len(x) == 3:
             v = fv.combine(1.0, v, -p.plane_gain, self._off_plane(x, obstacle))
         self._v_prev = v = cap_speed_floats(v, p.max_speed)
-        return PlannerOutput(np.array(v), Mode.FOLLOW_BOUNDARY, np.array(tangent), np.array(n))
+        return PlannerOutput(np.array(v), FOLLOW, np.array(tangent), np.array(n))
 
     def _off_plane(self, x: FloatVec, obstacle: Obstacle) -> FloatVec:
         """The part of x's offset [m] from the following plane's point that is normal to the plane
         (3-D): the plane gain pulls the robot back along it."""
-        point = fv.add(obstacle.center_world.tolist(), self.plane_offset_from_obstacle.tolist())
-        w = fv.sub(x, point)
-        e1, e2 = self.frame_e1_world.tolist(), self.frame_e2_world.tolist()
+        w = fv.sub(x, fv.add(obstacle.center_world.tolist(), self._plane_offset))
+        e1, e2 = self._e1, self._e2
         return fv.combine(1.0, fv.combine(1.0, w, -fv.dot(w, e1), e1), -fv.dot(w, e2), e2)
