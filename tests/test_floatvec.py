@@ -11,6 +11,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from armbug.core import floatvec as fv
+from armbug.core.geometry import segment_ball_distance_m
 from armbug.core.obstacles import BoxObstacle, Obstacle, PointObstacle, SphereObstacle
 
 SETTINGS = settings(max_examples=200, deadline=None)
@@ -61,14 +62,23 @@ def test_distance_and_normal_floats_match_numpy_2d(center: tuple[float, ...], x:
     for obstacle in _shapes_2d(center, yaw):
         _check(obstacle, x)
         _check(obstacle, center)
+        if isinstance(obstacle, BoxObstacle):
+            points = np.array([x, center, (x[0], center[1])])
+            ref = [obstacle.distance_and_normal(p)[0] for p in points]
+            np.testing.assert_allclose(obstacle.surface_distances_m(points), ref, rtol=0.0, atol=TOL)
 
 
 @SETTINGS
 @given(vec3, vec3, vec3)
 def test_segment_clearance_floats_match_numpy(center: tuple[float, ...], a: tuple[float, ...],
                                               b: tuple[float, ...]) -> None:
+    an, bn = np.array(a), np.array(b)
     for obstacle in _shapes_3d(center):
-        ref = obstacle.segment_clearance_m(np.array(a), np.array(b))
+        if isinstance(obstacle, BoxObstacle):      # the samples, one by one (boxes batch them)
+            ref = min(obstacle.distance_and_normal(an + s * (bn - an))[0] for s in np.linspace(0.0, 1.0, 64))
+        else:                                      # the analytic distance from the segment
+            ref = segment_ball_distance_m(an, bn, obstacle.center_world) - obstacle.curvature_radius_m
+        assert abs(obstacle.segment_clearance_m(an, bn) - ref) <= TOL
         assert abs(obstacle.segment_clearance_floats(a, b) - ref) <= TOL
     point = PointObstacle(np.array(center))
     assert point.segment_clearance_floats(a, a) == point.distance_and_normal_floats(a)[0]

@@ -109,9 +109,11 @@ class DlsController(Controller):
         self.spec = spec
         self.position_limit = JointPositionLimit(spec, margin_rad=POSITION_MARGIN_RAD)
         self.speed_limit = JointSpeedLimit(spec)
-        self._low_list: list[float] = (spec.joint_lower_rad + POSITION_MARGIN_RAD).tolist()    # [rad]
-        self._high_list: list[float] = (spec.joint_upper_rad - POSITION_MARGIN_RAD).tolist()   # [rad]
-        self._speed_limit_list: list[float] = spec.joint_speed_limit_rad_s.tolist()          # [rad/s]
+        # Per joint: the damper's low and high position [rad] (the margin inside the limits) and
+        # the datasheet speed [rad/s], as floats for the per-step test.
+        self._joint_bounds: list[tuple[float, float, float]] = list(zip(
+            (spec.joint_lower_rad + POSITION_MARGIN_RAD).tolist(),
+            (spec.joint_upper_rad - POSITION_MARGIN_RAD).tolist(), spec.joint_speed_limit_rad_s.tolist()))
 
     def compute(self, inp: ControlInput) -> ControlOutput:
         """qd [rad/s]: DLS, joints at their position dampers clamped, then speed-scaled."""
@@ -150,11 +152,18 @@ class DlsController(Controller):
         arithmetic as JointPositionLimit.velocity_bound_lists, on floats); None when one binds."""
         rate = min(self.position_limit.gain_1_s, 1.0 / timestep_s)
         ratio = 0.0
-        for v, qi, low, high, limit in zip(qd, q, self._low_list, self._high_list, self._speed_limit_list):
+        for v, qi, (low, high, limit) in zip(qd, q, self._joint_bounds):
             # v < min(-rate (q - low), 0) is v < 0 and v < -rate (q - low); likewise above.
-            if (v < 0.0 and v < -rate * (qi - low)) or (v > 0.0 and v > rate * (high - qi)):
-                return None
-            v_ratio = abs(v) / limit
+            if v < 0.0:
+                if v < -rate * (qi - low):
+                    return None
+                v_ratio = -v / limit
+            elif v > 0.0:
+                if v > rate * (high - qi):
+                    return None
+                v_ratio = v / limit
+            else:
+                continue
             if v_ratio > ratio:
                 ratio = v_ratio
         return ratio / self.speed_limit.safety

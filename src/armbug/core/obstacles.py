@@ -23,7 +23,8 @@ SEGMENT_SAMPLES = 64
 """Samples along a segment for shapes without an analytic segment distance."""
 
 IDENTITY_XYZW = np.array([0.0, 0.0, 0.0, 1.0])
-SEGMENT_FRACTIONS = np.linspace(0.0, 1.0, SEGMENT_SAMPLES).tolist()
+SEGMENT_FRACTIONS_ARRAY = np.linspace(0.0, 1.0, SEGMENT_SAMPLES)
+SEGMENT_FRACTIONS = SEGMENT_FRACTIONS_ARRAY.tolist()
 """The sample fractions along a segment, as floats (the float path's samples are numpy's)."""
 
 
@@ -137,8 +138,7 @@ class Obstacle(ABC):
 
     def segment_clearance_m(self, a_world: NDArray[np.float64], b_world: NDArray[np.float64]) -> float:
         """Smallest surface distance along the segment a-b [m] (sampled; shapes override)."""
-        s = np.linspace(0.0, 1.0, SEGMENT_SAMPLES)
-        return min(self.surface_distance_m(a_world + si * (b_world - a_world)) for si in s)
+        return min(self.surface_distance_m(a_world + si * (b_world - a_world)) for si in SEGMENT_FRACTIONS_ARRAY)
 
     @property
     def moving(self) -> bool:
@@ -304,6 +304,23 @@ class BoxObstacle(Obstacle):
         axis = excess.index(max(excess))         # the nearest face, from inside (first on ties)
         sign = 1.0 if p_box[axis] >= 0.0 else -1.0
         return excess[axis], tuple(sign * row[axis] for row in rows)
+
+    def surface_distances_m(self, points_world: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Signed surface distances [m] of many points (k, dim) [m] at once, shape (k,): the
+        distance of `distance_and_normal`, one numpy pass for all the points."""
+        p_box = (points_world - self.center_world) @ self._rotation_box_to_world    # rows: R^T (p - c)
+        excess = np.abs(p_box) - self.half_extents_m
+        outside = np.sqrt(np.sum(np.maximum(excess, 0.0) ** 2, axis=1))
+        return np.asarray(np.where(np.any(excess > 0.0, axis=1), outside, np.max(excess, axis=1)))
+
+    def segment_clearance_m(self, a_world: NDArray[np.float64], b_world: NDArray[np.float64]) -> float:
+        """Smallest surface distance [m] over the segment's SEGMENT_SAMPLES samples, in one pass."""
+        samples = a_world + SEGMENT_FRACTIONS_ARRAY[:, None] * (b_world - a_world)
+        return float(np.min(self.surface_distances_m(samples)))
+
+    def segment_clearance_floats(self, a_world: Sequence[float], b_world: Sequence[float]) -> float:
+        """`segment_clearance_m` from floats [m] (one numpy pass beats SEGMENT_SAMPLES float ones)."""
+        return self.segment_clearance_m(np.array(a_world, dtype=float), np.array(b_world, dtype=float))
 
     def closest_point_world(self, x_world: NDArray[np.float64]) -> NDArray[np.float64]:
         """The point of the box's surface nearest to x [m], shape (dim,)."""
