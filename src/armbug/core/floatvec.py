@@ -27,8 +27,10 @@ def dot(a: Sequence[float], b: Sequence[float]) -> float:
 
 
 def norm(a: Sequence[float]) -> float:
-    """|a|."""
-    return math.sqrt(dot(a, a))
+    """|a| (the sum of squares in index order, as `dot(a, a)`)."""
+    if len(a) == 3:
+        return math.sqrt(a[0] * a[0] + a[1] * a[1] + a[2] * a[2])
+    return math.sqrt(a[0] * a[0] + a[1] * a[1])
 
 
 def sub(a: Sequence[float], b: Sequence[float]) -> FloatVec:
@@ -61,17 +63,24 @@ def combine(ka: float, a: Sequence[float], kb: float, b: Sequence[float]) -> Flo
 
 def unit(a: Sequence[float]) -> tuple[FloatVec, float]:
     """a / |a| and |a|; a itself when |a| <= PARALLEL_EPS."""
-    length = norm(a)
-    if length <= PARALLEL_EPS:
-        return tuple(a), length
     if len(a) == 3:
-        return (a[0] / length, a[1] / length, a[2] / length), length
-    return (a[0] / length, a[1] / length), length
+        a0, a1, a2 = a
+        length = math.sqrt(a0 * a0 + a1 * a1 + a2 * a2)
+        return ((a0 / length, a1 / length, a2 / length) if length > PARALLEL_EPS else (a0, a1, a2)), length
+    a0, a1 = a
+    length = math.sqrt(a0 * a0 + a1 * a1)
+    return ((a0 / length, a1 / length) if length > PARALLEL_EPS else (a0, a1)), length
 
 
 def mat_vec(rows: Sequence[Sequence[float]], v: Sequence[float]) -> FloatVec:
     """M v for a square M given by its rows."""
-    return tuple(dot(row, v) for row in rows)
+    if len(v) == 3:
+        r0, r1, r2 = rows
+        return (r0[0] * v[0] + r0[1] * v[1] + r0[2] * v[2],
+                r1[0] * v[0] + r1[1] * v[1] + r1[2] * v[2],
+                r2[0] * v[0] + r2[1] * v[1] + r2[2] * v[2])
+    r0, r1 = rows
+    return (r0[0] * v[0] + r0[1] * v[1], r1[0] * v[0] + r1[1] * v[1])
 
 
 def mat_t_vec(rows: Sequence[Sequence[float]], v: Sequence[float]) -> FloatVec:
