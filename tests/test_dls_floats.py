@@ -35,7 +35,7 @@ def test_float_solve_matches_numpy(seed: int, jac_scale: float) -> None:
     jac = jac_scale * rng.normal(size=(3, 7))
     v = rng.normal(0.0, 0.3, 3)
     params = DlsParams()
-    got = np.array(dls_solve_floats(jac.tolist(), v.tolist(), params))
+    got = np.array(dls_solve_floats(jac.T.tolist(), v.tolist(), params))
     np.testing.assert_allclose(got, _reference_solve(jac, v, params), rtol=1e-9, atol=1e-12)
 
 
@@ -53,7 +53,7 @@ def test_fast_path_agrees_with_the_limit_constraints(seed: int, max_room_rad: fl
     v = rng.normal(0.0, 1.0, 3)
     out = ctrl.compute(ControlInput(q, jac, v, TIMESTEP_S))
     lower, upper = ctrl.position_limit.velocity_bounds(q, TIMESTEP_S)
-    raw = np.array(dls_solve_floats(jac.tolist(), v.tolist(), ctrl.params))
+    raw = np.array(dls_solve_floats(jac.T.tolist(), v.tolist(), ctrl.params))
     ratio = ctrl._speed_ratio_within_dampers(raw.tolist(), q.tolist(), TIMESTEP_S)
     assert (ratio is not None) == bool(np.all((raw >= lower) & (raw <= upper)))
     if ratio is not None:

@@ -45,10 +45,10 @@ Sym3 = tuple[float, float, float, float, float, float]
 """A symmetric 3x3 matrix as its upper triangle (a00, a01, a02, a11, a12, a22)."""
 
 
-def _gram(rows: Sequence[Sequence[float]]) -> Sym3:
-    """J J^T [m^2] of the 3 x n Jacobian given by its rows (sums in joint order)."""
+def _gram(columns: Sequence[Sequence[float]]) -> Sym3:
+    """J J^T [m^2] of the 3 x n Jacobian given by its n columns (sums in joint order)."""
     a00 = a01 = a02 = a11 = a12 = a22 = 0.0
-    for x, y, z in zip(*rows):                                    # one column of J
+    for x, y, z in columns:
         a00 += x * x
         a01 += x * y
         a02 += x * z
@@ -78,10 +78,10 @@ def _solve_sym3(a: Sym3, b: Sequence[float]) -> tuple[tuple[float, float, float]
             (c02 * b0 + c12 * b1 + c22 * b2) / det), det
 
 
-def dls_solve_floats(rows: Sequence[Sequence[float]], v: Sequence[float], params: DlsParams) -> list[float]:
+def dls_solve_floats(columns: Sequence[Sequence[float]], v: Sequence[float], params: DlsParams) -> list[float]:
     """qd [rad/s] = J^T (J J^T + lambda^2 I)^-1 v, with the manipulability-dependent lambda,
-    on floats: J (3 x n) by its rows, v (3,) [m/s]."""
-    gram = _gram(rows)
+    on floats: J (3 x n) by its n columns (`jac.T.tolist()`), v (3,) [m/s]."""
+    gram = _gram(columns)
     y, det = _solve_sym3(gram, v)
     w = math.sqrt(max(det, 0.0))                                  # manipulability [m^3]
     w0 = params.manipulability_threshold
@@ -90,12 +90,12 @@ def dls_solve_floats(rows: Sequence[Sequence[float]], v: Sequence[float], params
         a00, a01, a02, a11, a12, a22 = gram
         y, _ = _solve_sym3((a00 + lam_sq, a01, a02, a11 + lam_sq, a12, a22 + lam_sq), v)
     y0, y1, y2 = y
-    return [y0 * c0 + y1 * c1 + y2 * c2 for c0, c1, c2 in zip(*rows)]
+    return [y0 * c0 + y1 * c1 + y2 * c2 for c0, c1, c2 in columns]
 
 
 def dls_solve(jac: np.ndarray, v: np.ndarray, params: DlsParams) -> np.ndarray:
     """`dls_solve_floats` on arrays: jac (3, n), v (3,) [m/s] -> qd (n,) [rad/s]."""
-    return np.array(dls_solve_floats(jac.tolist(), v.tolist(), params))
+    return np.array(dls_solve_floats(jac.T.tolist(), v.tolist(), params))
 
 
 class DlsController(Controller):
@@ -117,7 +117,7 @@ class DlsController(Controller):
 
     def compute(self, inp: ControlInput) -> ControlOutput:
         """qd [rad/s]: DLS, joints at their position dampers clamped, then speed-scaled."""
-        qd_list = dls_solve_floats(inp.ee_jacobian.tolist(), inp.v_des_world.tolist(), self.params)
+        qd_list = dls_solve_floats(inp.ee_jacobian.T.tolist(), inp.v_des_world.tolist(), self.params)
         ratio = self._speed_ratio_within_dampers(qd_list, inp.q_rad.tolist(), inp.timestep_s)
         if ratio is not None:
             if ratio <= 1.0:
