@@ -37,11 +37,13 @@ def _ball_distance_and_normal_floats(x_world: Sequence[float], center_world: Seq
                                      radius_m: float) -> tuple[float, FloatVec]:
     """Signed distance [m] from the ball (centre [m], radius_m [m]; 0 for a point) and the unit
     normal centre -> x, on floats: the numpy path's operations in its order (bit-identical)."""
+    if len(x_world) == 3:
+        d0, d1, d2 = x_world[0] - center_world[0], x_world[1] - center_world[1], x_world[2] - center_world[2]
+        r = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
+        return r - radius_m, ((d0 / r, d1 / r, d2 / r) if r != 0.0 else _fallback_normal_floats(3))
     rel = fv.sub(x_world, center_world)
     r = _norm(rel)
-    if r == 0.0:
-        return r - radius_m, _fallback_normal_floats(len(rel))
-    return r - radius_m, fv.scale_div(rel, r)
+    return r - radius_m, (fv.scale_div(rel, r) if r != 0.0 else _fallback_normal_floats(2))
 
 
 def _segment_ball_distance_floats(a_world: Sequence[float], b_world: Sequence[float],
