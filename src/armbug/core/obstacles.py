@@ -55,6 +55,29 @@ def _segment_ball_distance_floats(a_world: Sequence[float], b_world: Sequence[fl
     return fv.norm(fv.sub(fv.combine(1.0, a_world, s, ab), center_world))
 
 
+def _box_distance_and_normal_3d(rows: Sequence[Sequence[float]], half_extents_m: Sequence[float],
+                                rel_world: Sequence[float]) -> tuple[float, FloatVec]:
+    """A 3-D box's signed distance [m] and unit outward normal at the offset rel [m] from its
+    centre, on float locals: rows of its box-to-world rotation, its half extents [m]."""
+    (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = rows
+    x, y, z = rel_world
+    p0, p1, p2 = r00 * x + r10 * y + r20 * z, r01 * x + r11 * y + r21 * z, r02 * x + r12 * y + r22 * z
+    e0, e1, e2 = abs(p0) - half_extents_m[0], abs(p1) - half_extents_m[1], abs(p2) - half_extents_m[2]
+    if e0 > 0.0 or e1 > 0.0 or e2 > 0.0:
+        o0 = math.copysign(e0, p0) if e0 > 0.0 else 0.0
+        o1 = math.copysign(e1, p1) if e1 > 0.0 else 0.0
+        o2 = math.copysign(e2, p2) if e2 > 0.0 else 0.0
+        dist = math.sqrt(o0 * o0 + o1 * o1 + o2 * o2)
+        n0, n1, n2 = o0 / dist, o1 / dist, o2 / dist
+        return dist, (r00 * n0 + r01 * n1 + r02 * n2, r10 * n0 + r11 * n1 + r12 * n2,
+                      r20 * n0 + r21 * n1 + r22 * n2)
+    if e0 >= e1 and e0 >= e2:                  # the nearest face, from inside (first on ties)
+        return e0, ((r00, r10, r20) if p0 >= 0.0 else (-r00, -r10, -r20))
+    if e1 >= e2:
+        return e1, ((r01, r11, r21) if p1 >= 0.0 else (-r01, -r11, -r21))
+    return e2, ((r02, r12, r22) if p2 >= 0.0 else (-r02, -r12, -r22))
+
+
 def _fallback_normal(dim: int) -> NDArray[np.float64]:
     """The normal used at an obstacle's centre, where none is defined: +z in 3-D, +y in 2-D."""
     out = np.zeros(dim)
@@ -296,8 +319,10 @@ class BoxObstacle(Obstacle):
 
     def distance_and_normal_floats(self, x_world: Sequence[float]) -> tuple[float, FloatVec]:
         """`distance_and_normal` on floats (the rotations' sums in index order: within ~1 ulp)."""
-        rows = self._rotation_rows
-        p_box = fv.mat_t_vec(rows, fv.sub(x_world, self.center_world.tolist()))
+        rows, rel = self._rotation_rows, fv.sub(x_world, self.center_world.tolist())
+        if len(rel) == 3:
+            return _box_distance_and_normal_3d(rows, self._half_extents_list, rel)
+        p_box = fv.mat_t_vec(rows, rel)
         excess = fv.sub([abs(p) for p in p_box], self._half_extents_list)
         if max(excess) > 0.0:
             outside = [math.copysign(e, p) if e > 0.0 else 0.0 for e, p in zip(excess, p_box)]
