@@ -1,6 +1,7 @@
-"""The DLS controller's float path against independent numpy computations: the damped solve
-against np.linalg.solve, and the fast within-the-dampers test and speed scaling against
-JointPositionLimit.velocity_bounds and JointSpeedLimit.scale, on random inputs."""
+"""The DLS controller's float parts against independent numpy computations: the damped solve
+(its 3x3 system on floats) against np.linalg.solve, and the float within-the-dampers test and
+speed ratio against JointPositionLimit.velocity_bounds and JointSpeedLimit.scale, on random
+inputs."""
 
 from __future__ import annotations
 
@@ -9,7 +10,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from armbug.control import ControlInput
-from armbug.control.dls import DlsController, DlsParams, dls_solve_floats
+from armbug.control.dls import DlsController, DlsParams, dls_solve
 from armbug.core.iiwa import IIWA14
 
 SETTINGS = settings(max_examples=150, deadline=None)
@@ -29,13 +30,13 @@ def _reference_solve(jac: np.ndarray, v: np.ndarray, params: DlsParams) -> np.nd
 
 @SETTINGS
 @given(seeds, st.floats(0.01, 1.0))
-def test_float_solve_matches_numpy(seed: int, jac_scale: float) -> None:
+def test_damped_solve_matches_numpy(seed: int, jac_scale: float) -> None:
     """Well and badly conditioned Jacobians (the damped branch below w_0) alike."""
     rng = np.random.default_rng(seed)
     jac = jac_scale * rng.normal(size=(3, 7))
     v = rng.normal(0.0, 0.3, 3)
     params = DlsParams()
-    got = np.array(dls_solve_floats(jac.T.tolist(), v.tolist(), params))
+    got = dls_solve(jac, v, params)
     np.testing.assert_allclose(got, _reference_solve(jac, v, params), rtol=1e-9, atol=1e-12)
 
 
@@ -53,7 +54,7 @@ def test_fast_path_agrees_with_the_limit_constraints(seed: int, max_room_rad: fl
     v = rng.normal(0.0, 1.0, 3)
     out = ctrl.compute(ControlInput(q, jac, v, TIMESTEP_S))
     lower, upper = ctrl.position_limit.velocity_bounds(q, TIMESTEP_S)
-    raw = np.array(dls_solve_floats(jac.T.tolist(), v.tolist(), ctrl.params))
+    raw = dls_solve(jac, v, ctrl.params)
     ratio = ctrl._speed_ratio_within_dampers(raw.tolist(), q.tolist(), TIMESTEP_S)
     assert (ratio is not None) == bool(np.all((raw >= lower) & (raw <= upper)))
     if ratio is not None:

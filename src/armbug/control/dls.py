@@ -5,6 +5,10 @@ Hanafusa): lambda^2 = lambda_max^2 (1 - (w / w_0)^2) when the manipulability
 w = sqrt(det(J J^T)) falls below w_0, else 0. Joints whose position-limit damper binds are
 clamped and the rest re-solved for what remains of v; finally the whole vector is scaled
 so that no joint exceeds its datasheet speed (direction kept).
+
+Cost: J J^T and J^T y are one numpy call each (bit-identical to the numpy formulation: a
+float loop would differ from BLAS's fused multiply-adds in the last bit, and costs the same);
+the 3x3 solve, the position-damper test and the speed ratio run on floats in one pass.
 """
 
 from __future__ import annotations
@@ -45,19 +49,6 @@ Sym3 = tuple[float, float, float, float, float, float]
 """A symmetric 3x3 matrix as its upper triangle (a00, a01, a02, a11, a12, a22)."""
 
 
-def _gram(columns: Sequence[Sequence[float]]) -> Sym3:
-    """J J^T [m^2] of the 3 x n Jacobian given by its n columns (sums in joint order)."""
-    a00 = a01 = a02 = a11 = a12 = a22 = 0.0
-    for x, y, z in columns:
-        a00 += x * x
-        a01 += x * y
-        a02 += x * z
-        a11 += y * y
-        a12 += y * z
-        a22 += z * z
-    return a00, a01, a02, a11, a12, a22
-
-
 def _solve_sym3(a: Sym3, b: Sequence[float]) -> tuple[tuple[float, float, float], float]:
     """Solve the symmetric 3x3 system a y = b by cofactors; also return det(a).
 
@@ -78,10 +69,9 @@ def _solve_sym3(a: Sym3, b: Sequence[float]) -> tuple[tuple[float, float, float]
             (c02 * b0 + c12 * b1 + c22 * b2) / det), det
 
 
-def dls_solve_floats(columns: Sequence[Sequence[float]], v: Sequence[float], params: DlsParams) -> list[float]:
-    """qd [rad/s] = J^T (J J^T + lambda^2 I)^-1 v, with the manipulability-dependent lambda,
-    on floats: J (3 x n) by its n columns (`jac.T.tolist()`), v (3,) [m/s]."""
-    gram = _gram(columns)
+def _damped_coefficients(gram: Sym3, v: Sequence[float], params: DlsParams) -> tuple[float, float, float]:
+    """y = (J J^T + lambda^2 I)^-1 v on floats, with lambda from the manipulability
+    w = sqrt(det(J J^T)) [m^3]; gram = J J^T [m^2], v (3,) [m/s]."""
     y, det = _solve_sym3(gram, v)
     w = math.sqrt(max(det, 0.0))                                  # manipulability [m^3]
     w0 = params.manipulability_threshold
@@ -89,13 +79,16 @@ def dls_solve_floats(columns: Sequence[Sequence[float]], v: Sequence[float], par
         lam_sq = params.damping_max**2 * (1.0 - (w / w0) ** 2)    # lambda^2 [m^2]
         a00, a01, a02, a11, a12, a22 = gram
         y, _ = _solve_sym3((a00 + lam_sq, a01, a02, a11 + lam_sq, a12, a22 + lam_sq), v)
-    y0, y1, y2 = y
-    return [y0 * c0 + y1 * c1 + y2 * c2 for c0, c1, c2 in columns]
+    return y
 
 
 def dls_solve(jac: np.ndarray, v: np.ndarray, params: DlsParams) -> np.ndarray:
-    """`dls_solve_floats` on arrays: jac (3, n), v (3,) [m/s] -> qd (n,) [rad/s]."""
-    return np.array(dls_solve_floats(jac.T.tolist(), v.tolist(), params))
+    """qd = J^T (J J^T + lambda^2 I)^-1 v, shape (n,), with the manipulability-dependent lambda:
+    the two products in numpy (one call each), the 3x3 solve on floats."""
+    (a00, a01, a02), (_, a11, a12), (_, _, a22) = (jac @ jac.T).tolist()
+    y = _damped_coefficients((a00, a01, a02, a11, a12, a22), v.tolist(), params)
+    qd: np.ndarray = jac.T @ np.array(y)
+    return qd
 
 
 class DlsController(Controller):
@@ -117,13 +110,13 @@ class DlsController(Controller):
 
     def compute(self, inp: ControlInput) -> ControlOutput:
         """qd [rad/s]: DLS, joints at their position dampers clamped, then speed-scaled."""
-        qd_list = dls_solve_floats(inp.ee_jacobian.T.tolist(), inp.v_des_world.tolist(), self.params)
-        ratio = self._speed_ratio_within_dampers(qd_list, inp.q_rad.tolist(), inp.timestep_s)
-        if ratio is not None:
-            if ratio <= 1.0:
-                return ControlOutput(np.array(qd_list), speed_scale=1.0)
-            return ControlOutput(np.array([v / ratio for v in qd_list]), speed_scale=1.0 / ratio)
-        return self._clamped(inp, np.array(qd_list))
+        qd = dls_solve(inp.ee_jacobian, inp.v_des_world, self.params)
+        ratio = self._speed_ratio_within_dampers(qd.tolist(), inp.q_rad.tolist(), inp.timestep_s)
+        if ratio is None:
+            return self._clamped(inp, qd)
+        if ratio <= 1.0:
+            return ControlOutput(qd, speed_scale=1.0)
+        return ControlOutput(qd / ratio, speed_scale=1.0 / ratio)
 
     def _clamped(self, inp: ControlInput, qd: np.ndarray) -> ControlOutput:
         """qd [rad/s] with the joints whose position damper binds clamped and the others
