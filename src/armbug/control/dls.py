@@ -5,11 +5,16 @@ Hanafusa): lambda^2 = lambda_max^2 (1 - (w / w_0)^2) when the manipulability
 w = sqrt(det(J J^T)) falls below w_0, else 0. Joints whose position-limit damper binds are
 clamped and the rest re-solved for what remains of v; finally the whole vector is scaled
 so that no joint exceeds its datasheet speed (direction kept).
+
+Cost: J J^T and J^T y are one numpy call each (bit-identical to the numpy formulation: a
+float loop would differ from BLAS's fused multiply-adds in the last bit, and costs the same);
+the 3x3 solve, the position-damper test and the speed ratio run on floats in one pass.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -18,12 +23,12 @@ from ..core.errors import InputError
 from ..core.iiwa import IIWA14, RobotSpec
 from .base import ControlInput, Controller, ControlOutput
 from .constraints import JointPositionLimit, JointSpeedLimit
+from .limits import POSITION_MARGIN_RAD
 
 DAMPING_MAX_M = 0.05
 """lambda_max [m]."""
 MANIPULABILITY_THRESHOLD_M3 = 0.005
 """w_0 [m^3]: damping starts below this manipulability (seed poses have w ~ 0.02 to 0.06)."""
-IDENTITY_3 = np.eye(3)
 
 
 @dataclass(frozen=True)
@@ -40,11 +45,15 @@ class DlsParams:
                 raise InputError(f"dls.{name}", f"must be a finite number >= 0, got {value}")
 
 
-def _solve_sym3(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, float]:
+Sym3 = tuple[float, float, float, float, float, float]
+"""A symmetric 3x3 matrix as its upper triangle (a00, a01, a02, a11, a12, a22)."""
+
+
+def _solve_sym3(a: Sym3, b: Sequence[float]) -> tuple[tuple[float, float, float], float]:
     """Solve the symmetric 3x3 system a y = b by cofactors; also return det(a).
 
-    A closed form: at 3x3, numpy's LAPACK call costs more than the arithmetic."""
-    (a00, a01, a02), (_, a11, a12), (_, _, a22) = a.tolist()
+    A closed form on floats: at 3x3, numpy's LAPACK call costs more than the arithmetic."""
+    a00, a01, a02, a11, a12, a22 = a
     c00 = a11 * a22 - a12 * a12
     c01 = a02 * a12 - a01 * a22
     c02 = a01 * a12 - a02 * a11
@@ -53,23 +62,32 @@ def _solve_sym3(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, float]:
     c22 = a00 * a11 - a01 * a01
     det = a00 * c00 + a01 * c01 + a02 * c02
     if det == 0.0:
-        return np.zeros(3), 0.0
-    b0, b1, b2 = b.tolist()
-    y = np.array([(c00 * b0 + c01 * b1 + c02 * b2) / det,
-                  (c01 * b0 + c11 * b1 + c12 * b2) / det,
-                  (c02 * b0 + c12 * b1 + c22 * b2) / det])
-    return y, det
+        return (0.0, 0.0, 0.0), 0.0
+    b0, b1, b2 = b
+    return ((c00 * b0 + c01 * b1 + c02 * b2) / det,
+            (c01 * b0 + c11 * b1 + c12 * b2) / det,
+            (c02 * b0 + c12 * b1 + c22 * b2) / det), det
 
 
-def dls_solve(jac: np.ndarray, v: np.ndarray, params: DlsParams) -> np.ndarray:
-    """qd = J^T (J J^T + lambda^2 I)^-1 v, shape (n,), with the manipulability-dependent lambda."""
-    jjt = jac @ jac.T                                             # (3, 3)
-    y, det = _solve_sym3(jjt, v)
+def _damped_coefficients(gram: Sym3, v: Sequence[float], params: DlsParams) -> tuple[float, float, float]:
+    """y = (J J^T + lambda^2 I)^-1 v on floats, with lambda from the manipulability
+    w = sqrt(det(J J^T)) [m^3]; gram = J J^T [m^2], v (3,) [m/s]."""
+    y, det = _solve_sym3(gram, v)
     w = math.sqrt(max(det, 0.0))                                  # manipulability [m^3]
     w0 = params.manipulability_threshold
     if w < w0:
-        y, _ = _solve_sym3(jjt + params.damping_max**2 * (1.0 - (w / w0) ** 2) * IDENTITY_3, v)
-    qd: np.ndarray = jac.T @ y
+        lam_sq = params.damping_max**2 * (1.0 - (w / w0) ** 2)    # lambda^2 [m^2]
+        a00, a01, a02, a11, a12, a22 = gram
+        y, _ = _solve_sym3((a00 + lam_sq, a01, a02, a11 + lam_sq, a12, a22 + lam_sq), v)
+    return y
+
+
+def dls_solve(jac: np.ndarray, v: np.ndarray, params: DlsParams) -> np.ndarray:
+    """qd = J^T (J J^T + lambda^2 I)^-1 v, shape (n,), with the manipulability-dependent lambda:
+    the two products in numpy (one call each), the 3x3 solve on floats."""
+    (a00, a01, a02), (_, a11, a12), (_, _, a22) = (jac @ jac.T).tolist()
+    y = _damped_coefficients((a00, a01, a02, a11, a12, a22), v.tolist(), params)
+    qd: np.ndarray = jac.T @ np.array(y)
     return qd
 
 
@@ -82,17 +100,29 @@ class DlsController(Controller):
         super().__init__()
         self.params = DlsParams() if params is None else params
         self.spec = spec
-        self.position_limit = JointPositionLimit(spec)
+        self.position_limit = JointPositionLimit(spec, margin_rad=POSITION_MARGIN_RAD)
         self.speed_limit = JointSpeedLimit(spec)
+        # Per joint: the damper's low and high position [rad] (the margin inside the limits) and
+        # the datasheet speed [rad/s], as floats for the per-step test.
+        self._joint_bounds: list[tuple[float, float, float]] = list(zip(
+            (spec.joint_lower_rad + POSITION_MARGIN_RAD).tolist(),
+            (spec.joint_upper_rad - POSITION_MARGIN_RAD).tolist(), spec.joint_speed_limit_rad_s.tolist()))
 
     def compute(self, inp: ControlInput) -> ControlOutput:
         """qd [rad/s]: DLS, joints at their position dampers clamped, then speed-scaled."""
-        jac = inp.ee_jacobian                                      # (3, 7)
+        qd = dls_solve(inp.ee_jacobian, inp.v_des_world, self.params)
+        ratio = self._speed_ratio_within_dampers(qd.tolist(), inp.q_rad.tolist(), inp.timestep_s)
+        if ratio is None:
+            return self._clamped(inp, qd)
+        if ratio <= 1.0:
+            return ControlOutput(qd, speed_scale=1.0)
+        return ControlOutput(qd / ratio, speed_scale=1.0 / ratio)
+
+    def _clamped(self, inp: ControlInput, qd: np.ndarray) -> ControlOutput:
+        """qd [rad/s] with the joints whose position damper binds clamped and the others
+        re-solved for what remains of v, then speed-scaled (the rare path, on arrays)."""
         low_list, high_list = self.position_limit.velocity_bound_lists(inp.q_rad, inp.timestep_s)
-        qd = dls_solve(jac, inp.v_des_world, self.params)
-        if _within(qd, low_list, high_list):
-            qd, scale = self.speed_limit.scale(qd)
-            return ControlOutput(qd, speed_scale=scale)
+        jac = inp.ee_jacobian                                      # (3, 7)
         lower, upper = np.array(low_list), np.array(high_list)
         locked = np.zeros(self.spec.num_joints, dtype=bool)
         for _ in range(self.spec.num_joints):
@@ -109,7 +139,24 @@ class DlsController(Controller):
         qd, scale = self.speed_limit.scale(qd)
         return ControlOutput(qd, speed_scale=scale)
 
-
-def _within(qd: np.ndarray, lower: list[float], upper: list[float]) -> bool:
-    """Whether lower <= qd <= upper elementwise (NaN counts as within, as numpy's < does)."""
-    return not any(v < lo or v > hi for v, lo, hi in zip(qd.tolist(), lower, upper))
+    def _speed_ratio_within_dampers(self, qd: list[float], q: list[float], timestep_s: float) -> float | None:
+        """max_i |qd_i| / (safety x limit_i) -- the factor JointSpeedLimit.scale divides by --
+        when qd [rad/s] lies within every joint's position-damper bounds at q [rad] (the same
+        arithmetic as JointPositionLimit.velocity_bound_lists, on floats); None when one binds."""
+        rate = min(self.position_limit.gain_1_s, 1.0 / timestep_s)
+        ratio = 0.0
+        for v, qi, (low, high, limit) in zip(qd, q, self._joint_bounds):
+            # v < min(-rate (q - low), 0) is v < 0 and v < -rate (q - low); likewise above.
+            if v < 0.0:
+                if v < -rate * (qi - low):
+                    return None
+                v_ratio = -v / limit
+            elif v > 0.0:
+                if v > rate * (high - qi):
+                    return None
+                v_ratio = v / limit
+            else:
+                continue
+            if v_ratio > ratio:
+                ratio = v_ratio
+        return ratio / self.speed_limit.safety

@@ -8,18 +8,74 @@ from __future__ import annotations
 
 import math
 from abc import ABC, abstractmethod
+from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
+from . import floatvec as fv
+from .floatvec import FloatVec
 from .geometry import quat_xyzw_to_matrix, segment_ball_distance_m
 
 SEGMENT_SAMPLES = 64
 """Samples along a segment for shapes without an analytic segment distance."""
 
 IDENTITY_XYZW = np.array([0.0, 0.0, 0.0, 1.0])
+SEGMENT_FRACTIONS_ARRAY = np.linspace(0.0, 1.0, SEGMENT_SAMPLES)
+SEGMENT_FRACTIONS = SEGMENT_FRACTIONS_ARRAY.tolist()
+"""The sample fractions along a segment, as floats (the float path's samples are numpy's)."""
+
+
+def _fallback_normal_floats(dim: int) -> FloatVec:
+    """`_fallback_normal` as floats."""
+    return (0.0, 0.0, 1.0) if dim == 3 else (0.0, 1.0)
+
+
+def _ball_distance_and_normal_floats(x_world: Sequence[float], center_world: Sequence[float],
+                                     radius_m: float) -> tuple[float, FloatVec]:
+    """Signed distance [m] from the ball (centre [m], radius_m [m]; 0 for a point) and the unit
+    normal centre -> x, on floats: the numpy path's operations in its order (bit-identical)."""
+    if len(x_world) == 3:
+        d0, d1, d2 = x_world[0] - center_world[0], x_world[1] - center_world[1], x_world[2] - center_world[2]
+        r = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
+        return r - radius_m, ((d0 / r, d1 / r, d2 / r) if r != 0.0 else _fallback_normal_floats(3))
+    rel = fv.sub(x_world, center_world)
+    r = _norm(rel)
+    return r - radius_m, (fv.scale_div(rel, r) if r != 0.0 else _fallback_normal_floats(2))
+
+
+def _segment_ball_distance_floats(a_world: Sequence[float], b_world: Sequence[float],
+                                  center_world: Sequence[float]) -> float:
+    """`segment_ball_distance_m` on floats [m] (its dot products within ~1 ulp of numpy's)."""
+    ab = fv.sub(b_world, a_world)
+    denom = fv.dot(ab, ab)
+    s = 0.0 if denom == 0.0 else min(1.0, max(0.0, fv.dot(fv.sub(center_world, a_world), ab) / denom))
+    return fv.norm(fv.sub(fv.combine(1.0, a_world, s, ab), center_world))
+
+
+def _box_distance_and_normal_3d(rows: Sequence[Sequence[float]], half_extents_m: Sequence[float],
+                                rel_world: Sequence[float]) -> tuple[float, FloatVec]:
+    """A 3-D box's signed distance [m] and unit outward normal at the offset rel [m] from its
+    centre, on float locals: rows of its box-to-world rotation, its half extents [m]."""
+    (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = rows
+    x, y, z = rel_world
+    p0, p1, p2 = r00 * x + r10 * y + r20 * z, r01 * x + r11 * y + r21 * z, r02 * x + r12 * y + r22 * z
+    e0, e1, e2 = abs(p0) - half_extents_m[0], abs(p1) - half_extents_m[1], abs(p2) - half_extents_m[2]
+    if e0 > 0.0 or e1 > 0.0 or e2 > 0.0:
+        o0 = math.copysign(e0, p0) if e0 > 0.0 else 0.0
+        o1 = math.copysign(e1, p1) if e1 > 0.0 else 0.0
+        o2 = math.copysign(e2, p2) if e2 > 0.0 else 0.0
+        dist = math.sqrt(o0 * o0 + o1 * o1 + o2 * o2)
+        n0, n1, n2 = o0 / dist, o1 / dist, o2 / dist
+        return dist, (r00 * n0 + r01 * n1 + r02 * n2, r10 * n0 + r11 * n1 + r12 * n2,
+                      r20 * n0 + r21 * n1 + r22 * n2)
+    if e0 >= e1 and e0 >= e2:                  # the nearest face, from inside (first on ties)
+        return e0, ((r00, r10, r20) if p0 >= 0.0 else (-r00, -r10, -r20))
+    if e1 >= e2:
+        return e1, ((r01, r11, r21) if p1 >= 0.0 else (-r01, -r11, -r21))
+    return e2, ((r02, r12, r22) if p2 >= 0.0 else (-r02, -r12, -r22))
 
 
 def _fallback_normal(dim: int) -> NDArray[np.float64]:
@@ -29,9 +85,9 @@ def _fallback_normal(dim: int) -> NDArray[np.float64]:
     return out
 
 
-def _norm(d: NDArray[np.float64]) -> float:
+def _norm(d: Sequence[float] | NDArray[np.float64]) -> float:
     """|d| for a 2- or 3-vector [m] (scalar arithmetic: cheaper than np.linalg.norm at this size)."""
-    if d.shape[0] == 3:
+    if len(d) == 3:
         return math.sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2])
     return math.sqrt(d[0] * d[0] + d[1] * d[1])
 
@@ -77,6 +133,18 @@ class Obstacle(ABC):
     def distance_and_normal(self, x_world: NDArray[np.float64]) -> tuple[float, NDArray[np.float64]]:
         """Signed surface distance [m] and unit outward normal (obstacle -> x), shape (dim,)."""
 
+    def distance_and_normal_floats(self, x_world: Sequence[float]) -> tuple[float, FloatVec]:
+        """`distance_and_normal` on Python floats: x [m] a (dim,) sequence, the normal a tuple
+        (shapes override this with float arithmetic; this default goes through numpy)."""
+        d, n = self.distance_and_normal(np.array(x_world, dtype=float))
+        return float(d), tuple(n.tolist())
+
+    def segment_clearance_floats(self, a_world: Sequence[float], b_world: Sequence[float]) -> float:
+        """`segment_clearance_m` on floats [m]: the same samples, each by the float distance."""
+        pairs = list(zip(a_world, b_world))
+        return min(self.distance_and_normal_floats([a + s * (b - a) for a, b in pairs])[0]
+                   for s in SEGMENT_FRACTIONS)
+
     @property
     def orientation_xyzw(self) -> NDArray[np.float64]:
         """Orientation quaternion [x, y, z, w] in the world frame (identity for round shapes)."""
@@ -95,8 +163,7 @@ class Obstacle(ABC):
 
     def segment_clearance_m(self, a_world: NDArray[np.float64], b_world: NDArray[np.float64]) -> float:
         """Smallest surface distance along the segment a-b [m] (sampled; shapes override)."""
-        s = np.linspace(0.0, 1.0, SEGMENT_SAMPLES)
-        return min(self.surface_distance_m(a_world + si * (b_world - a_world)) for si in s)
+        return min(self.surface_distance_m(a_world + si * (b_world - a_world)) for si in SEGMENT_FRACTIONS_ARRAY)
 
     @property
     def moving(self) -> bool:
@@ -149,6 +216,14 @@ class PointObstacle(Obstacle):
         """Exact distance [m] from the segment a-b [m] to the point."""
         return segment_ball_distance_m(a_world, b_world, self.center_world)
 
+    def distance_and_normal_floats(self, x_world: Sequence[float]) -> tuple[float, FloatVec]:
+        """`distance_and_normal` on floats (bit-identical to it)."""
+        return _ball_distance_and_normal_floats(x_world, self.center_world.tolist(), 0.0)
+
+    def segment_clearance_floats(self, a_world: Sequence[float], b_world: Sequence[float]) -> float:
+        """`segment_clearance_m` on floats [m]."""
+        return _segment_ball_distance_floats(a_world, b_world, self.center_world.tolist())
+
 
 @dataclass
 class SphereObstacle(Obstacle):
@@ -182,6 +257,14 @@ class SphereObstacle(Obstacle):
         """Exact distance [m] from the segment a-b [m] to the sphere's surface."""
         return segment_ball_distance_m(a_world, b_world, self.center_world) - self.radius_m
 
+    def distance_and_normal_floats(self, x_world: Sequence[float]) -> tuple[float, FloatVec]:
+        """`distance_and_normal` on floats (bit-identical to it)."""
+        return _ball_distance_and_normal_floats(x_world, self.center_world.tolist(), self.radius_m)
+
+    def segment_clearance_floats(self, a_world: Sequence[float], b_world: Sequence[float]) -> float:
+        """`segment_clearance_m` on floats [m]."""
+        return _segment_ball_distance_floats(a_world, b_world, self.center_world.tolist()) - self.radius_m
+
 
 @dataclass
 class BoxObstacle(Obstacle):
@@ -199,6 +282,8 @@ class BoxObstacle(Obstacle):
             self._rotation_box_to_world = yaw_matrix(self.yaw_rad)      # (2, 2)
         else:
             self._rotation_box_to_world = quat_xyzw_to_matrix(self.quat_xyzw)  # (3, 3)
+        self._rotation_rows: list[list[float]] = self._rotation_box_to_world.tolist()
+        self._half_extents_list: list[float] = self.half_extents_m.tolist()
 
     @property
     def orientation_xyzw(self) -> NDArray[np.float64]:
@@ -231,6 +316,38 @@ class BoxObstacle(Obstacle):
         n_box = np.zeros(h.shape[0])
         n_box[axis] = 1.0 if p_box[axis] >= 0.0 else -1.0
         return float(excess[axis]), rot @ n_box
+
+    def distance_and_normal_floats(self, x_world: Sequence[float]) -> tuple[float, FloatVec]:
+        """`distance_and_normal` on floats (the rotations' sums in index order: within ~1 ulp)."""
+        rows, rel = self._rotation_rows, fv.sub(x_world, self.center_world.tolist())
+        if len(rel) == 3:
+            return _box_distance_and_normal_3d(rows, self._half_extents_list, rel)
+        p_box = fv.mat_t_vec(rows, rel)
+        excess = fv.sub([abs(p) for p in p_box], self._half_extents_list)
+        if max(excess) > 0.0:
+            outside = [math.copysign(e, p) if e > 0.0 else 0.0 for e, p in zip(excess, p_box)]
+            dist = fv.norm(outside)
+            return dist, fv.mat_vec(rows, fv.scale_div(outside, dist))
+        axis = excess.index(max(excess))         # the nearest face, from inside (first on ties)
+        sign = 1.0 if p_box[axis] >= 0.0 else -1.0
+        return excess[axis], tuple(sign * row[axis] for row in rows)
+
+    def surface_distances_m(self, points_world: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Signed surface distances [m] of many points (k, dim) [m] at once, shape (k,): the
+        distance of `distance_and_normal`, one numpy pass for all the points."""
+        p_box = (points_world - self.center_world) @ self._rotation_box_to_world    # rows: R^T (p - c)
+        excess = np.abs(p_box) - self.half_extents_m
+        outside = np.sqrt(np.sum(np.maximum(excess, 0.0) ** 2, axis=1))
+        return np.asarray(np.where(np.any(excess > 0.0, axis=1), outside, np.max(excess, axis=1)))
+
+    def segment_clearance_m(self, a_world: NDArray[np.float64], b_world: NDArray[np.float64]) -> float:
+        """Smallest surface distance [m] over the segment's SEGMENT_SAMPLES samples, in one pass."""
+        samples = a_world + SEGMENT_FRACTIONS_ARRAY[:, None] * (b_world - a_world)
+        return float(np.min(self.surface_distances_m(samples)))
+
+    def segment_clearance_floats(self, a_world: Sequence[float], b_world: Sequence[float]) -> float:
+        """`segment_clearance_m` from floats [m] (one numpy pass beats SEGMENT_SAMPLES float ones)."""
+        return self.segment_clearance_m(np.array(a_world, dtype=float), np.array(b_world, dtype=float))
 
     def closest_point_world(self, x_world: NDArray[np.float64]) -> NDArray[np.float64]:
         """The point of the box's surface nearest to x [m], shape (dim,)."""

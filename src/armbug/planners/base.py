@@ -11,7 +11,9 @@ from typing import Any, ClassVar
 
 import numpy as np
 
+from ..core import floatvec as fv
 from ..core.errors import InputError
+from ..core.floatvec import FloatVec
 from ..core.obstacles import Obstacle
 
 MAX_SPEED_M_S = 0.3
@@ -31,9 +33,10 @@ class Mode(IntEnum):
 MODE_NAMES = {int(m): m.name for m in Mode}
 
 
-@dataclass(frozen=True)
+@dataclass(slots=True)
 class PlannerOutput:
-    """What a planner commands this step, in the world frame."""
+    """What a planner commands this step, in the world frame (read-only by convention: not
+    frozen, because a frozen dataclass costs ~0.6 us more to build, every control step)."""
 
     v_des_world: np.ndarray              # (3,) desired EE velocity [m/s]
     mode: Mode
@@ -61,6 +64,12 @@ def cap_speed(v: np.ndarray, max_speed: float) -> np.ndarray:
     """v scaled down (direction kept) so that |v| <= max_speed."""
     speed = math.sqrt(float(v @ v))
     return v * (max_speed / speed) if speed > max_speed else v
+
+
+def cap_speed_floats(v: FloatVec, max_speed: float) -> FloatVec:
+    """`cap_speed` on floats: v [m/s] scaled down (direction kept) so that |v| <= max_speed."""
+    speed = fv.norm(v)
+    return fv.scale(max_speed / speed, v) if speed > max_speed else v
 
 
 def attractive_velocity(x_world: np.ndarray, goal_world: np.ndarray, params: PlannerParams) -> np.ndarray:
