@@ -177,6 +177,11 @@ def _trial_metrics(loop: _TrialLoop, traj: Trajectory, supervisor: ArmAwareSuper
     return metrics
 
 
+def _norm(v: np.ndarray) -> float:
+    """|v| of a 1-D vector, as np.linalg.norm computes it (sqrt of v.v) without its overhead."""
+    return math.sqrt(float(v.dot(v)))
+
+
 @dataclass
 class _CallbackObserver:
     """A plain per-step callback as an observer."""
@@ -274,14 +279,9 @@ class _TrialLoop:
             rec.q[i_rec] = sim.joint_positions_rad()
             rec.qd[i_rec] = sim.joint_velocities_rad_s()
             rec.tau_gravity[i_rec] = self.actuator.gravity_torque_n_m(rec.q[i_rec])
-            rec.x_ref[i_rec] = self.actuator.reference_ee_world()
-            batch = self._proximities()
-            links, obstacle_index, distance = batch[0], batch[1], batch[2]
-            closest = int(np.argmin(distance))          # the first nearest, as min() picks
-            rec.d_arm[i_rec] = distance[closest]
-            rec.closest_link[i_rec] = links[closest]
-            np.fmin.at(rec.d_arm_obstacles[i_rec], obstacle_index, distance)   # NaN-aware
-            touching = bool(np.any(distance <= self.contact_m[obstacle_index]))
+            if type(self.actuator) is not VelocityActuator:          # its reference is NaN, as the buffer
+                rec.x_ref[i_rec] = self.actuator.reference_ee_world()
+            batch, touching = self._record_arm_clearances(i_rec)
         elif self.wheeled is not None:
             rec.pose[i_rec] = self.wheeled.base_pose()
             rec.d_body[i_rec] = self.wheeled.body_clearance_m()
@@ -292,6 +292,32 @@ class _TrialLoop:
             rec.mode[i_rec] = rec.mode[i_rec - 1]
             rec.tangent[i_rec] = rec.tangent[i_rec - 1]
         return x, ee_clearances, batch, touching
+
+    def _record_arm_clearances(self, i_rec: int) -> tuple[ProximityArrays | None, bool]:
+        """Record row i_rec's arm clearances (nearest pair, its link, nearest per obstacle); the
+        proximity arrays if the controller takes the mesh's, and whether a link touches. The
+        PyBullet arm's rows are reduced in plain floats (the same IEEE sums and comparisons as
+        the arrays); arrays are built only for a controller that reads them."""
+        contact = self.sim.contact_distances_m
+        batch: ProximityArrays | None = None
+        if self.arm is None or (self.controller.needs_proximity and not self.capsules):
+            batch = self._proximities()
+            rows = list(zip(batch[0].tolist(), batch[1].tolist(), batch[2].tolist()))
+        else:                                                     # PyBullet's distance + the contact offset
+            rows = [(int(r[0]), k, r[2] + contact[k]) for r in self.arm.arm_proximity_rows(0.0) for k in (int(r[1]),)]
+        rec = self.rec
+        nearest = rec.d_arm_obstacles[i_rec]                      # (K,), NaN until a pair is seen
+        best, best_link, touching = math.inf, None, False
+        for link, k, distance_m in rows:
+            if distance_m < best:                                 # the first nearest, as argmin picks
+                best, best_link = distance_m, link
+            if not nearest[k] <= distance_m:                      # NaN-aware min, as np.fmin
+                nearest[k] = distance_m
+            touching = touching or distance_m <= contact[k]
+        if best_link is None:
+            raise RuntimeError("the simulation reported no link-obstacle pair")
+        rec.d_arm[i_rec], rec.closest_link[i_rec] = best, best_link
+        return batch, touching
 
     def _proximities(self) -> ProximityArrays:
         """This step's link-obstacle pairs within the controller's radius, as arrays."""
@@ -306,7 +332,7 @@ class _TrialLoop:
 
     def _stop(self, x: np.ndarray, x_prev: np.ndarray | None, touching: bool) -> str | None:
         """The status that ends the trial at x, or None to go on."""
-        if float(np.linalg.norm(x - self.scenario.target)) <= GOAL_TOLERANCE_M:
+        if _norm(x - self.scenario.target) <= GOAL_TOLERANCE_M:
             return "reached"
         if touching:
             return "collision"
@@ -315,7 +341,7 @@ class _TrialLoop:
         if self.supervisor is not None:
             return self.supervisor.status
         if x_prev is not None:
-            slow = np.linalg.norm(x - x_prev) < DEADLOCK_SPEED_M_S * self.dt
+            slow = _norm(x - x_prev) < DEADLOCK_SPEED_M_S * self.dt
             self.slow_time_s = self.slow_time_s + self.dt if slow else 0.0
             if self.slow_time_s > self.config.deadlock_time:
                 return "deadlock"

@@ -26,9 +26,10 @@ CLOSEST_POINTS_QUERY_M = 5.0
 """Search radius for getClosestPoints [m]: larger than the workspace, so every link answers."""
 ARM_REACH_M = 1.5
 """More than any point of the iiwa can be from its base [m] (0.36 + 0.42 + 0.40 + flange)."""
-PROXIMITY_MOTION_MARGIN_M = 0.05
-"""Query radius beyond last step's closest distance [m]: more than any pair separates in one
-1/240 s step (< 1 cm), so the repeat over the whole workspace is rare."""
+PROXIMITY_MOTION_MARGIN_M = 0.01
+"""Query radius beyond last step's closest distance [m]: more than a pair separates in one
+1/240 s step (a few mm), so the repeat over the whole workspace is rare; small, because every
+link whose bounding box comes within the radius costs a mesh-distance query (~6 us each)."""
 
 
 class IdleWorlds:
@@ -100,6 +101,8 @@ class ArmSimulation(Simulation):
         # differences of getLinkState's worldLinkFramePosition in the tests): the EE point is 0.
         self._ee_point_in_link = [0.0, 0.0, 0.0]
         self.obstacle_ids = [self._add_obstacle_body(o) for o in self.obstacles]
+        self._moving = [(body, o) for body, o in zip(self.obstacle_ids, self.obstacles) if o.moving]
+        """The bodies of the obstacles that move (a static one is never checked again)."""
         self._query_radius_m = [CLOSEST_POINTS_QUERY_M] * len(self.obstacles)
         self._capsules: CapsuleArm | None = None
         self.reset(iiwa.HOME_Q_RAD if q_init_rad is None else q_init_rad)
@@ -157,10 +160,10 @@ class ArmSimulation(Simulation):
     # -- state ----------------------------------------------------------------------------
     def _read_joint_state(self) -> None:
         self._ee_cache = None
-        states = pb.getJointStates(self.robot_id, self._joint_indices, physicsClientId=self._cid)
-        self._q = np.array([s[0] for s in states])
-        self._qd = np.array([s[1] for s in states])
-        self._tau_applied = np.array([s[3] for s in states])
+        q, qd, _, tau = zip(*pb.getJointStates(self.robot_id, self._joint_indices, physicsClientId=self._cid))
+        self._q = np.array(q)
+        self._qd = np.array(qd)
+        self._tau_applied = np.array(tau)
 
     def applied_torques_n_m(self) -> np.ndarray:
         """The joint torques (7,) [N m] the last step applied (PyBullet's applied motor torques;
@@ -270,11 +273,17 @@ class ArmSimulation(Simulation):
         `within_m` if larger. Whatever moved, the answer is exact: if the closest pair is now
         nearer it is inside the radius, and a query that finds nothing is repeated over the
         whole workspace."""
+        return split_pairs(self.arm_proximity_rows(within_m), self.contact_distances_m)
+
+    def arm_proximity_rows(self, within_m: float = 0.0) -> list[tuple[float, ...]]:
+        """`arm_proximity_arrays` before it becomes arrays: one row per pair, (link index,
+        obstacle index, PyBullet's distance [m] (without the obstacle's contact offset), point on
+        the link (3) [m], point on the obstacle (3) [m]); for a caller that needs only a few
+        numbers of them (the trial's record)."""
         rows: list[tuple[float, ...]] = []
         cid, robot = self._cid, self.robot_id
         for k, body in enumerate(self.obstacle_ids):
-            offset_m = self.contact_distances_m[k]
-            radius = max(self._query_radius_m[k], within_m - offset_m)
+            radius = max(self._query_radius_m[k], within_m - self.contact_distances_m[k])
             found = pb.getClosestPoints(robot, body, radius, physicsClientId=cid)
             if not found and radius < CLOSEST_POINTS_QUERY_M:
                 found = pb.getClosestPoints(robot, body, CLOSEST_POINTS_QUERY_M, physicsClientId=cid)
@@ -283,7 +292,7 @@ class ArmSimulation(Simulation):
             self._query_radius_m[k] = min([CLOSEST_POINTS_QUERY_M, *[c[8] for c in found]]) \
                 + PROXIMITY_MOTION_MARGIN_M
             rows.extend([(c[3], k, c[8], *c[5], *c[6]) for c in found])
-        return split_pairs(rows, self.contact_distances_m)
+        return rows
 
     def _beyond_radius_m(self, k: int) -> float:
         """A query radius [m] that reaches obstacle k wherever it is: its centre's distance from
@@ -308,7 +317,7 @@ class ArmSimulation(Simulation):
 
     def _advance_obstacles(self) -> None:
         """Move the moving obstacles' bodies by one timestep."""
-        for body, obstacle in zip(self.obstacle_ids, self.obstacles):
+        for body, obstacle in self._moving:
             if obstacle.advance(self.timestep_s):
                 pb.resetBasePositionAndOrientation(body, obstacle.center_world.tolist(),
                                                    obstacle.orientation_xyzw.tolist(),
@@ -321,7 +330,7 @@ class ArmSimulation(Simulation):
         if self._cid >= 0:
             for body in self.obstacle_ids:
                 pb.removeBody(body, physicsClientId=self._cid)
-            self.obstacle_ids = []
+            self.obstacle_ids, self._moving = [], []
             if self.gui or not IDLE_WORLDS.give(self._world_key, self._cid, self.robot_id):
                 pb.disconnect(physicsClientId=self._cid)
             self._cid = -1
