@@ -65,19 +65,25 @@ def result_row(spec: TrialSpec, result: dict[str, Any]) -> dict[str, Any]:
 
 
 class _BenchSink:
-    """Collects rows in spec order; also writes each into the bench's store, if any."""
+    """Collects rows in spec order; `flush` writes them into the bench's store, if any, in spec
+    order (the trials run longest first) and in one transaction."""
 
     def __init__(self, specs: list[TrialSpec], store: ResultsStore | None, bar: TrialProgress) -> None:
         self.index = {spec.key: k for k, spec in enumerate(specs)}
         self.rows: list[dict[str, Any] | None] = [None] * len(specs)
+        self.results: list[tuple[TrialSpec, dict[str, Any], int] | None] = [None] * len(specs)
         self.store, self.bar = store, bar
 
     def __call__(self, spec: TrialSpec, result: dict[str, Any], attempts: int) -> None:
-        self.rows[self.index[spec.key]] = result_row(spec, result)
-        if self.store is not None:
-            self.store.write(spec, result["status"], result["metrics"], result["wall_time"], result["error"],
-                             attempts)
+        k = self.index[spec.key]
+        self.rows[k] = result_row(spec, result)
+        self.results[k] = (spec, result, attempts)
         self.bar.advance(result["status"] != "reached")
+
+    def flush(self) -> None:
+        """Write every arrived result into the store (also after an interruption)."""
+        if self.store is not None:
+            self.store.write_many([r for r in self.results if r is not None])
 
 
 def run_bench(specs: list[TrialSpec], workers: int, out_dir: Path | None = None, progress: bool = True,
@@ -91,11 +97,14 @@ def run_bench(specs: list[TrialSpec], workers: int, out_dir: Path | None = None,
     sink = _BenchSink(specs, store, bar)
     try:
         execute_specs(specs, sink, workers, None, DEFAULT_TRIAL_TIMEOUT_S,
-                      store.trajectory_dir if store is not None else None, trial_fn)
+                      store.trajectory_dir if store is not None else None, trial_fn, longest_first=True)
     finally:
         bar.close()
         if store is not None:
-            store.close()
+            try:
+                sink.flush()
+            finally:
+                store.close()
     return [row for row in sink.rows if row is not None]
 
 

@@ -34,6 +34,7 @@ from typing import Any
 from ..core.config import TrialSpec
 from ..core.errors import InputError
 from ..core.validate import write_atomic
+from . import schedule
 
 MAX_ATTEMPTS = 2
 """A trial whose worker dies (or whose task the cluster loses) is tried this many times."""
@@ -305,17 +306,19 @@ class _Run:
 
 def execute_specs(specs: list[TrialSpec], sink: ResultSink, workers: int, scheduler: str | None = None,
                   timeout_s: float = DEFAULT_TRIAL_TIMEOUT_S, trajectory_dir: str | Path | None = None,
-                  trial_fn: TrialFunction = run_armbug_trial) -> None:
+                  trial_fn: TrialFunction = run_armbug_trial, longest_first: bool = False) -> None:
     """Run every spec on `workers` processes (or the Dask cluster at `scheduler`), handing each
     result to `sink` as it arrives; `timeout_s` [s] is each trial's wall-clock budget. Local workers
-    are capped at the number of trials and cores (effective_workers). On any exception (Ctrl-C,
-    SIGTERM) the arrived results are stored and every worker is stopped before it propagates."""
+    are capped at the number of trials and cores (effective_workers). `longest_first`: hand the
+    trials out by decreasing expected cost (experiments.schedule), so the workers finish together.
+    On any exception (Ctrl-C, SIGTERM) the arrived results are stored and every worker is stopped
+    before it propagates."""
     if scheduler is None:
         workers = effective_workers(workers, len(specs))
     pool = Workers(workers, scheduler)
     traj_dir = None if trajectory_dir is None else str(trajectory_dir)
     run = _Run(pool, timeout_s, traj_dir, trial_fn, sink)
-    run.queue.extend((s, 1) for s in specs)
+    run.queue.extend((s, 1) for s in (schedule.longest_first(specs) if longest_first else specs))
     try:
         while run.queue or run.pending:
             healthy = run.fill()

@@ -66,6 +66,19 @@ REQUIRED_COLUMNS = ("key", "suite", "seed", "planner", "params", "status", "metr
 """A table without these is not an armbug store; other missing columns (an older version's) read as NULL."""
 
 
+def _row(spec: TrialSpec, status: str, metrics: dict[str, Any], wall_time: float, error: str | None,
+         attempts: int) -> dict[str, Any]:
+    """A trial's store row, column name -> value; `wall_time` in [s]."""
+    return {"key": spec.key, **spec_columns(spec), "config": spec.canonical_json(), "status": status,
+            "error": error, "metrics": json.dumps(_json_safe(metrics)), "wall_time": wall_time,
+            "attempts": attempts, "version": __version__, "finished_at": time.time()}
+
+
+def _insert_sql(row: dict[str, Any]) -> str:
+    """The INSERT OR REPLACE statement of a row of these columns (a newer row replaces an older)."""
+    return f"INSERT OR REPLACE INTO trials ({', '.join(row)}) VALUES ({', '.join('?' * len(row))})"
+
+
 class ResultsStore:
     """A results store at `path` (created with its folder if missing); trajectories beside it in
     `trajectory_dir` (default: <stem>-trajectories/). `readonly`: open an existing store for reading
@@ -179,13 +192,18 @@ class ResultsStore:
               error: str | None = None, attempts: int = 1) -> None:
         """One trial's row, in its own transaction (replacing an older row of the same key);
         `wall_time` in [s]."""
-        row = {"key": spec.key, **spec_columns(spec), "config": spec.canonical_json(), "status": status,
-               "error": error, "metrics": json.dumps(_json_safe(metrics)), "wall_time": wall_time,
-               "attempts": attempts, "version": __version__, "finished_at": time.time()}
-        names = ", ".join(row)
+        row = _row(spec, status, metrics, wall_time, error, attempts)
         with self._db:
-            self._db.execute(f"INSERT OR REPLACE INTO trials ({names}) VALUES ({', '.join('?' * len(row))})",
-                             tuple(row.values()))
+            self._db.execute(_insert_sql(row), tuple(row.values()))
+
+    def write_many(self, results: list[tuple[TrialSpec, dict[str, Any], int]]) -> None:
+        """Several trials' rows in one transaction, in the given order: (spec, executor result
+        row {status, metrics, error, wall_time [s]}, attempts) each."""
+        rows = [_row(spec, r["status"], r["metrics"], r["wall_time"], r["error"], attempts)
+                for spec, r, attempts in results]
+        if rows:
+            with self._db:
+                self._db.executemany(_insert_sql(rows[0]), [tuple(row.values()) for row in rows])
 
     def rows(self) -> Iterator[dict[str, Any]]:
         """Every trial as a flat dict: the base columns and every metric (a column an older store lacks
