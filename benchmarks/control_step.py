@@ -2,7 +2,7 @@
 the physics step excluded) and trials per second on the seed suite.
 
     python benchmarks/control_step.py [--controller dls|qp] [--suite seed|clutter]
-                                      [--steps 20000] [--trials 20] [--json]
+                                      [--steps 20000] [--trials 60] [--json]
 
 The step is timed along real trajectories (boundary-following, dynamic sim), exactly as the
 trial loop runs it: `distances` is what the QP needs -- the link-obstacle pairs from the
@@ -12,6 +12,15 @@ are not part of its step; the record's mesh distances are not part of either ste
 `controller` includes building its input.
 Each part is timed with time.perf_counter_ns and the median reported [us]. --json prints one
 JSON object: step_us, parts, cores, trials_per_s ({"1": ..., "<cores>": ...}), and the setup.
+
+trials_per_s: seed-suite trials (seeds 0..N-1, boundary-following, dynamic sim, the chosen
+controller, the bench's other defaults) per second of wall time on a process pool of 1 and of
+all cores. Both pools are started and each worker warmed by one short trial before the clock
+starts (a sweep starts its pool once; what is timed is the steady state, not process start-up
+or imports); the clock runs from handing out the first trial to the last result. Each trial
+goes through the sweep's worker entry point (experiments.executor.execute_payload: compact
+payload in, compact result row out, no trajectory written). The ratio of the two rates is
+the scaling; on a shared machine, run it when nothing else runs (it counts wall time).
 """
 
 from __future__ import annotations
@@ -22,18 +31,23 @@ import os
 import statistics
 import time
 from concurrent.futures import ProcessPoolExecutor
+from dataclasses import replace
 from typing import Any
 
 import numpy as np
 
-from armbug import seed_scenario
 from armbug.control import ControlInput, make_controller
+from armbug.core.config import TrialConfig, TrialSpec
 from armbug.core.scenario import make_scenario
+from armbug.experiments.executor import execute_payload
+from armbug.experiments.schedule import longest_first
 from armbug.planners import make_planner
 from armbug.robots import ArmSimulation
 from armbug.robots.ik import raise_arm_clearance, solve_position_ik
-from armbug.trial import run_trial
 
+DEFAULT_TRIALS = 60
+"""Timed trials per worker count: ~6 s of work on one core, so the end-of-run tail (on average
+half a trial idle on one worker) is ~2 % of the 2-worker time."""
 STEPS_PER_SCENARIO = 720
 """~3 s simulated: about one trial's worth per scenario."""
 
@@ -96,23 +110,53 @@ def time_control_step(steps: int, controller_name: str, suite: str) -> dict[str,
     return parts
 
 
-def _one_trial(job: tuple[int, str]) -> str:
-    seed, controller = job
-    return run_trial(seed_scenario(seed), planner="boundary-following", sim="dynamic",
-                     controller=controller).status
+WARMUP_MAX_TIME_S = 0.5
+"""Simulated time [s] of each worker's warm-up trial (imports, first PyBullet world, first-call
+caches), run before the clock starts."""
+TRIAL_TIMEOUT_S = 300.0
+"""Wall-clock budget of one timed trial [s], as the sweep's default."""
+
+
+def _seed_specs(trials: int, controller: str) -> list[TrialSpec]:
+    """Seed-suite seeds 0..trials-1, boundary-following, dynamic sim, the bench's other defaults."""
+    config = TrialConfig(planner="boundary-following", sim="dynamic", controller=controller)
+    return [TrialSpec("seed", seed, config) for seed in range(trials)]
+
+
+def _warm_worker(controller: str) -> None:
+    """A pool worker's start: one short trial, so the timed trials find a warm process."""
+    warm = _seed_specs(1, controller)[0]
+    execute_payload(TrialSpec("seed", 0, replace(warm.config, max_time=WARMUP_MAX_TIME_S)).to_payload(),
+                    TRIAL_TIMEOUT_S, None)
 
 
 def trials_per_second(trials: int, workers: int, controller: str) -> float:
-    """Seed-suite trials (seeds 0..trials-1) per second of wall time with `workers` processes."""
-    jobs = [(s, controller) for s in range(trials)]
-    start = time.perf_counter()
-    if workers == 1:
-        for job in jobs:
-            _one_trial(job)
-    else:
-        with ProcessPoolExecutor(workers) as pool:
-            list(pool.map(_one_trial, jobs))
-    return trials / (time.perf_counter() - start)
+    """Seed-suite trials (seeds 0..trials-1) per second of wall time on a pool of `workers` processes.
+
+    The pool is started and every worker warmed (one short trial) before the clock starts, as a
+    sweep starts its pool once; the clock then runs from handing out the first trial to the last
+    result. Each trial goes through the sweep's worker entry point (experiments.executor
+    .execute_payload: the compact payload in, the compact result row out, no trajectory written),
+    in the sweep's longest-first order (experiments.schedule; for one planner, seed order)."""
+    specs = longest_first(_seed_specs(trials, controller))
+    with ProcessPoolExecutor(workers, initializer=_warm_worker, initargs=(controller,)) as pool:
+        list(pool.map(_ready, range(workers)))            # every worker started and warmed
+        start = time.perf_counter()
+        statuses = list(pool.map(_run_payload, [s.to_payload() for s in specs]))
+        elapsed = time.perf_counter() - start
+    if "error" in statuses:
+        raise RuntimeError(f"a timed trial failed: {statuses}")
+    return trials / elapsed
+
+
+def _ready(_: int) -> bool:
+    """A job that returns once its worker has run its initializer."""
+    return True
+
+
+def _run_payload(payload: dict[str, Any]) -> str:
+    """One timed trial in a worker; its status."""
+    return str(execute_payload(payload, TRIAL_TIMEOUT_S, None)["status"])
 
 
 def measure(controller: str, suite: str, steps: int, trials: int) -> dict[str, Any]:
@@ -134,7 +178,8 @@ def main() -> None:
     parser.add_argument("--controller", choices=["dls", "qp"], default="dls")
     parser.add_argument("--suite", choices=["seed", "clutter"], default="seed")
     parser.add_argument("--steps", type=int, default=20000)
-    parser.add_argument("--trials", type=int, default=20)
+    parser.add_argument("--trials", type=int, default=DEFAULT_TRIALS,
+                        help=f"timed seed-suite trials per worker count (default {DEFAULT_TRIALS})")
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     args = parser.parse_args()
     result = measure(args.controller, args.suite, args.steps, args.trials)
