@@ -57,9 +57,15 @@ class Trajectory:
     def __len__(self) -> int:
         return int(self.t.shape[0])
 
-    def save_npz(self, path: str | Path) -> None:
-        """Write every field to a compressed `trajectory.npz`."""
-        np.savez_compressed(path, **{f.name: getattr(self, f.name) for f in fields(self)})
+    def save_npz(self, path: str | Path, compress: bool = True) -> None:
+        """Write every field to a `trajectory.npz`, compressed unless `compress` is False (a
+        third larger, a tenth of the CPU: ~1 ms instead of ~13 ms for a 2600-step trial)."""
+        save = np.savez_compressed if compress else np.savez
+        save(path, **{f.name: getattr(self, f.name) for f in fields(self)})
+
+    def save_npz_uncompressed(self, path: str | Path) -> None:
+        """`save_npz` without compression (what an experiment's workers write, trial after trial)."""
+        self.save_npz(path, compress=False)
 
     @classmethod
     def load_npz(cls, path: str | Path) -> Trajectory:

@@ -171,13 +171,14 @@ def _run_limited(trial_fn: TrialFunction, spec: TrialSpec, seconds: float) -> tu
 def execute_payload(payload: dict[str, Any], timeout_s: float, trajectory_dir: str | None,
                     trial_fn: TrialFunction = run_armbug_trial) -> dict[str, Any]:
     """Run one trial in a worker from its payload (TrialSpec.to_payload); never raises for the
-    trial's own failures. The trajectory, if asked for, goes to trajectory_dir/<key>.npz."""
+    trial's own failures. The trajectory, if asked for, goes to trajectory_dir/<key>.npz (written
+    by the worker, uncompressed: what comes back is the compact result row only)."""
     start = time.perf_counter()
     try:
         spec = TrialSpec.from_payload(payload)
         status, metrics, trajectory = _run_limited(trial_fn, spec, timeout_s)
         if trajectory_dir is not None and trajectory is not None:
-            write_atomic(Path(trajectory_dir) / f"{spec.key}.npz", trajectory.save_npz, "trajectory")
+            write_atomic(Path(trajectory_dir) / f"{spec.key}.npz", trajectory.save_npz_uncompressed, "trajectory")
         return {"status": status, "metrics": metrics, "error": None, "wall_time": time.perf_counter() - start}
     except Exception as exc:  # noqa: BLE001 - a failing trial is a result, not a crash of the experiment
         return {"status": "error", "metrics": {}, "error": f"{type(exc).__name__}: {exc}",
