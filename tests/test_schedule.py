@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import time
 
 from armbug.core.config import TrialConfig
 from armbug.experiments import schedule
@@ -35,16 +36,18 @@ def test_expected_cost_scales_with_the_time_limit_and_the_controller():
 
 
 def _pid_trial(spec):
-    return "reached", {"time": float(spec.seed), "path_ratio": 1.0, "mode_switches": 0, "pid": os.getpid()}, None
+    return "reached", {"time": float(spec.seed), "path_ratio": 1.0, "mode_switches": 0, "pid": os.getpid(),
+                       "started_ns": time.monotonic_ns()}, None
 
 
 def test_execute_specs_runs_longest_first_on_one_worker():
-    seen = []
+    started = {}
     specs = _specs()
-    execute_specs(specs, lambda spec, row, attempts: seen.append(spec.key), 1, trial_fn=_pid_trial,
-                  longest_first=True)
-    assert seen == [s.key for s in schedule.longest_first(specs)]
-    assert seen != [s.key for s in specs]
+    execute_specs(specs, lambda spec, row, attempts: started.update({spec.key: row["metrics"]["started_ns"]}), 1,
+                  trial_fn=_pid_trial, longest_first=True)
+    ran = sorted(started, key=started.__getitem__)                 # one worker: its order of execution
+    assert ran == [s.key for s in schedule.longest_first(specs)]
+    assert ran != [s.key for s in specs]
 
 
 def test_bench_rows_and_store_keep_the_spec_order(tmp_path):
