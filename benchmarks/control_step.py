@@ -11,7 +11,9 @@ EE point's clearances (for DLS the trial loop measures distances only for the re
 are not part of its step; the record's mesh distances are not part of either step);
 `controller` includes building its input.
 Each part is timed with time.perf_counter_ns and the median reported [us]. --json prints one
-JSON object: step_us, parts, cores, trials_per_s ({"1": ..., "<cores>": ...}), and the setup.
+JSON object: step_us, parts, cores, trials_per_s ({"1": ..., "<cores>": ...}), trials_cpu_s
+(the workers' CPU seconds in those trials, same keys), loadavg_1min (before the trials), and
+the setup.
 
 trials_per_s: seed-suite trials (seeds 0..N-1, boundary-following, dynamic sim, the chosen
 controller, the bench's other defaults) per second of wall time on a process pool of 1 and of
@@ -131,22 +133,30 @@ def _warm_worker(controller: str) -> None:
 
 
 def trials_per_second(trials: int, workers: int, controller: str) -> float:
+    """`timed_trials`' trials per second of wall time."""
+    return timed_trials(trials, workers, controller)[0]
+
+
+def timed_trials(trials: int, workers: int, controller: str) -> tuple[float, float]:
     """Seed-suite trials (seeds 0..trials-1) per second of wall time on a pool of `workers` processes.
 
     The pool is started and every worker warmed (one short trial) before the clock starts, as a
     sweep starts its pool once; the clock then runs from handing out the first trial to the last
     result. Each trial goes through the sweep's worker entry point (experiments.executor
     .execute_payload: the compact payload in, the compact result row out, no trajectory written),
-    in the sweep's longest-first order (experiments.schedule; for one planner, seed order)."""
+    in the sweep's longest-first order (experiments.schedule; for one planner, seed order).
+    Returns (trials per second, CPU seconds the workers spent in the timed trials): on a machine
+    where nothing else runs the CPU time is about workers x wall time; far less means the
+    workers were waiting for cores that other processes held."""
     specs = longest_first(_seed_specs(trials, controller))
     with ProcessPoolExecutor(workers, initializer=_warm_worker, initargs=(controller,)) as pool:
         list(pool.map(_ready, range(workers)))            # every worker started and warmed
         start = time.perf_counter()
-        statuses = list(pool.map(_run_payload, [s.to_payload() for s in specs]))
+        results = list(pool.map(_run_payload, [s.to_payload() for s in specs]))
         elapsed = time.perf_counter() - start
-    if "error" in statuses:
-        raise RuntimeError(f"a timed trial failed: {statuses}")
-    return trials / elapsed
+    if any(status == "error" for status, _ in results):
+        raise RuntimeError(f"a timed trial failed: {results}")
+    return trials / elapsed, sum(cpu for _, cpu in results)
 
 
 def _ready(_: int) -> bool:
@@ -154,9 +164,11 @@ def _ready(_: int) -> bool:
     return True
 
 
-def _run_payload(payload: dict[str, Any]) -> str:
-    """One timed trial in a worker; its status."""
-    return str(execute_payload(payload, TRIAL_TIMEOUT_S, None)["status"])
+def _run_payload(payload: dict[str, Any]) -> tuple[str, float]:
+    """One timed trial in a worker: its status and the CPU time it took [s]."""
+    cpu_start = time.process_time()
+    status = str(execute_payload(payload, TRIAL_TIMEOUT_S, None)["status"])
+    return status, time.process_time() - cpu_start
 
 
 def measure(controller: str, suite: str, steps: int, trials: int) -> dict[str, Any]:
@@ -165,12 +177,16 @@ def measure(controller: str, suite: str, steps: int, trials: int) -> dict[str, A
     raw = time_control_step(steps, controller, suite)
     step = [a + b + c for a, b, c in zip(raw["planner"], raw["distances"], raw["controller"])]
     parts = {name: statistics.median(v) / 1000.0 for name, v in raw.items()}
-    rates = {str(w): trials_per_second(trials, w, controller) for w in sorted({1, cores})}
+    load_before = os.getloadavg()[0] if hasattr(os, "getloadavg") else None
+    timed = {str(w): timed_trials(trials, w, controller) for w in sorted({1, cores})}
+    rates = {w: rate for w, (rate, _) in timed.items()}
     return {"controller": controller, "suite": suite, "planner_name": "boundary-following",
             "sim": "dynamic", "steps": steps, "step_us": statistics.median(step) / 1000.0,
             "step_mean_us": statistics.fmean(step) / 1000.0, "parts": parts, "cores": cores,
             "usable_cores": len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else cores,
-            "trials": trials, "trials_per_s": rates}
+            "trials": trials, "trials_per_s": rates,
+            "trials_cpu_s": {w: cpu for w, (_, cpu) in timed.items()},
+            "loadavg_1min": load_before}
 
 
 def main() -> None:
@@ -193,7 +209,9 @@ def main() -> None:
         print(f"  {name:12s} {value:7.1f} us" + ("   (not in the step)" if name == "state" else ""))
     print(f"  {'step':12s} {result['step_us']:7.1f} us   (planner + distances + controller)")
     for workers, rate in result["trials_per_s"].items():
-        print(f"seed-suite trials per second ({args.controller}), {workers} worker(s): {rate:.2f}")
+        cpu = result["trials_cpu_s"][workers]
+        print(f"seed-suite trials per second ({args.controller}), {workers} worker(s): {rate:.2f} "
+              f"({cpu:.1f} s of worker CPU for {result['trials']} trials)")
 
 
 if __name__ == "__main__":
