@@ -177,11 +177,6 @@ def _trial_metrics(loop: _TrialLoop, traj: Trajectory, supervisor: ArmAwareSuper
     return metrics
 
 
-def _norm(v: np.ndarray) -> float:
-    """|v| of a 1-D vector, as np.linalg.norm computes it (sqrt of v.v) without its overhead."""
-    return math.sqrt(float(v.dot(v)))
-
-
 @dataclass
 class _CallbackObserver:
     """A plain per-step callback as an observer."""
@@ -238,7 +233,6 @@ class _TrialLoop:
         self.is_arm = sim.num_joints > 0
         self.arm = sim if isinstance(sim, ArmSimulation) else None
         """The PyBullet arm's array fast paths (None: another simulation, through the protocol)."""
-        self.contact_m = np.array(sim.contact_distances_m, dtype=float)   # (k,) [m]
         self.capsules = (self.arm is not None and controller.needs_proximity
                          and controller.proximity_model() == "capsules")
         """The controller's proximities come from the capsule model; the record's from the mesh."""
@@ -279,8 +273,7 @@ class _TrialLoop:
             rec.q[i_rec] = sim.joint_positions_rad()
             rec.qd[i_rec] = sim.joint_velocities_rad_s()
             rec.tau_gravity[i_rec] = self.actuator.gravity_torque_n_m(rec.q[i_rec])
-            if type(self.actuator) is not VelocityActuator:          # its reference is NaN, as the buffer
-                rec.x_ref[i_rec] = self.actuator.reference_ee_world()
+            rec.x_ref[i_rec] = self.actuator.reference_ee_world()
             batch, touching = self._record_arm_clearances(i_rec)
         elif self.wheeled is not None:
             rec.pose[i_rec] = self.wheeled.base_pose()
@@ -294,30 +287,14 @@ class _TrialLoop:
         return x, ee_clearances, batch, touching
 
     def _record_arm_clearances(self, i_rec: int) -> tuple[ProximityArrays | None, bool]:
-        """Record row i_rec's arm clearances (nearest pair, its link, nearest per obstacle); the
-        proximity arrays if the controller takes the mesh's, and whether a link touches. The
-        PyBullet arm's rows are reduced in plain floats (the same IEEE sums and comparisons as
-        the arrays); arrays are built only for a controller that reads them."""
+        """Record row i_rec's arm clearances; the mesh pairs' arrays if the controller reads them; a touch."""
         contact = self.sim.contact_distances_m
-        batch: ProximityArrays | None = None
-        if self.arm is None or (self.controller.needs_proximity and not self.capsules):
-            batch = self._proximities()
-            rows = list(zip(batch[0].tolist(), batch[1].tolist(), batch[2].tolist()))
-        else:                                                     # PyBullet's distance + the contact offset
+        if self.arm is not None and (self.capsules or not self.controller.needs_proximity):   # PyBullet's + offset
             rows = [(int(r[0]), k, r[2] + contact[k]) for r in self.arm.arm_proximity_rows(0.0) for k in (int(r[1]),)]
-        rec = self.rec
-        nearest = rec.d_arm_obstacles[i_rec]                      # (K,), NaN until a pair is seen
-        best, best_link, touching = math.inf, None, False
-        for link, k, distance_m in rows:
-            if distance_m < best:                                 # the first nearest, as argmin picks
-                best, best_link = distance_m, link
-            if not nearest[k] <= distance_m:                      # NaN-aware min, as np.fmin
-                nearest[k] = distance_m
-            touching = touching or distance_m <= contact[k]
-        if best_link is None:
-            raise RuntimeError("the simulation reported no link-obstacle pair")
-        rec.d_arm[i_rec], rec.closest_link[i_rec] = best, best_link
-        return batch, touching
+            return None, self.rec.record_arm_pairs(i_rec, rows, contact)
+        batch = self._proximities()
+        pairs = zip(batch[0].tolist(), batch[1].tolist(), batch[2].tolist())
+        return batch, self.rec.record_arm_pairs(i_rec, pairs, contact)
 
     def _proximities(self) -> ProximityArrays:
         """This step's link-obstacle pairs within the controller's radius, as arrays."""
@@ -332,7 +309,8 @@ class _TrialLoop:
 
     def _stop(self, x: np.ndarray, x_prev: np.ndarray | None, touching: bool) -> str | None:
         """The status that ends the trial at x, or None to go on."""
-        if _norm(x - self.scenario.target) <= GOAL_TOLERANCE_M:
+        to_goal = x - self.scenario.target                         # |.| as np.linalg.norm: sqrt(v.v)
+        if math.sqrt(float(to_goal.dot(to_goal))) <= GOAL_TOLERANCE_M:
             return "reached"
         if touching:
             return "collision"
@@ -341,7 +319,8 @@ class _TrialLoop:
         if self.supervisor is not None:
             return self.supervisor.status
         if x_prev is not None:
-            slow = _norm(x - x_prev) < DEADLOCK_SPEED_M_S * self.dt
+            moved = x - x_prev
+            slow = math.sqrt(float(moved.dot(moved))) < DEADLOCK_SPEED_M_S * self.dt
             self.slow_time_s = self.slow_time_s + self.dt if slow else 0.0
             if self.slow_time_s > self.config.deadlock_time:
                 return "deadlock"

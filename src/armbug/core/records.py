@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field, fields
 from pathlib import Path
 
@@ -102,6 +104,24 @@ class TrajectoryRecorder:
         self.tau = np.full((capacity, num_joints), np.nan)
         self.tau_gravity = np.full((capacity, num_joints), np.nan)
         self.x_ref = np.full((capacity, 3), np.nan)
+
+    def record_arm_pairs(self, i: int, pairs: Iterable[tuple[int, int, float]], contact_m: Sequence[float]) -> bool:
+        """Row i's arm clearances from (link index, obstacle index, surface distance [m]) pairs:
+        `d_arm` the nearest, `closest_link` its link (the first of equals), `d_arm_obstacles` the
+        nearest per obstacle (NaN-aware, as np.fmin); True if a pair is within its obstacle's
+        contact distance `contact_m` [m]. Plain floats: the same comparisons as on arrays."""
+        nearest = self.d_arm_obstacles[i]                          # (K,), NaN until a pair is seen
+        best, best_link, touching = math.inf, None, False
+        for link, k, distance_m in pairs:
+            if distance_m < best:
+                best, best_link = distance_m, link
+            if not nearest[k] <= distance_m:
+                nearest[k] = distance_m
+            touching = touching or distance_m <= contact_m[k]
+        if best_link is None:
+            raise RuntimeError("the simulation reported no link-obstacle pair")
+        self.d_arm[i], self.closest_link[i] = best, best_link
+        return touching
 
     def finish(self) -> Trajectory:
         """The recorded rows (copies) as a Trajectory."""
