@@ -233,7 +233,6 @@ class _TrialLoop:
         self.is_arm = sim.num_joints > 0
         self.arm = sim if isinstance(sim, ArmSimulation) else None
         """The PyBullet arm's array fast paths (None: another simulation, through the protocol)."""
-        self.contact_m = np.array(sim.contact_distances_m, dtype=float)   # (k,) [m]
         self.capsules = (self.arm is not None and controller.needs_proximity
                          and controller.proximity_model() == "capsules")
         """The controller's proximities come from the capsule model; the record's from the mesh."""
@@ -275,13 +274,7 @@ class _TrialLoop:
             rec.qd[i_rec] = sim.joint_velocities_rad_s()
             rec.tau_gravity[i_rec] = self.actuator.gravity_torque_n_m(rec.q[i_rec])
             rec.x_ref[i_rec] = self.actuator.reference_ee_world()
-            batch = self._proximities()
-            links, obstacle_index, distance = batch[0], batch[1], batch[2]
-            closest = int(np.argmin(distance))          # the first nearest, as min() picks
-            rec.d_arm[i_rec] = distance[closest]
-            rec.closest_link[i_rec] = links[closest]
-            np.fmin.at(rec.d_arm_obstacles[i_rec], obstacle_index, distance)   # NaN-aware
-            touching = bool(np.any(distance <= self.contact_m[obstacle_index]))
+            batch, touching = self._record_arm_clearances(i_rec)
         elif self.wheeled is not None:
             rec.pose[i_rec] = self.wheeled.base_pose()
             rec.d_body[i_rec] = self.wheeled.body_clearance_m()
@@ -292,6 +285,16 @@ class _TrialLoop:
             rec.mode[i_rec] = rec.mode[i_rec - 1]
             rec.tangent[i_rec] = rec.tangent[i_rec - 1]
         return x, ee_clearances, batch, touching
+
+    def _record_arm_clearances(self, i_rec: int) -> tuple[ProximityArrays | None, bool]:
+        """Record row i_rec's arm clearances; the mesh pairs' arrays if the controller reads them; a touch."""
+        contact = self.sim.contact_distances_m
+        if self.arm is not None and (self.capsules or not self.controller.needs_proximity):   # PyBullet's + offset
+            rows = [(int(r[0]), k, r[2] + contact[k]) for r in self.arm.arm_proximity_rows(0.0) for k in (int(r[1]),)]
+            return None, self.rec.record_arm_pairs(i_rec, rows, contact)
+        batch = self._proximities()
+        pairs = zip(batch[0].tolist(), batch[1].tolist(), batch[2].tolist())
+        return batch, self.rec.record_arm_pairs(i_rec, pairs, contact)
 
     def _proximities(self) -> ProximityArrays:
         """This step's link-obstacle pairs within the controller's radius, as arrays."""
@@ -306,7 +309,8 @@ class _TrialLoop:
 
     def _stop(self, x: np.ndarray, x_prev: np.ndarray | None, touching: bool) -> str | None:
         """The status that ends the trial at x, or None to go on."""
-        if float(np.linalg.norm(x - self.scenario.target)) <= GOAL_TOLERANCE_M:
+        to_goal = x - self.scenario.target                         # |.| as np.linalg.norm: sqrt(v.v)
+        if math.sqrt(float(to_goal.dot(to_goal))) <= GOAL_TOLERANCE_M:
             return "reached"
         if touching:
             return "collision"
@@ -315,7 +319,8 @@ class _TrialLoop:
         if self.supervisor is not None:
             return self.supervisor.status
         if x_prev is not None:
-            slow = np.linalg.norm(x - x_prev) < DEADLOCK_SPEED_M_S * self.dt
+            moved = x - x_prev
+            slow = math.sqrt(float(moved.dot(moved))) < DEADLOCK_SPEED_M_S * self.dt
             self.slow_time_s = self.slow_time_s + self.dt if slow else 0.0
             if self.slow_time_s > self.config.deadlock_time:
                 return "deadlock"

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field, fields
 from pathlib import Path
 
@@ -57,9 +59,15 @@ class Trajectory:
     def __len__(self) -> int:
         return int(self.t.shape[0])
 
-    def save_npz(self, path: str | Path) -> None:
-        """Write every field to a compressed `trajectory.npz`."""
-        np.savez_compressed(path, **{f.name: getattr(self, f.name) for f in fields(self)})
+    def save_npz(self, path: str | Path, compress: bool = True) -> None:
+        """Write every field to a `trajectory.npz`, compressed unless `compress` is False (a
+        third larger, a tenth of the CPU: ~1 ms instead of ~13 ms for a 2600-step trial)."""
+        save = np.savez_compressed if compress else np.savez
+        save(path, **{f.name: getattr(self, f.name) for f in fields(self)})
+
+    def save_npz_uncompressed(self, path: str | Path) -> None:
+        """`save_npz` without compression (what an experiment's workers write, trial after trial)."""
+        self.save_npz(path, compress=False)
 
     @classmethod
     def load_npz(cls, path: str | Path) -> Trajectory:
@@ -96,6 +104,24 @@ class TrajectoryRecorder:
         self.tau = np.full((capacity, num_joints), np.nan)
         self.tau_gravity = np.full((capacity, num_joints), np.nan)
         self.x_ref = np.full((capacity, 3), np.nan)
+
+    def record_arm_pairs(self, i: int, pairs: Iterable[tuple[int, int, float]], contact_m: Sequence[float]) -> bool:
+        """Row i's arm clearances from (link index, obstacle index, surface distance [m]) pairs:
+        `d_arm` the nearest, `closest_link` its link (the first of equals), `d_arm_obstacles` the
+        nearest per obstacle (NaN-aware, as np.fmin); True if a pair is within its obstacle's
+        contact distance `contact_m` [m]. Plain floats: the same comparisons as on arrays."""
+        nearest = self.d_arm_obstacles[i]                          # (K,), NaN until a pair is seen
+        best, best_link, touching = math.inf, None, False
+        for link, k, distance_m in pairs:
+            if distance_m < best:
+                best, best_link = distance_m, link
+            if not nearest[k] <= distance_m:
+                nearest[k] = distance_m
+            touching = touching or distance_m <= contact_m[k]
+        if best_link is None:
+            raise RuntimeError("the simulation reported no link-obstacle pair")
+        self.d_arm[i], self.closest_link[i] = best, best_link
+        return touching
 
     def finish(self) -> Trajectory:
         """The recorded rows (copies) as a Trajectory."""
