@@ -143,7 +143,8 @@ def test_impossible_problem_ends_without_a_plan_within_the_cap() -> None:
 
 def test_no_plan_ends_the_trial_as_no_path(monkeypatch: pytest.MonkeyPatch) -> None:
     """rrt-connect on a scenario whose joint space is cut in two (the checker above): status no_path."""
-    def disconnected(checker: object, q_from: np.ndarray, q_to: np.ndarray, cap_s: float) -> JointPlan:
+    def disconnected(checker: object, q_from: np.ndarray, q_to: np.ndarray, cap_s: float,
+                     **_: object) -> JointPlan:
         return plan_joint_path(_DisconnectedChecker(q_from, q_to), q_from, q_to, 0.3)   # type: ignore[arg-type]
 
     monkeypatch.setattr(arm_aware, "plan_joint_path", disconnected)

@@ -67,6 +67,9 @@ class ArmAwarePlanner(BoundaryFollowingPlanner):
         """Start a new trial (no re-chosen plane pending)."""
         super().reset(rng)
         self._steered_at_world: np.ndarray | None = None
+        self.plan_rng = rng.spawn(1)[0]
+        """The supervisor's joint-space planning draws from this child of the trial's generator
+        (spawned: the planner's own stream is untouched)."""
 
     def steer(self, direction_world: np.ndarray, normal_world: np.ndarray,
               x_world: np.ndarray | None = None) -> bool:
@@ -101,6 +104,11 @@ class RrtConnectPlanner(GoToGoalPlanner):
     only finishes the approach (the attractive potential) if the plan ends short of the goal."""
 
     name = "rrt-connect"
+
+    def reset(self, rng: np.random.Generator) -> None:
+        """Start a new trial; `plan_rng` as in ArmAwarePlanner.reset."""
+        super().reset(rng)
+        self.plan_rng = rng.spawn(1)[0]
 
     def resume(self) -> None:
         """Nothing to reset: go-to-goal keeps no state."""

@@ -181,3 +181,18 @@ def solve_clear_ik(sim: ArmSimulation, x_world: NDArray[np.float64], arm_clearan
         return q
     raise InputError(field, f"no configuration puts the end effector at {x_world.round(4).tolist()} with every "
                             f"link {arm_clearance_m:.3f} m from the obstacles (best: {best * 1000:.0f} mm short)")
+
+
+def clear_ik_near(sim: ArmSimulation, x_world: NDArray[np.float64], q_seed_rad: NDArray[np.float64],
+                  arm_clearance_m: float) -> NDArray[np.float64] | None:
+    """An IK solution [rad] (7,) for the EE at x [m] seeded from q_seed [rad] (so on its
+    branch), moved in its null space until every link but the EE link keeps `arm_clearance_m`
+    [m] where it can (`raise_arm_clearance`); None when the position is not reached (0.1 mm).
+    The caller checks the clearance it needs (a goal for the joint-space planner)."""
+    q, residual = _refine(sim, np.asarray(x_world, dtype=float), np.asarray(q_seed_rad, dtype=float),
+                          nullspace_gain=0.0)
+    if residual > IK_TOLERANCE_M:
+        return None
+    q = raise_arm_clearance(sim, q, np.asarray(x_world, dtype=float), arm_clearance_m)
+    reached = float(np.linalg.norm(np.asarray(x_world, dtype=float) - sim.ee_position_world())) <= IK_TOLERANCE_M
+    return q if reached else None

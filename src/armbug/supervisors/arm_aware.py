@@ -17,12 +17,14 @@ fallbacks as `deadlock`. `rrt-connect` plans at once.
 from __future__ import annotations
 
 import math
+from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
 
 from ..core import iiwa
 from ..planners import Mode, Planner
+from ..robots.ik import clear_ik_near
 from .clearance import ArmClearanceChecker
 from .ompl_fallback import plan_joint_path
 from .tracking import JointPathTracker, StallDetector
@@ -46,6 +48,26 @@ PROGRESS_WEIGHT = 0.02
 """Score per unit of progress (cosine of the angle to the goal direction) [m]."""
 PREDICT_DAMPING_M = 0.02
 """Damping of the prediction's pseudo-inverse step [m]."""
+BACKOFF_S = (1.0, 2.0, 3.0, 4.0, 6.0)
+"""How long ago [s] the arm was at the configurations a plan may also start from (one
+RRT-Connect tree from all of them): a wedge is a narrow corner of joint space, a few seconds
+back the arm was still in the open. A plan from one of them is tracked by first retracing the
+recorded joint path back to it (executed, so clear)."""
+HISTORY_S = max(BACKOFF_S)
+"""How much of the recorded joint path [s] the supervisor keeps."""
+GOAL_SEEDS = 3
+"""Further goal configurations per attempt: the target's IK seeded from where the arm is and
+from the first backoff configurations (their branches of the IK), where clear."""
+RANDOM_GOALS = 4
+"""... and up to this many more, once per trial, from random seeds (other branches) ..."""
+RANDOM_GOAL_TRIES = 12
+"""... of at most this many random IK seeds."""
+GOAL_EXTRA_CLEARANCE_M = 0.015
+"""Those goals are moved in the null space to keep this much [m] beyond the arm clearance."""
+GOAL_DISTINCT_RAD = 0.1
+"""A further goal within this [rad] (every joint) of one already held is dropped."""
+SEED_BOUND = 2 ** 31
+"""OMPL's seed is drawn from [0, SEED_BOUND) by the trial's generator."""
 
 
 @dataclass
@@ -74,12 +96,18 @@ class ArmAwareSupervisor:
         self.counters = SupervisorCounters()
         self._rechoices_in_row = 0
         self._failures = 0
+        self._history: deque[np.ndarray] = deque(maxlen=int(round(HISTORY_S / dt_s)) + 1)
+        seed_rng: np.random.Generator | None = getattr(planner, "plan_rng", None)
+        self._seed = int(seed_rng.integers(SEED_BOUND)) if seed_rng is not None else None
+        self._goal_rng = seed_rng if seed_rng is not None else np.random.default_rng(0)
+        self._random_goals: list[np.ndarray] | None = None
 
     def override(self, x_world: np.ndarray, q_rad: np.ndarray) -> np.ndarray | None:
         """This step's joint-velocity command [rad/s] when the supervisor drives the arm; None:
         the planner and controller act. Sets `status` when the trial must end."""
         if self.tracker is not None:
             return self._track(self.tracker, q_rad)
+        self._history.append(np.array(q_rad, dtype=float))
         goal_m = float(np.linalg.norm(self.planner.goal_world - x_world))
         if self.pending_plan or self.stall.update(x_world, goal_m):
             self.pending_plan = False
@@ -96,6 +124,7 @@ class ArmAwareSupervisor:
         if tracker.done:
             self.tracker = None
             self.stall.clear()
+            self._history.clear()
             resume = getattr(self.planner, "resume", None)
             if resume is not None:
                 resume()
@@ -106,7 +135,11 @@ class ArmAwareSupervisor:
             self.status = "deadlock"
             return
         self.counters.planning_attempts += 1
-        plan = plan_joint_path(self.checker, q_rad, self.q_target_rad, self.time_cap_s)
+        back = self._backoff_indices()
+        seed = None if self._seed is None else self._seed + self.counters.planning_attempts
+        backoff = [self._history[i] for i in back]
+        plan = plan_joint_path(self.checker, q_rad, self.q_target_rad, self.time_cap_s, seed=seed,
+                               backoff_rad=backoff, goals_rad=self._goal_configurations([q_rad, *backoff]))
         self.counters.planning_time_s += plan.planning_time_s
         if plan.path_rad is None:
             self._failures += 1
@@ -116,7 +149,44 @@ class ArmAwareSupervisor:
             return
         self.counters.fallback_count += 1
         self._rechoices_in_row = 0
-        self.tracker = JointPathTracker(plan.path_rad, iiwa.JOINT_SPEED_LIMIT_RAD_S)
+        path = plan.path_rad
+        if plan.start_index > 0:                  # retrace the recorded path back to the plan's start
+            stop = back[plan.start_index - 1]
+            retrace = np.array([self._history[i] for i in range(len(self._history) - 1, stop, -1)])
+            path = np.vstack([retrace, path])
+        self.tracker = JointPathTracker(path, iiwa.JOINT_SPEED_LIMIT_RAD_S)
+
+    def _goal_configurations(self, seeds_rad: list[np.ndarray]) -> list[np.ndarray]:
+        """Clear IK solutions [rad] of the target seeded from the first GOAL_SEEDS of `seeds_rad`
+        (the arm's branch: a wedge may not connect to the clear target configuration's)."""
+        goals = [self.q_target_rad]
+        for q_seed in seeds_rad[:GOAL_SEEDS]:
+            self._add_goal(goals, q_seed)
+        if self._random_goals is None:
+            pool: list[np.ndarray] = [self.q_target_rad]
+            for _ in range(RANDOM_GOAL_TRIES):
+                if len(pool) > RANDOM_GOALS:
+                    break
+                self._add_goal(pool, self._goal_rng.uniform(iiwa.JOINT_LOWER_RAD, iiwa.JOINT_UPPER_RAD))
+            self._random_goals = pool[1:]
+        for q in self._random_goals:
+            if min(float(np.max(np.abs(q - g))) for g in goals) >= GOAL_DISTINCT_RAD:
+                goals.append(q)
+        return goals[1:]
+
+    def _add_goal(self, goals: list[np.ndarray], q_seed_rad: np.ndarray) -> None:
+        """Append the target's clear IK solution seeded from q_seed [rad] if valid and distinct."""
+        checker = self.checker
+        q = clear_ik_near(checker.sim, self.planner.goal_world, q_seed_rad,
+                          checker.arm_clearance_m + GOAL_EXTRA_CLEARANCE_M)
+        if q is not None and checker.valid(q) and min(float(np.max(np.abs(q - g))) for g in goals) >= GOAL_DISTINCT_RAD:
+            goals.append(q)
+
+    def _backoff_indices(self) -> list[int]:
+        """History indices of the configurations BACKOFF_S [s] ago (those the history holds)."""
+        last = len(self._history) - 1
+        steps = [int(round(b / self.dt_s)) for b in BACKOFF_S]
+        return [last - k for k in steps if k <= last]
 
     def _rechoose(self, x_world: np.ndarray, q_rad: np.ndarray) -> bool:
         """Steer the arm-aware planner along the best-scored tangent; False when it is not

@@ -5,13 +5,16 @@ joint box whose every state and motion (checked at STATE_RESOLUTION of the space
 `checker.valid` accepts, within `time_cap_s` of wall time including simplification; the path
 comes back densely interpolated (no joint moving more than WAYPOINT_STEP_RAD between
 waypoints). OMPL 2.x (pip `ompl`, nanobind bindings; the `plan` extra) is imported here only.
-OMPL draws from its own process-wide generator: plans are not bit-reproducible run to run.
+OMPL's process-wide seed is set from the trial's generator before each attempt and planning
+ends on a budget of validity checks (the wall-time cap only as a safety net), so the same seed
+gives the same plan unless the cap binds.
 """
 
 from __future__ import annotations
 
 import math
 import time
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -21,10 +24,13 @@ from .clearance import ArmClearanceChecker
 
 STATE_RESOLUTION = 0.002
 """Motions are checked every this fraction of the joint box's diagonal (~0.03 rad)."""
-SIMPLIFY_SHARE = 0.5
-"""Of the time left after a solution is found, at most this share goes to simplification."""
-SIMPLIFY_MAX_S = 0.3
-"""... and at most this long [s] (wall time)."""
+PLAN_CHECK_BUDGET = 40000
+"""Validity checks one RRT-Connect attempt may make (~2-4 s on a shared core): the termination
+that repeats with the seed (the wall-time cap is only a safety net)."""
+SIMPLIFY_CHECK_BUDGET = 3000
+"""Validity checks the path simplification (shortcutting, vertex reduction) may make."""
+OMPL_SEED_MODULUS = 2 ** 31 - 2
+"""OMPL seeds are positive 32-bit integers: the trial's seed is taken modulo this, plus one."""
 WAYPOINT_STEP_RAD = 0.01
 """The returned path moves no joint more than this [rad] between waypoints."""
 RELAXED_RADIUS_RAD = 0.2
@@ -40,6 +46,7 @@ class JointPlan:
 
     path_rad: np.ndarray | None
     planning_time_s: float
+    start_index: int = 0
 
 
 def _ompl() -> tuple[object, object, object]:
@@ -59,45 +66,86 @@ def _densify(states: np.ndarray) -> np.ndarray:
     return np.array(out)
 
 
-def plan_joint_path(checker: ArmClearanceChecker, q_from_rad: np.ndarray, q_to_rad: np.ndarray,
-                    time_cap_s: float) -> JointPlan:
-    """RRT-Connect from q_from to q_to [rad] (7,) through `checker`-valid configurations, then
-    simplification, within `time_cap_s` [s] in all; JointPlan(None, ...) when none is found."""
-    ob, og, _ = _ompl()
-    started = time.perf_counter()
-    checker.relax_for(q_from_rad)
+def _bounds(ob: object, ends: list[np.ndarray]) -> object:
+    """The joint box less LIMIT_MARGIN_RAD, widened to hold every start and the goal (the QP may end nearer)."""
     n = iiwa.NUM_JOINTS
-    space = ob.RealVectorStateSpace(n)  # type: ignore[attr-defined]
     bounds = ob.RealVectorBounds(n)  # type: ignore[attr-defined]
-    for j in range(n):                   # the margin, widened to hold start and goal (the QP may end nearer)
-        ends = (float(q_from_rad[j]), float(q_to_rad[j]))
-        bounds.setLow(j, min(float(iiwa.JOINT_LOWER_RAD[j]) + LIMIT_MARGIN_RAD, *ends))
-        bounds.setHigh(j, max(float(iiwa.JOINT_UPPER_RAD[j]) - LIMIT_MARGIN_RAD, *ends))
-    space.setBounds(bounds)
-    setup = og.SimpleSetup(space)  # type: ignore[attr-defined]
-    buffer = np.zeros(n)
+    for j in range(n):
+        values = [float(q[j]) for q in ends]
+        bounds.setLow(j, min(float(iiwa.JOINT_LOWER_RAD[j]) + LIMIT_MARGIN_RAD, *values))
+        bounds.setHigh(j, max(float(iiwa.JOINT_UPPER_RAD[j]) - LIMIT_MARGIN_RAD, *values))
+    return bounds
+
+
+class _Budget:
+    """The planning termination: `checks` validity checks, or `cap_s` [s] of wall time (a safety
+    net: with the check budget binding, the same seed gives the same plan)."""
+
+    def __init__(self, checks: int, cap_s: float) -> None:
+        self.checks, self.used = checks, 0
+        self.deadline_s = time.perf_counter() + cap_s
+
+    def spent(self) -> bool:
+        """Whether planning must stop."""
+        return self.used >= self.checks or time.perf_counter() >= self.deadline_s
+
+
+def _validity(checker: ArmClearanceChecker, budget: _Budget, ends: list[np.ndarray]) -> Callable[[object], bool]:
+    """OMPL's validity callable: `checker.valid`, relaxed within RELAXED_RADIUS_RAD of any end."""
+    buffer = np.zeros(iiwa.NUM_JOINTS)
+    stacked = np.array(ends)                                   # (m, 7)
 
     def is_valid(state: object) -> bool:
-        for j in range(n):
+        budget.used += 1
+        for j in range(iiwa.NUM_JOINTS):
             buffer[j] = state[j]  # type: ignore[index]
-        near_end = (float(np.max(np.abs(buffer - q_from_rad))) < RELAXED_RADIUS_RAD
-                    or float(np.max(np.abs(buffer - q_to_rad))) < RELAXED_RADIUS_RAD)
+        near_end = float(np.min(np.max(np.abs(stacked - buffer), axis=1))) < RELAXED_RADIUS_RAD
         return checker.valid(buffer, relaxed=near_end)
+    return is_valid
 
-    setup.setStateValidityChecker(is_valid)
-    start, goal = space.allocState(), space.allocState()
-    for j in range(n):
-        start[j], goal[j] = float(q_from_rad[j]), float(q_to_rad[j])
-    setup.setStartAndGoalStates(start, goal)
+
+def plan_joint_path(checker: ArmClearanceChecker, q_from_rad: np.ndarray, q_to_rad: np.ndarray,
+                    time_cap_s: float, seed: int | None = None, backoff_rad: Sequence[np.ndarray] = (),
+                    check_budget: int = PLAN_CHECK_BUDGET, goals_rad: Sequence[np.ndarray] = ()) -> JointPlan:
+    """RRT-Connect to q_to [rad] (7,) from q_from or any of the `backoff_rad` configurations
+    (earlier ones the arm passed: one tree from all of them), through `checker`-valid
+    configurations, then shortcutting; at most `check_budget` validity checks for planning and
+    SIMPLIFY_CHECK_BUDGET for shortcutting, and `time_cap_s` [s] of wall time in all. `seed`
+    seeds OMPL's generators. JointPlan(None, ...) when none is found; `start_index` names the
+    start the path leaves from (0: q_from, k: backoff_rad[k - 1]). `goals_rad`: further goal
+    configurations (other IK solutions of the same target) the path may end at instead."""
+    ob, og, ou = _ompl()
+    started = time.perf_counter()
+    if seed is not None:
+        ou.RNG.setSeed(int(seed) % OMPL_SEED_MODULUS + 1)  # type: ignore[attr-defined]
+    checker.relax_for(q_from_rad)
+    starts = [np.asarray(q_from_rad, dtype=float)] + [np.asarray(q, dtype=float) for q in backoff_rad]
+    n = iiwa.NUM_JOINTS
+    space = ob.RealVectorStateSpace(n)  # type: ignore[attr-defined]
+    ends = [*starts, np.asarray(q_to_rad, dtype=float), *[np.asarray(q, dtype=float) for q in goals_rad]]
+    space.setBounds(_bounds(ob, ends))
+    setup = og.SimpleSetup(space)  # type: ignore[attr-defined]
+    budget = _Budget(check_budget, time_cap_s)
+    setup.setStateValidityChecker(_validity(checker, budget, ends))
     info = setup.getSpaceInformation()
+    goal = ob.GoalStates(info)  # type: ignore[attr-defined]
+    for k, q in enumerate(ends):
+        state = space.allocState()
+        for j in range(n):
+            state[j] = float(q[j])
+        if k < len(starts):
+            setup.addStartState(state)
+        else:
+            goal.addState(state)
+    setup.setGoal(goal)
     info.setStateValidityCheckingResolution(STATE_RESOLUTION)
     setup.setPlanner(og.RRTConnect(info))  # type: ignore[attr-defined]
-    solved = setup.solve(time_cap_s)
+    solved = setup.solve(ob.PlannerTerminationCondition(budget.spent))  # type: ignore[attr-defined]
     if not (bool(solved) and setup.haveExactSolutionPath()):
         return JointPlan(None, time.perf_counter() - started)
-    left = time_cap_s - (time.perf_counter() - started)
-    if left > 0.0:
-        setup.simplifySolution(min(SIMPLIFY_MAX_S, SIMPLIFY_SHARE * left))
     path = setup.getSolutionPath()
+    budget.checks = budget.used + SIMPLIFY_CHECK_BUDGET
+    setup.getPathSimplifier().simplify(path, ob.PlannerTerminationCondition(budget.spent))  # type: ignore[attr-defined]
     states = np.array([[path.getState(i)[j] for j in range(n)] for i in range(path.getStateCount())])
-    return JointPlan(_densify(states), time.perf_counter() - started)
+    first = int(np.argmin([float(np.max(np.abs(states[0] - q))) for q in starts]))
+    return JointPlan(_densify(states), time.perf_counter() - started, first)
