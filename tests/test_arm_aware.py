@@ -152,7 +152,7 @@ def test_no_plan_ends_the_trial_as_no_path(monkeypatch: pytest.MonkeyPatch) -> N
                        controller_params={"arm_clearance": ARM_CLEARANCE_M}, max_time=5.0)
     assert result.status == "no_path"
     assert result.metrics["time"] < 0.1
-    assert 0.0 < result.metrics["planning_time"] < 1.0
+    assert 0.0 < result.metrics["planning_time"] < arm_aware.PLANNING_TIME_CAP_S
 
 
 def test_rrt_connect_plans_and_tracks_to_the_target() -> None:

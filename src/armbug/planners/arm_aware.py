@@ -38,12 +38,16 @@ class ArmAwarePlanner(BoundaryFollowingPlanner):
 
     name = "arm-aware"
     Params = BoundaryFollowingParams
+    seen_obstacles: Sequence[Obstacle] | None = None
+    """The obstacles of the last `plan` call (where the supervisor plans)."""
 
     def plan(self, x_world: np.ndarray, obstacles: Sequence[Obstacle]) -> PlannerOutput:
         """Boundary following when it is following (or a head-on approach starts it); otherwise
         the attractive velocity slid along every obstacle it would head into: within the
         look-ahead its speed towards an obstacle is capped by SLIDE_GAIN_1_S (d - d_min), its
-        tangential part kept (the shortest way past, as a whole-arm servo slides)."""
+        tangential part kept (the shortest way past, as a whole-arm servo slides). Keeps
+        `obstacles` as `seen_obstacles` (where the supervisor plans: they may move)."""
+        self.seen_obstacles = obstacles
         if self.mode == Mode.FOLLOW_BOUNDARY:
             return super().plan(x_world, obstacles)
         v = attractive_velocity(x_world, self.goal_world, self.params)
@@ -67,6 +71,7 @@ class ArmAwarePlanner(BoundaryFollowingPlanner):
         """Start a new trial (no re-chosen plane pending)."""
         super().reset(rng)
         self._steered_at_world: np.ndarray | None = None
+        self.seen_obstacles = None
         self.plan_rng = rng.spawn(1)[0]
         """The supervisor's joint-space planning draws from this child of the trial's generator
         (spawned: the planner's own stream is untouched)."""

@@ -17,6 +17,7 @@ fallbacks as `deadlock`. `rrt-connect` plans at once.
 from __future__ import annotations
 
 import math
+import time
 from collections import deque
 from dataclasses import dataclass
 
@@ -26,7 +27,7 @@ from ..core import iiwa
 from ..planners import Mode, Planner
 from ..robots.ik import clear_ik_near
 from .clearance import ArmClearanceChecker
-from .ompl_fallback import plan_joint_path
+from .ompl_fallback import JointPlan, plan_joint_path
 from .tracking import JointPathTracker, StallDetector
 
 PLANNING_TIME_CAP_S = 5.0
@@ -62,6 +63,8 @@ RANDOM_GOALS = 4
 """... and up to this many more, once per trial, from random seeds (other branches) ..."""
 RANDOM_GOAL_TRIES = 12
 """... of at most this many random IK seeds."""
+FIRST_STAGE_CHECKS = 6000
+"""Validity checks of an attempt's first stage (the clear target configuration the only goal)."""
 GOAL_EXTRA_CLEARANCE_M = 0.015
 """Those goals are moved in the null space to keep this much [m] beyond the arm clearance."""
 GOAL_DISTINCT_RAD = 0.1
@@ -135,12 +138,11 @@ class ArmAwareSupervisor:
             self.status = "deadlock"
             return
         self.counters.planning_attempts += 1
+        self._sync_obstacles()
         back = self._backoff_indices()
-        seed = None if self._seed is None else self._seed + self.counters.planning_attempts
-        backoff = [self._history[i] for i in back]
-        plan = plan_joint_path(self.checker, q_rad, self.q_target_rad, self.time_cap_s, seed=seed,
-                               backoff_rad=backoff, goals_rad=self._goal_configurations([q_rad, *backoff]))
-        self.counters.planning_time_s += plan.planning_time_s
+        started = time.perf_counter()
+        plan = self._plan(q_rad, [self._history[i] for i in back])
+        self.counters.planning_time_s += time.perf_counter() - started
         if plan.path_rad is None:
             self._failures += 1
             self.stall.clear()
@@ -156,31 +158,54 @@ class ArmAwareSupervisor:
             path = np.vstack([retrace, path])
         self.tracker = JointPathTracker(path, iiwa.JOINT_SPEED_LIMIT_RAD_S)
 
-    def _goal_configurations(self, seeds_rad: list[np.ndarray]) -> list[np.ndarray]:
-        """Clear IK solutions [rad] of the target seeded from the first GOAL_SEEDS of `seeds_rad`
-        (the arm's branch: a wedge may not connect to the clear target configuration's)."""
-        goals = [self.q_target_rad]
-        for q_seed in seeds_rad[:GOAL_SEEDS]:
-            self._add_goal(goals, q_seed)
-        if self._random_goals is None:
-            pool: list[np.ndarray] = [self.q_target_rad]
-            for _ in range(RANDOM_GOAL_TRIES):
-                if len(pool) > RANDOM_GOALS:
-                    break
-                self._add_goal(pool, self._goal_rng.uniform(iiwa.JOINT_LOWER_RAD, iiwa.JOINT_UPPER_RAD))
-            self._random_goals = pool[1:]
-        for q in self._random_goals:
-            if min(float(np.max(np.abs(q - g))) for g in goals) >= GOAL_DISTINCT_RAD:
-                goals.append(q)
-        return goals[1:]
+    def _plan(self, q_rad: np.ndarray, backoff_rad: list[np.ndarray]) -> JointPlan:
+        """One planning attempt from q [rad] or the backoff configurations: first to the clear
+        target configuration (FIRST_STAGE_CHECKS checks), then -- the target's branch may not
+        connect -- to it and further IK solutions of the target (seeded from the arm's own
+        configurations and from random ones), within the attempt's time cap in all."""
+        started = time.perf_counter()
+        seed = None if self._seed is None else self._seed + self.counters.planning_attempts
+        plan = plan_joint_path(self.checker, q_rad, self.q_target_rad, self.time_cap_s, seed=seed,
+                               backoff_rad=backoff_rad, check_budget=FIRST_STAGE_CHECKS)
+        if plan.path_rad is not None:
+            return plan
+        branch = [q for q in (self._goal_near(g, [self.q_target_rad]) for g in [q_rad, *backoff_rad][:GOAL_SEEDS])
+                  if q is not None]
+        left_s = self.time_cap_s - (time.perf_counter() - started)
+        second = plan_joint_path(self.checker, q_rad, self.q_target_rad, left_s, seed=seed, backoff_rad=backoff_rad,
+                                 goals_rad=branch + self._random_goal_pool())
+        second.checks += plan.checks
+        return second
 
-    def _add_goal(self, goals: list[np.ndarray], q_seed_rad: np.ndarray) -> None:
-        """Append the target's clear IK solution seeded from q_seed [rad] if valid and distinct."""
+    def _random_goal_pool(self) -> list[np.ndarray]:
+        """Up to RANDOM_GOALS clear IK solutions [rad] of the target from random seeds (once per trial)."""
+        if self._random_goals is None:
+            pool: list[np.ndarray] = []
+            for _ in range(RANDOM_GOAL_TRIES):
+                if len(pool) >= RANDOM_GOALS:
+                    break
+                q = self._goal_near(self._goal_rng.uniform(iiwa.JOINT_LOWER_RAD, iiwa.JOINT_UPPER_RAD),
+                                    [self.q_target_rad, *pool])
+                if q is not None:
+                    pool.append(q)
+            self._random_goals = pool
+        return list(self._random_goals)
+
+    def _goal_near(self, q_seed_rad: np.ndarray, held: list[np.ndarray]) -> np.ndarray | None:
+        """The target's clear IK solution [rad] seeded from q_seed [rad], if valid and not within
+        GOAL_DISTINCT_RAD of one `held`; else None."""
         checker = self.checker
         q = clear_ik_near(checker.sim, self.planner.goal_world, q_seed_rad,
                           checker.arm_clearance_m + GOAL_EXTRA_CLEARANCE_M)
-        if q is not None and checker.valid(q) and min(float(np.max(np.abs(q - g))) for g in goals) >= GOAL_DISTINCT_RAD:
-            goals.append(q)
+        if q is None or not checker.valid(q) or min(float(np.max(np.abs(q - g))) for g in held) < GOAL_DISTINCT_RAD:
+            return None
+        return q
+
+    def _sync_obstacles(self) -> None:
+        """Check against the obstacles where the planner last saw them (moving scenes)."""
+        seen = getattr(self.planner, "seen_obstacles", None)
+        if seen is not None:
+            self.checker.sync(seen)
 
     def _backoff_indices(self) -> list[int]:
         """History indices of the configurations BACKOFF_S [s] ago (those the history holds)."""
@@ -195,6 +220,7 @@ class ArmAwareSupervisor:
         following = getattr(self.planner, "mode", None) == Mode.FOLLOW_BOUNDARY
         if steer is None or not following or self._rechoices_in_row >= MAX_RECHOICES:
             return False
+        self._sync_obstacles()
         obstacle = self.checker.obstacles[int(getattr(self.planner, "followed", 0) or 0)]
         _, normal = obstacle.distance_and_normal(x_world)
         best = self._best_direction(x_world, q_rad, normal)

@@ -7,7 +7,8 @@ model (robots/link_capsules.py) is never farther than the mesh, so a capsule ans
 beyond the clearance proves the mesh clear; only configurations whose capsules come nearer
 pay for PyBullet's mesh query (~0.2 ms). The checker owns its own kinematic ArmSimulation
 (its own PyBullet client): checking never moves the trial's arm. Obstacles are taken as
-they are when the checker is built (a plan is for the scene now).
+they are when the checker is built; `sync(obstacles)` takes them where they are now (a plan is
+for the scene now: the moving suite's obstacles have moved since t = 0).
 """
 
 from __future__ import annotations
@@ -24,12 +25,12 @@ from ..robots import ArmSimulation
 CHECK_INFLATION_M = 0.005
 """Plans are checked this much [m] beyond the clearances: between two checked states the
 clearance may dip by a few mm (the motion is checked at a finite resolution)."""
-RELAXED_BELOW_M = 0.008
+RELAXED_BELOW_M = 0.004
 """Near a plan's start and goal (where the arm stalled, wedged at its clearances) states may
 come this much [m] inside the clearances -- or, if the arm already is deeper, as deep as it is
 less RELAXED_EXTRA_M: the arm must be able to leave where it is."""
 RELAXED_EXTRA_M = 0.001
-RELAXED_EE_POINT_M = 0.01
+RELAXED_EE_POINT_M = 0.006
 """In the relaxed zone the EE point may come this much [m] inside d_min."""
 EE_POINT_MARGIN_M = 0.003
 """The EE point may come this much [m] inside d_min (the QP's hard margin, control/qp.py)."""
@@ -101,6 +102,17 @@ class ArmClearanceChecker:
         keep = links >= 0
         need = np.where(links[keep] == iiwa.EE_LINK_INDEX, self.ee_link_clearance_m, self.arm_clearance_m)
         return float(min(np.min(distance[keep] - need), within_m)) if np.any(keep) else within_m
+
+    def sync(self, obstacles: Sequence[Obstacle]) -> None:
+        """Check against `obstacles` as they are now (a new kinematic simulation when any has
+        moved from where the checker holds it; nothing when none has)."""
+        moved = len(obstacles) != len(self.obstacles) or any(
+            not np.array_equal(a.center_world, b.center_world) for a, b in zip(obstacles, self.obstacles))
+        if not moved:
+            return
+        self.sim.close()
+        self.obstacles = [o.clone() for o in obstacles]
+        self.sim = ArmSimulation(self.obstacles, "kinematic")
 
     def close(self) -> None:
         """Disconnect the checker's PyBullet client."""

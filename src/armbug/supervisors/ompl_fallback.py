@@ -23,7 +23,8 @@ from ..core import iiwa
 from .clearance import ArmClearanceChecker
 
 STATE_RESOLUTION = 0.002
-"""Motions are checked every this fraction of the joint box's diagonal (~0.03 rad)."""
+"""Motions are checked every this fraction of the joint box's diagonal (~0.03 rad: a link
+point 1 m out moves <= 3 cm between checks)."""
 PLAN_CHECK_BUDGET = 40000
 """Validity checks one RRT-Connect attempt may make (~2-4 s on a shared core): the termination
 that repeats with the seed (the wall-time cap is only a safety net)."""
@@ -42,11 +43,13 @@ LIMIT_MARGIN_RAD = 0.02
 
 @dataclass
 class JointPlan:
-    """A planning attempt: the path (k, 7) [rad] or None, and the wall time it took [s]."""
+    """A planning attempt: the path (k, 7) [rad] or None, the wall time it took [s], the index
+    of the start it leaves from, and how many validity checks it made."""
 
     path_rad: np.ndarray | None
     planning_time_s: float
     start_index: int = 0
+    checks: int = 0
 
 
 def _ompl() -> tuple[object, object, object]:
@@ -142,10 +145,10 @@ def plan_joint_path(checker: ArmClearanceChecker, q_from_rad: np.ndarray, q_to_r
     setup.setPlanner(og.RRTConnect(info))  # type: ignore[attr-defined]
     solved = setup.solve(ob.PlannerTerminationCondition(budget.spent))  # type: ignore[attr-defined]
     if not (bool(solved) and setup.haveExactSolutionPath()):
-        return JointPlan(None, time.perf_counter() - started)
+        return JointPlan(None, time.perf_counter() - started, checks=budget.used)
     path = setup.getSolutionPath()
     budget.checks = budget.used + SIMPLIFY_CHECK_BUDGET
     setup.getPathSimplifier().simplify(path, ob.PlannerTerminationCondition(budget.spent))  # type: ignore[attr-defined]
     states = np.array([[path.getState(i)[j] for j in range(n)] for i in range(path.getStateCount())])
     first = int(np.argmin([float(np.max(np.abs(states[0] - q))) for q in starts]))
-    return JointPlan(_densify(states), time.perf_counter() - started, first)
+    return JointPlan(_densify(states), time.perf_counter() - started, first, budget.used)
