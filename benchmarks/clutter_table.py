@@ -1,11 +1,13 @@
 """The clutter table of docs/results/clutter.md: every planner x dls/qp on clutter and clutter-hard.
 
-    python benchmarks/clutter_table.py --out DIR [--trials 50] [--arm-clearance 0.05] [--workers 2]
-        [--rows planner/controller/suite,...] [--table-only]
+    python benchmarks/clutter_table.py --out DIR [--trials 50] [--first-seed 0] [--arm-clearance 0.05]
+        [--workers 2] [--rows planner/controller/suite,...] [--table-only]
 
 Runs `armbug bench --suite S --trials N --planners P --controller C --arm-clearance D` for
-each row into DIR/<planner>_<controller>_<suite>/ (skipped when its results.csv exists), then
-prints the markdown table from the results.csv files: reached, collisions, the smallest arm
+each row into DIR/<planner>_<controller>_<suite>/ (skipped when its results.csv exists) --
+with `--first-seed F` > 0 (scenarios not tuned on), `armbug sweep` of seeds F..F+N-1 into
+DIR/<planner>_<controller>_<suite>_<F>/results.sqlite instead -- then prints the markdown
+table from the rows' results stores: reached, collisions, the smallest arm
 and end-effector clearances [m], median path over the straight line (reached trials), median
 time [s], how many trials ran the fallback, median planning wall time [s] of those, and the
 statuses of the failures.
@@ -14,7 +16,8 @@ statuses of the failures.
 from __future__ import annotations
 
 import argparse
-import csv
+import json
+import sqlite3
 import statistics
 import subprocess
 import sys
@@ -26,37 +29,55 @@ CONTROLLERS = ("qp", "dls")
 SUITES = ("clutter", "clutter-hard")
 
 
-def run_row(out: Path, planner: str, controller: str, suite: str, trials: int, clearance: float, workers: int) -> Path:
-    """The row's bench directory, run if its results.csv is missing."""
-    folder = out / f"{planner}_{controller}_{suite}"
-    if not (folder / "results.csv").exists():
+def run_row(folder: Path, planner: str, controller: str, suite: str, trials: int, first_seed: int,
+            clearance: float, workers: int) -> None:
+    """Run the row into `folder` unless its store is complete."""
+    if (folder / "results.csv").exists() or (first_seed > 0 and (folder / "done").exists()):
+        return
+    if first_seed == 0:
         subprocess.run([sys.executable, "-m", "armbug.cli", "bench", "--suite", suite, "--trials", str(trials),
                         "--planners", planner, "--controller", controller, "--arm-clearance", str(clearance),
                         "--workers", str(workers), "--quiet", "--out", str(folder)], check=True,
                        stdout=subprocess.DEVNULL)
-    return folder
+        return
+    folder.mkdir(parents=True, exist_ok=True)
+    config = folder / "sweep.toml"
+    config.write_text(f'[grid]\nplanners = ["{planner}"]\ncontrollers = ["{controller}"]\nsuites = ["{suite}"]\n'
+                      f'seeds = {{ start = {first_seed}, count = {trials} }}\n'
+                      f'[params]\n"qp.arm_clearance" = [{clearance}]\n')
+    subprocess.run([sys.executable, "-m", "armbug.cli", "sweep", str(config), "--store",
+                    str(folder / "results.sqlite"), "--workers", str(workers), "--quiet"], check=True,
+                   stdout=subprocess.DEVNULL)
+    (folder / "done").write_text("")
 
 
 def _median(values: list[float]) -> str:
     return f"{statistics.median(values):.3f}" if values else "n/a"
 
 
-def table_row(folder: Path) -> str:
-    """One markdown row from a bench directory's results.csv."""
-    rows = list(csv.DictReader((folder / "results.csv").open()))
-    planner, controller, suite = folder.name.split("_")
-    reached = [r for r in rows if r["status"] == "reached"]
-    fallback = [r for r in rows if r["fallback_count"] not in ("", "0")]
-    planning = [float(r["planning_time"]) for r in rows if r["planning_time"] not in ("", "0.0")
-                and float(r["planning_time"]) > 0.0]
-    failures = Counter(r["status"] for r in rows if r["status"] != "reached")
-    arm = [float(r["min_clearance_arm"]) for r in rows if r["min_clearance_arm"]]
-    cells = [planner, controller, suite, f"{len(reached)}/{len(rows)}",
-             str(sum(r["status"] == "collision" for r in rows)),
-             f"{min(arm):.3f}" if arm else "n/a",
-             f"{min(float(r['min_clearance_ee']) for r in rows if r['min_clearance_ee']):.3f}",
-             _median([float(r["straight_ratio"]) for r in reached]), _median([float(r["time"]) for r in reached]),
-             str(len(fallback)), _median(planning), ", ".join(f"{k} {v}" for k, v in sorted(failures.items())) or "-"]
+def _trials(folder: Path) -> list[tuple[int, str, dict[str, float]]]:
+    """(seed, status, metrics) of every trial in the row's results store."""
+    with sqlite3.connect(folder / "results.sqlite") as store:
+        rows = store.execute("select seed, status, metrics from trials").fetchall()
+    return [(int(seed), status, {k: v for k, v in json.loads(m or "{}").items() if v is not None})
+            for seed, status, m in rows]
+
+
+def table_row(folder: Path, label: str) -> str:
+    """One markdown row from a row's results store; `label` names planner, controller, suite."""
+    trials = _trials(folder)
+    reached = [m for _, st, m in trials if st == "reached"]
+    fallback = [m for _, _, m in trials if m.get("fallback_count", 0) > 0]
+    planning = [m["planning_time"] for _, _, m in trials if m.get("planning_time", 0.0) > 0.0]
+    failures = Counter(st for _, st, _ in trials if st != "reached")
+    failed = sorted(seed for seed, st, _ in trials if st != "reached")
+    arm = [m["min_clearance_arm"] for _, _, m in trials if "min_clearance_arm" in m]
+    ee = [m["min_clearance_ee"] for _, _, m in trials if "min_clearance_ee" in m]
+    cells = [*label.split("/"), f"{len(reached)}/{len(trials)}", str(failures.get("collision", 0)),
+             f"{min(arm):.3f}" if arm else "n/a", f"{min(ee):.3f}" if ee else "n/a",
+             _median([m["straight_ratio"] for m in reached]), _median([m["time"] for m in reached]),
+             str(len(fallback)), _median(planning),
+             (", ".join(f"{k} {v}" for k, v in sorted(failures.items())) + f" (seeds {failed})") if failed else "-"]
     return "| " + " | ".join(cells) + " |"
 
 
@@ -70,6 +91,7 @@ def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     p.add_argument("--out", type=Path, required=True)
     p.add_argument("--trials", type=int, default=50)
+    p.add_argument("--first-seed", type=int, default=0, help="seeds F..F+N-1 (F > 0: through armbug sweep)")
     p.add_argument("--arm-clearance", type=float, default=0.05)
     p.add_argument("--workers", type=int, default=2)
     p.add_argument("--rows", default="", help="planner/controller/suite,... (default: every combination)")
@@ -79,11 +101,12 @@ def main() -> None:
               [(pl, c, s) for s in SUITES for c in CONTROLLERS for pl in PLANNERS])
     lines = [HEADER]
     for planner, controller, suite in combos:
-        folder = args.out / f"{planner}_{controller}_{suite}"
+        tail = f"_{args.first_seed}" if args.first_seed > 0 else ""
+        folder = args.out / f"{planner}_{controller}_{suite}{tail}"
         if not args.table_only:
-            run_row(args.out, planner, controller, suite, args.trials, args.arm_clearance, args.workers)
-        if (folder / "results.csv").exists():
-            lines.append(table_row(folder))
+            run_row(folder, planner, controller, suite, args.trials, args.first_seed, args.arm_clearance, args.workers)
+        if (folder / "results.sqlite").exists():
+            lines.append(table_row(folder, f"{planner}/{controller}/{suite}"))
     print("\n".join(lines))
 
 
