@@ -229,3 +229,17 @@ def test_bad_planner_parameters_leave_no_pybullet_client() -> None:
         with pytest.raises(InputError, match="bogus"):
             run_trial(make_scenario(suite, 0), planner_params={"bogus": 1.0})
     assert [c for c in range(16) if pybullet.getConnectionInfo(c)["isConnected"]] == before
+
+
+def test_same_seed_same_plan_and_trajectory() -> None:
+    """OMPL seeded from the trial's generator and stopped by a check budget: a repeat is bit-identical,
+    another trial seed plans differently."""
+    def run(seed: int) -> np.ndarray:
+        result = run_trial(clutter_scenario(1), planner="rrt-connect", controller="qp", sim="kinematic",
+                           controller_params={"arm_clearance": ARM_CLEARANCE_M}, seed=seed)
+        assert result.status == "reached"
+        return result.trajectory.q
+
+    first, again, other = run(7), run(7), run(8)
+    assert first.shape == again.shape and np.array_equal(first, again)
+    assert first.shape != other.shape or not np.array_equal(first, other)
