@@ -59,10 +59,20 @@ class ArmClearanceChecker:
         self.counters = CheckCounters()
         self._lower = iiwa.JOINT_LOWER_RAD
         self._upper = iiwa.JOINT_UPPER_RAD
+        self._bounds()
 
     def _ee_point_clear(self, margin_m: float) -> bool:
+        """The EE point keeps d_min less margin [m]: obstacles whose bounding sphere is that far
+        are skipped without the exact distance (a vectorised first pass)."""
         x = self.sim.ee_position_world()
-        return all(o.surface_distance_m(x) >= self.d_min_m - margin_m for o in self.obstacles)
+        need = self.d_min_m - margin_m
+        far = np.linalg.norm(self._centers - x, axis=1) - self._radii >= need
+        return all(self.obstacles[k].surface_distance_m(x) >= need for k in np.flatnonzero(~far))
+
+    def _bounds(self) -> None:
+        """The obstacles' centres (m, 3) [m] and bounding radii (m,) [m] for the first pass."""
+        self._centers = np.array([o.center_world for o in self.obstacles]).reshape(-1, 3)
+        self._radii = np.array([o.bounding_radius_m for o in self.obstacles])
 
     @staticmethod
     def _links_clear(links: np.ndarray, distance: np.ndarray, arm_m: float, ee_m: float) -> bool:
@@ -113,6 +123,7 @@ class ArmClearanceChecker:
         self.sim.close()
         self.obstacles = [o.clone() for o in obstacles]
         self.sim = ArmSimulation(self.obstacles, "kinematic")
+        self._bounds()
 
     def close(self) -> None:
         """Disconnect the checker's PyBullet client."""
