@@ -81,6 +81,15 @@ def table_row(folder: Path, label: str) -> str:
     return "| " + " | ".join(cells) + " |"
 
 
+def both_reached(first: Path, second: Path) -> str:
+    """Median path over the straight line of two rows on the seeds both reach (and how many)."""
+    a = {seed: m for seed, st, m in _trials(first) if st == "reached"}
+    b = {seed: m for seed, st, m in _trials(second) if st == "reached"}
+    common = sorted(set(a) & set(b))
+    return (f"on the {len(common)} seeds both reach: {first.name} {_median([a[k]['straight_ratio'] for k in common])}, "
+            f"{second.name} {_median([b[k]['straight_ratio'] for k in common])}")
+
+
 HEADER = ("| planner | controller | suite | reached | collisions | min arm clr [m] | min EE clr [m] | "
           "median path / straight | median time [s] | fallback trials | median planning [s] | failures |\n"
           "|---|---|---|---|---|---|---|---|---|---|---|---|")
@@ -96,6 +105,8 @@ def main() -> None:
     p.add_argument("--workers", type=int, default=2)
     p.add_argument("--rows", default="", help="planner/controller/suite,... (default: every combination)")
     p.add_argument("--table-only", action="store_true", help="only print the table of the rows already run")
+    p.add_argument("--both", default="", help="ROW_DIR_A,ROW_DIR_B (names under --out): also print their "
+                   "median path ratios on the seeds both reach")
     args = p.parse_args()
     combos = ([tuple(r.split("/")) for r in args.rows.split(",")] if args.rows else
               [(pl, c, s) for s in SUITES for c in CONTROLLERS for pl in PLANNERS])
@@ -107,6 +118,9 @@ def main() -> None:
             run_row(folder, planner, controller, suite, args.trials, args.first_seed, args.arm_clearance, args.workers)
         if (folder / "results.sqlite").exists():
             lines.append(table_row(folder, f"{planner}/{controller}/{suite}"))
+    if args.both:
+        first, second = args.both.split(",")
+        lines.append(both_reached(args.out / first, args.out / second))
     print("\n".join(lines))
 
 
