@@ -243,3 +243,27 @@ def test_same_seed_same_plan_and_trajectory() -> None:
     first, again, other = run(7), run(7), run(8)
     assert first.shape == again.shape and np.array_equal(first, again)
     assert first.shape != other.shape or not np.array_equal(first, other)
+
+
+def test_checker_plans_against_where_obstacles_are_now() -> None:
+    """A ball 0.5 m beside the upright arm's EE, then moved onto it: after `sync` the same q is invalid."""
+    q = np.zeros(7)
+    probe = ArmSimulation([], "kinematic")
+    try:
+        probe.reset(q)
+        ee = probe.ee_position_world()
+    finally:
+        probe.close()
+    ball = SphereObstacle(ee + np.array([0.5, 0.0, 0.0]), radius_m=0.05)
+    checker = ArmClearanceChecker([ball], 0.1, ARM_CLEARANCE_M, 0.04)
+    try:
+        assert checker.valid(q)
+        checker.sync([ball])                                      # nothing moved: still valid
+        assert checker.valid(q)
+        moved = ball.clone()
+        moved.center_world = ee.copy()
+        checker.sync([moved])
+        assert not checker.valid(q)
+        assert np.allclose(checker.obstacles[0].center_world, ee)
+    finally:
+        checker.close()
