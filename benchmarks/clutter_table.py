@@ -24,6 +24,8 @@ import sys
 from collections import Counter
 from pathlib import Path
 
+import numpy as np
+
 PLANNERS = ("go-to-goal", "potential-field", "boundary-following", "arm-aware", "rrt-connect")
 CONTROLLERS = ("qp", "dls")
 SUITES = ("clutter", "clutter-hard")
@@ -44,7 +46,7 @@ def run_row(folder: Path, planner: str, controller: str, suite: str, trials: int
     config = folder / "sweep.toml"
     config.write_text(f'[grid]\nplanners = ["{planner}"]\ncontrollers = ["{controller}"]\nsuites = ["{suite}"]\n'
                       f'seeds = {{ start = {first_seed}, count = {trials} }}\n'
-                      f'[params]\n"qp.arm_clearance" = [{clearance}]\n')
+                      f'[params]\n"qp.arm_clearance" = [{clearance}]\n[sweep]\nsave_trajectories = true\n')
     subprocess.run([sys.executable, "-m", "armbug.cli", "sweep", str(config), "--store",
                     str(folder / "results.sqlite"), "--workers", str(workers), "--quiet"], check=True,
                    stdout=subprocess.DEVNULL)
@@ -63,6 +65,22 @@ def _trials(folder: Path) -> list[tuple[int, str, dict[str, float]]]:
             for seed, status, m in rows]
 
 
+EE_LINK_INDEX = 6
+"""The iiwa's end-effector link (its clearance rule is its own: min(D, d_min - its reach))."""
+
+
+def min_other_link_m(folder: Path) -> str:
+    """The smallest arm clearance [m] over the recorded steps whose closest link is not the EE
+    link (from the row's trajectory files; n/a without them)."""
+    values = []
+    for path in folder.rglob("*.npz"):
+        with np.load(path) as record:
+            other = record["closest_link"] != EE_LINK_INDEX
+            if np.any(other):
+                values.append(float(np.nanmin(record["d_arm"][other])))
+    return f"{min(values):.3f}" if values else "n/a"
+
+
 def table_row(folder: Path, label: str) -> str:
     """One markdown row from a row's results store; `label` names planner, controller, suite."""
     trials = _trials(folder)
@@ -74,7 +92,7 @@ def table_row(folder: Path, label: str) -> str:
     arm = [m["min_clearance_arm"] for _, _, m in trials if "min_clearance_arm" in m]
     ee = [m["min_clearance_ee"] for _, _, m in trials if "min_clearance_ee" in m]
     cells = [*label.split("/"), f"{len(reached)}/{len(trials)}", str(failures.get("collision", 0)),
-             f"{min(arm):.3f}" if arm else "n/a", f"{min(ee):.3f}" if ee else "n/a",
+             f"{min(arm):.3f}" if arm else "n/a", min_other_link_m(folder), f"{min(ee):.3f}" if ee else "n/a",
              _median([m["straight_ratio"] for m in reached]), _median([m["time"] for m in reached]),
              str(len(fallback)), _median(planning),
              (", ".join(f"{k} {v}" for k, v in sorted(failures.items())) + f" (seeds {failed})") if failed else "-"]
@@ -90,9 +108,10 @@ def both_reached(first: Path, second: Path) -> str:
             f"{second.name} {_median([b[k]['straight_ratio'] for k in common])}")
 
 
-HEADER = ("| planner | controller | suite | reached | collisions | min arm clr [m] | min EE clr [m] | "
-          "median path / straight | median time [s] | fallback trials | median planning [s] | failures |\n"
-          "|---|---|---|---|---|---|---|---|---|---|---|---|")
+HEADER = ("| planner | controller | suite | reached | collisions | min arm clr [m] | min clr, EE link not "
+          "closest [m] | min EE clr [m] | median path / straight | median time [s] | fallback trials | "
+          "median planning [s] | failures |\n"
+          "|---|---|---|---|---|---|---|---|---|---|---|---|---|")
 
 
 def main() -> None:
