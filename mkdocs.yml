@@ -89,7 +89,6 @@ nav:
       - Sensing noise and chattering: results/noise.md
       - Torque actuation and effort: results/effort.md
       - Performance and throughput: results/performance.md
-      - The control step against mink: performance.md
       - Known limits: results/limits.md
   - Design:
       - Layers and data flow: design/index.md
