@@ -7,6 +7,7 @@ import subprocess
 import sys
 import time
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -15,6 +16,7 @@ from armbug.control.qp import ee_link_clearance_rule
 from armbug.core.config import PLANNER_NAMES, STATUSES
 from armbug.core.obstacles import SphereObstacle
 from armbug.core.scenario import Scenario, clutter_scenario, seed_scenario
+from armbug.planners.arm_aware import ArmAwarePlanner
 from armbug.robots import ArmSimulation
 from armbug.robots.ik import solve_clear_ik
 from armbug.supervisors import arm_aware
@@ -202,13 +204,14 @@ def test_steer_turns_the_following_plane_through_where_the_arm_is() -> None:
     x_now = np.array([0.0, -0.2 * np.cos(0.3), 0.2 * np.sin(0.3)])  # moved along the boundary
     _, n = obstacle.distance_and_normal(x_now)
     direction = np.array([1.0, 0.0, 0.0])                       # already tangent at x_now
+    assert isinstance(planner, ArmAwarePlanner)
     assert planner.steer(direction, n, x_now)
     v = planner.plan(x_now, [obstacle]).v_des_world
     np.testing.assert_allclose(v / np.linalg.norm(v), direction, atol=1e-6)
 
 
 @pytest.mark.parametrize("options", [{"sim": "point"}, {"scenario": "seed-2d"}])
-def test_supervised_planners_need_the_arm(options) -> None:
+def test_supervised_planners_need_the_arm(options: dict[str, Any]) -> None:
     from armbug.core.errors import InputError
     from armbug.core.scenario import make_scenario
 
