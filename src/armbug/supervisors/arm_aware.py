@@ -7,11 +7,15 @@ MAX_RECHOICES times in a row): CANDIDATE_DIRECTIONS tangents round the obstacle 
 scored by the link clearance predicted PREDICT_STEP_M ahead (a damped pseudo-inverse step of
 the whole arm in the checker's model) plus PROGRESS_WEIGHT times their progress towards the
 goal, and the best one steers the planner. A stall after that -- or any stall not on a
-boundary -- calls the global fallback: an OMPL RRT-Connect plan from q to the clear target
-configuration (supervisors.ompl_fallback), tracked in joint space (TRACKING; the command
-overrides the controller's), then back to REACTIVE. No plan within the time cap ends the trial
-as `no_path` (MAX_PLAN_FAILURES attempts; `rrt-connect`: one); more than MAX_FALLBACKS
-fallbacks as `deadlock`. `rrt-connect` plans at once.
+boundary -- calls the global fallback: an OMPL RRT-Connect plan (supervisors.ompl_fallback)
+from q or the configurations the arm passed BACKOFF_S earlier (one tree from all; a plan from
+an earlier one is tracked by retracing the recorded joint path first), to the clear target
+configuration -- then, if that finds nothing in FIRST_STAGE_CHECKS, to it or further clear
+IK solutions of the target (seeded from the arm's configurations and from random ones) --
+tracked in joint space (TRACKING; the command overrides the controller's), then back to
+REACTIVE. OMPL is seeded from the planner's `plan_rng` (a child of the trial's generator).
+No plan within the cap ends the trial as `no_path` (MAX_PLAN_FAILURES attempts;
+`rrt-connect`: one); more than MAX_FALLBACKS fallbacks as `deadlock`. `rrt-connect` plans at once.
 """
 
 from __future__ import annotations
