@@ -1,9 +1,11 @@
 """The global fallback: a joint-space plan with OMPL (RRT-Connect, then path simplification).
 
-`plan_joint_path(checker, q_from, q_to, time_cap_s)` asks OMPL for a path in the iiwa's
-joint box whose every state and motion (checked at STATE_RESOLUTION of the space's extent)
-`checker.valid` accepts, within `time_cap_s` of wall time including simplification; the path
-comes back densely interpolated (no joint moving more than WAYPOINT_STEP_RAD between
+`plan_joint_path(checker, q_from, q_to, time_cap_s, ...)` asks OMPL for a path in the iiwa's
+joint box -- from q_from or further start configurations, to q_to or further goal
+configurations -- whose every state and motion (checked at STATE_RESOLUTION of the space's
+extent) `checker.valid` accepts, within PLAN_CHECK_BUDGET validity checks (and SIMPLIFY_CHECK_BUDGET
+more for simplification), and at most `time_cap_s` of wall time in all; the path comes back
+densely interpolated (no joint moving more than WAYPOINT_STEP_RAD between
 waypoints). OMPL 2.x (pip `ompl`, nanobind bindings; the `plan` extra) is imported here only.
 OMPL's process-wide seed is set from the trial's generator before each attempt and planning
 ends on a budget of validity checks (the wall-time cap only as a safety net), so the same seed
