@@ -270,3 +270,39 @@ def test_checker_plans_against_where_obstacles_are_now() -> None:
         assert np.allclose(checker.obstacles[0].center_world, ee)
     finally:
         checker.close()
+
+
+def test_a_plan_from_a_backoff_configuration_retraces_the_recorded_path(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The planner is offered the configurations 1, 2, ... s back; a plan leaving from the one
+    2 s back is tracked from where the arm is, back along the recorded joint path, then on."""
+    from armbug.planners import make_planner
+
+    dt_s = 0.1
+    offered: dict[str, list[np.ndarray]] = {}
+    plan_path = np.array([[0.1, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0], [0.4, 0.3, 0.0, 0.0, 0.0, 0.0, 0.0]])  # from 2 s back
+
+    def fake_plan(checker: object, q_from: np.ndarray, q_to: np.ndarray, cap_s: float,
+                  **options: object) -> JointPlan:
+        offered["backoff"] = list(options["backoff_rad"])  # type: ignore[call-overload]
+        return JointPlan(plan_path.copy(), 0.01, start_index=2)
+
+    monkeypatch.setattr(arm_aware, "plan_joint_path", fake_plan)
+    planner = make_planner("arm-aware", np.array([0.5, 0.0, 0.5]), 0.1)
+    planner.reset(np.random.default_rng(0))
+    checker = ArmClearanceChecker([], 0.1, ARM_CLEARANCE_M, 0.04)
+    try:
+        supervisor = arm_aware.ArmAwareSupervisor(planner, checker, np.zeros(7), dt_s, plan_at_start=False)
+        steps = 31                                                 # 3 s of history, q_0 = 0.01 k on joint 0
+        for k in range(steps):
+            supervisor._history.append(np.array([0.01 * k, 0, 0, 0, 0, 0, 0], dtype=float))
+        q_now = supervisor._history[-1]
+        supervisor._fallback(q_now)
+    finally:
+        checker.close()
+    backoff = offered["backoff"]
+    assert [round(float(q[0]), 6) for q in backoff] == [0.2, 0.1, 0.0]       # 1, 2, 3 s back
+    assert supervisor.tracker is not None
+    path = supervisor.tracker.path_rad
+    retrace = path[: len(path) - len(plan_path)]
+    np.testing.assert_allclose(retrace[:, 0], 0.01 * np.arange(steps - 1, 10, -1))   # 0.30 back to 0.11
+    np.testing.assert_allclose(path[len(retrace):], plan_path)
