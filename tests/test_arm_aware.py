@@ -7,6 +7,7 @@ import subprocess
 import sys
 import time
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -15,6 +16,7 @@ from armbug.control.qp import ee_link_clearance_rule
 from armbug.core.config import PLANNER_NAMES, STATUSES
 from armbug.core.obstacles import SphereObstacle
 from armbug.core.scenario import Scenario, clutter_scenario, seed_scenario
+from armbug.planners.arm_aware import ArmAwarePlanner
 from armbug.robots import ArmSimulation
 from armbug.robots.ik import solve_clear_ik
 from armbug.supervisors import arm_aware
@@ -143,7 +145,8 @@ def test_impossible_problem_ends_without_a_plan_within_the_cap() -> None:
 
 def test_no_plan_ends_the_trial_as_no_path(monkeypatch: pytest.MonkeyPatch) -> None:
     """rrt-connect on a scenario whose joint space is cut in two (the checker above): status no_path."""
-    def disconnected(checker: object, q_from: np.ndarray, q_to: np.ndarray, cap_s: float) -> JointPlan:
+    def disconnected(checker: object, q_from: np.ndarray, q_to: np.ndarray, cap_s: float,
+                     **_: object) -> JointPlan:
         return plan_joint_path(_DisconnectedChecker(q_from, q_to), q_from, q_to, 0.3)   # type: ignore[arg-type]
 
     monkeypatch.setattr(arm_aware, "plan_joint_path", disconnected)
@@ -151,7 +154,7 @@ def test_no_plan_ends_the_trial_as_no_path(monkeypatch: pytest.MonkeyPatch) -> N
                        controller_params={"arm_clearance": ARM_CLEARANCE_M}, max_time=5.0)
     assert result.status == "no_path"
     assert result.metrics["time"] < 0.1
-    assert 0.0 < result.metrics["planning_time"] < 1.0
+    assert 0.0 < result.metrics["planning_time"] < arm_aware.PLANNING_TIME_CAP_S
 
 
 def test_rrt_connect_plans_and_tracks_to_the_target() -> None:
@@ -201,13 +204,14 @@ def test_steer_turns_the_following_plane_through_where_the_arm_is() -> None:
     x_now = np.array([0.0, -0.2 * np.cos(0.3), 0.2 * np.sin(0.3)])  # moved along the boundary
     _, n = obstacle.distance_and_normal(x_now)
     direction = np.array([1.0, 0.0, 0.0])                       # already tangent at x_now
+    assert isinstance(planner, ArmAwarePlanner)
     assert planner.steer(direction, n, x_now)
     v = planner.plan(x_now, [obstacle]).v_des_world
     np.testing.assert_allclose(v / np.linalg.norm(v), direction, atol=1e-6)
 
 
 @pytest.mark.parametrize("options", [{"sim": "point"}, {"scenario": "seed-2d"}])
-def test_supervised_planners_need_the_arm(options) -> None:
+def test_supervised_planners_need_the_arm(options: dict[str, Any]) -> None:
     from armbug.core.errors import InputError
     from armbug.core.scenario import make_scenario
 
@@ -228,3 +232,77 @@ def test_bad_planner_parameters_leave_no_pybullet_client() -> None:
         with pytest.raises(InputError, match="bogus"):
             run_trial(make_scenario(suite, 0), planner_params={"bogus": 1.0})
     assert [c for c in range(16) if pybullet.getConnectionInfo(c)["isConnected"]] == before
+
+
+def test_same_seed_same_plan_and_trajectory() -> None:
+    """OMPL seeded from the trial's generator and stopped by a check budget: a repeat is bit-identical,
+    another trial seed plans differently."""
+    def run(seed: int) -> np.ndarray:
+        result = run_trial(clutter_scenario(1), planner="rrt-connect", controller="qp", sim="kinematic",
+                           controller_params={"arm_clearance": ARM_CLEARANCE_M}, seed=seed)
+        assert result.status == "reached"
+        return result.trajectory.q
+
+    first, again, other = run(7), run(7), run(8)
+    assert first.shape == again.shape and np.array_equal(first, again)
+    assert first.shape != other.shape or not np.array_equal(first, other)
+
+
+def test_checker_plans_against_where_obstacles_are_now() -> None:
+    """A ball 0.5 m beside the upright arm's EE, then moved onto it: after `sync` the same q is invalid."""
+    q = np.zeros(7)
+    probe = ArmSimulation([], "kinematic")
+    try:
+        probe.reset(q)
+        ee = probe.ee_position_world()
+    finally:
+        probe.close()
+    ball = SphereObstacle(ee + np.array([0.5, 0.0, 0.0]), radius_m=0.05)
+    checker = ArmClearanceChecker([ball], 0.1, ARM_CLEARANCE_M, 0.04)
+    try:
+        assert checker.valid(q)
+        checker.sync([ball])                                      # nothing moved: still valid
+        assert checker.valid(q)
+        moved = ball.clone()
+        moved.center_world = ee.copy()
+        checker.sync([moved])
+        assert not checker.valid(q)
+        assert np.allclose(checker.obstacles[0].center_world, ee)
+    finally:
+        checker.close()
+
+
+def test_a_plan_from_a_backoff_configuration_retraces_the_recorded_path(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The planner is offered the configurations 1, 2, ... s back; a plan leaving from the one
+    2 s back is tracked from where the arm is, back along the recorded joint path, then on."""
+    from armbug.planners import make_planner
+
+    dt_s = 0.1
+    offered: dict[str, list[np.ndarray]] = {}
+    plan_path = np.array([[0.1, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0], [0.4, 0.3, 0.0, 0.0, 0.0, 0.0, 0.0]])  # from 2 s back
+
+    def fake_plan(checker: object, q_from: np.ndarray, q_to: np.ndarray, cap_s: float,
+                  **options: object) -> JointPlan:
+        offered["backoff"] = list(options["backoff_rad"])  # type: ignore[call-overload]
+        return JointPlan(plan_path.copy(), 0.01, start_index=2)
+
+    monkeypatch.setattr(arm_aware, "plan_joint_path", fake_plan)
+    planner = make_planner("arm-aware", np.array([0.5, 0.0, 0.5]), 0.1)
+    planner.reset(np.random.default_rng(0))
+    checker = ArmClearanceChecker([], 0.1, ARM_CLEARANCE_M, 0.04)
+    try:
+        supervisor = arm_aware.ArmAwareSupervisor(planner, checker, np.zeros(7), dt_s, plan_at_start=False)
+        steps = 31                                                 # 3 s of history, q_0 = 0.01 k on joint 0
+        for k in range(steps):
+            supervisor._history.append(np.array([0.01 * k, 0, 0, 0, 0, 0, 0], dtype=float))
+        q_now = supervisor._history[-1]
+        supervisor._fallback(q_now)
+    finally:
+        checker.close()
+    backoff = offered["backoff"]
+    assert [round(float(q[0]), 6) for q in backoff] == [0.2, 0.1, 0.0]       # 1, 2, 3 s back
+    assert supervisor.tracker is not None
+    path = supervisor.tracker.path_rad
+    retrace = path[: len(path) - len(plan_path)]
+    np.testing.assert_allclose(retrace[:, 0], 0.01 * np.arange(steps - 1, 10, -1))   # 0.30 back to 0.11
+    np.testing.assert_allclose(path[len(retrace):], plan_path)

@@ -7,24 +7,31 @@ MAX_RECHOICES times in a row): CANDIDATE_DIRECTIONS tangents round the obstacle 
 scored by the link clearance predicted PREDICT_STEP_M ahead (a damped pseudo-inverse step of
 the whole arm in the checker's model) plus PROGRESS_WEIGHT times their progress towards the
 goal, and the best one steers the planner. A stall after that -- or any stall not on a
-boundary -- calls the global fallback: an OMPL RRT-Connect plan from q to the clear target
-configuration (supervisors.ompl_fallback), tracked in joint space (TRACKING; the command
-overrides the controller's), then back to REACTIVE. No plan within the time cap ends the trial
-as `no_path` (MAX_PLAN_FAILURES attempts; `rrt-connect`: one); more than MAX_FALLBACKS
-fallbacks as `deadlock`. `rrt-connect` plans at once.
+boundary -- calls the global fallback: an OMPL RRT-Connect plan (supervisors.ompl_fallback)
+from q or the configurations the arm passed BACKOFF_S earlier (one tree from all; a plan from
+an earlier one is tracked by retracing the recorded joint path first), to the clear target
+configuration -- then, if that finds nothing in FIRST_STAGE_CHECKS, to it or further clear
+IK solutions of the target (seeded from the arm's configurations and from random ones) --
+tracked in joint space (TRACKING; the command overrides the controller's), then back to
+REACTIVE. OMPL is seeded from the planner's `plan_rng` (a child of the trial's generator).
+No plan within the cap ends the trial as `no_path` (MAX_PLAN_FAILURES attempts;
+`rrt-connect`: one); more than MAX_FALLBACKS fallbacks as `deadlock`. `rrt-connect` plans at once.
 """
 
 from __future__ import annotations
 
 import math
+import time
+from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
 
 from ..core import iiwa
 from ..planners import Mode, Planner
+from ..robots.ik import clear_ik_near
 from .clearance import ArmClearanceChecker
-from .ompl_fallback import plan_joint_path
+from .ompl_fallback import JointPlan, plan_joint_path
 from .tracking import JointPathTracker, StallDetector
 
 PLANNING_TIME_CAP_S = 5.0
@@ -46,6 +53,28 @@ PROGRESS_WEIGHT = 0.02
 """Score per unit of progress (cosine of the angle to the goal direction) [m]."""
 PREDICT_DAMPING_M = 0.02
 """Damping of the prediction's pseudo-inverse step [m]."""
+BACKOFF_S = (1.0, 2.0, 3.0, 4.0, 6.0)
+"""How long ago [s] the arm was at the configurations a plan may also start from (one
+RRT-Connect tree from all of them): a wedge is a narrow corner of joint space, a few seconds
+back the arm was still in the open. A plan from one of them is tracked by first retracing the
+recorded joint path back to it (executed, so clear)."""
+HISTORY_S = max(BACKOFF_S)
+"""How much of the recorded joint path [s] the supervisor keeps."""
+GOAL_SEEDS = 3
+"""Further goal configurations per attempt: the target's IK seeded from where the arm is and
+from the first backoff configurations (their branches of the IK), where clear."""
+RANDOM_GOALS = 4
+"""... and up to this many more, once per trial, from random seeds (other branches) ..."""
+RANDOM_GOAL_TRIES = 12
+"""... of at most this many random IK seeds."""
+FIRST_STAGE_CHECKS = 6000
+"""Validity checks of an attempt's first stage (the clear target configuration the only goal)."""
+GOAL_EXTRA_CLEARANCE_M = 0.015
+"""Those goals are moved in the null space to keep this much [m] beyond the arm clearance."""
+GOAL_DISTINCT_RAD = 0.1
+"""A further goal within this [rad] (every joint) of one already held is dropped."""
+SEED_BOUND = 2 ** 31
+"""OMPL's seed is drawn from [0, SEED_BOUND) by the trial's generator."""
 
 
 @dataclass
@@ -74,12 +103,18 @@ class ArmAwareSupervisor:
         self.counters = SupervisorCounters()
         self._rechoices_in_row = 0
         self._failures = 0
+        self._history: deque[np.ndarray] = deque(maxlen=int(round(HISTORY_S / dt_s)) + 1)
+        seed_rng: np.random.Generator | None = getattr(planner, "plan_rng", None)
+        self._seed = int(seed_rng.integers(SEED_BOUND)) if seed_rng is not None else None
+        self._goal_rng = seed_rng if seed_rng is not None else np.random.default_rng(0)
+        self._random_goals: list[np.ndarray] | None = None
 
     def override(self, x_world: np.ndarray, q_rad: np.ndarray) -> np.ndarray | None:
         """This step's joint-velocity command [rad/s] when the supervisor drives the arm; None:
         the planner and controller act. Sets `status` when the trial must end."""
         if self.tracker is not None:
             return self._track(self.tracker, q_rad)
+        self._history.append(np.array(q_rad, dtype=float))
         goal_m = float(np.linalg.norm(self.planner.goal_world - x_world))
         if self.pending_plan or self.stall.update(x_world, goal_m):
             self.pending_plan = False
@@ -96,6 +131,7 @@ class ArmAwareSupervisor:
         if tracker.done:
             self.tracker = None
             self.stall.clear()
+            self._history.clear()
             resume = getattr(self.planner, "resume", None)
             if resume is not None:
                 resume()
@@ -106,8 +142,11 @@ class ArmAwareSupervisor:
             self.status = "deadlock"
             return
         self.counters.planning_attempts += 1
-        plan = plan_joint_path(self.checker, q_rad, self.q_target_rad, self.time_cap_s)
-        self.counters.planning_time_s += plan.planning_time_s
+        self._sync_obstacles()
+        back = self._backoff_indices()
+        started = time.perf_counter()
+        plan = self._plan(q_rad, [self._history[i] for i in back])
+        self.counters.planning_time_s += time.perf_counter() - started
         if plan.path_rad is None:
             self._failures += 1
             self.stall.clear()
@@ -116,7 +155,67 @@ class ArmAwareSupervisor:
             return
         self.counters.fallback_count += 1
         self._rechoices_in_row = 0
-        self.tracker = JointPathTracker(plan.path_rad, iiwa.JOINT_SPEED_LIMIT_RAD_S)
+        path = plan.path_rad
+        if plan.start_index > 0:                  # retrace the recorded path back to the plan's start
+            stop = back[plan.start_index - 1]
+            retrace = np.array([self._history[i] for i in range(len(self._history) - 1, stop, -1)])
+            path = np.vstack([retrace, path])
+        self.tracker = JointPathTracker(path, iiwa.JOINT_SPEED_LIMIT_RAD_S)
+
+    def _plan(self, q_rad: np.ndarray, backoff_rad: list[np.ndarray]) -> JointPlan:
+        """One planning attempt from q [rad] or the backoff configurations: first to the clear
+        target configuration (FIRST_STAGE_CHECKS checks), then -- the target's branch may not
+        connect -- to it and further IK solutions of the target (seeded from the arm's own
+        configurations and from random ones), within the attempt's time cap in all."""
+        started = time.perf_counter()
+        seed = None if self._seed is None else self._seed + self.counters.planning_attempts
+        plan = plan_joint_path(self.checker, q_rad, self.q_target_rad, self.time_cap_s, seed=seed,
+                               backoff_rad=backoff_rad, check_budget=FIRST_STAGE_CHECKS)
+        if plan.path_rad is not None:
+            return plan
+        branch = [q for q in (self._goal_near(g, [self.q_target_rad]) for g in [q_rad, *backoff_rad][:GOAL_SEEDS])
+                  if q is not None]
+        left_s = self.time_cap_s - (time.perf_counter() - started)
+        second = plan_joint_path(self.checker, q_rad, self.q_target_rad, left_s, seed=seed, backoff_rad=backoff_rad,
+                                 goals_rad=branch + self._random_goal_pool())
+        second.checks += plan.checks
+        return second
+
+    def _random_goal_pool(self) -> list[np.ndarray]:
+        """Up to RANDOM_GOALS clear IK solutions [rad] of the target from random seeds (once per trial)."""
+        if self._random_goals is None:
+            pool: list[np.ndarray] = []
+            for _ in range(RANDOM_GOAL_TRIES):
+                if len(pool) >= RANDOM_GOALS:
+                    break
+                q = self._goal_near(self._goal_rng.uniform(iiwa.JOINT_LOWER_RAD, iiwa.JOINT_UPPER_RAD),
+                                    [self.q_target_rad, *pool])
+                if q is not None:
+                    pool.append(q)
+            self._random_goals = pool
+        return list(self._random_goals)
+
+    def _goal_near(self, q_seed_rad: np.ndarray, held: list[np.ndarray]) -> np.ndarray | None:
+        """The target's clear IK solution [rad] seeded from q_seed [rad], if valid and not within
+        GOAL_DISTINCT_RAD of one `held`; else None."""
+        checker = self.checker
+        q = clear_ik_near(checker.sim, self.planner.goal_world, q_seed_rad,
+                          checker.arm_clearance_m + GOAL_EXTRA_CLEARANCE_M)
+        if q is None or not checker.valid(q) or min(float(np.max(np.abs(q - g))) for g in held) < GOAL_DISTINCT_RAD:
+            return None
+        return q
+
+    def _sync_obstacles(self) -> None:
+        """Check against the obstacles where the planner last saw them (moving scenes)."""
+        seen = getattr(self.planner, "seen_obstacles", None)
+        if seen is not None:
+            self.checker.sync(seen)
+
+    def _backoff_indices(self) -> list[int]:
+        """History indices of the configurations BACKOFF_S [s] ago (those the history holds)."""
+        last = len(self._history) - 1
+        steps = [int(round(b / self.dt_s)) for b in BACKOFF_S]
+        return [last - k for k in steps if k <= last]
 
     def _rechoose(self, x_world: np.ndarray, q_rad: np.ndarray) -> bool:
         """Steer the arm-aware planner along the best-scored tangent; False when it is not
@@ -125,6 +224,7 @@ class ArmAwareSupervisor:
         following = getattr(self.planner, "mode", None) == Mode.FOLLOW_BOUNDARY
         if steer is None or not following or self._rechoices_in_row >= MAX_RECHOICES:
             return False
+        self._sync_obstacles()
         obstacle = self.checker.obstacles[int(getattr(self.planner, "followed", 0) or 0)]
         _, normal = obstacle.distance_and_normal(x_world)
         best = self._best_direction(x_world, q_rad, normal)
