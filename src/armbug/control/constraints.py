@@ -26,16 +26,32 @@ TOUCH_EPS_M = 1e-9
 
 class RowBuffer:
     """Preallocated inequality rows G qd <= h: g (capacity, n) [dimensionless per rad/s],
-    h (capacity,) [m/s]; `count` rows are in use this step."""
+    h (capacity,) [m/s]; `count` rows are in use this step.
+
+    Point rows -n^T J_p qd <= h (n a unit normal (3,), J_p (3, n) the linear Jacobian of a point
+    p on a link) are gathered as Python floats by `add_point_row` and written with one
+    product by `flush_point_rows`: n^T J_p = [n, (p - x_ee) x n]^T [J_ee; A], masked to the
+    joints that move p's link (see LinkClearance)."""
 
     def __init__(self, num_joints: int, capacity: int = INITIAL_ROWS) -> None:
         self.g = np.zeros((capacity, num_joints))
         self.h = np.zeros(capacity)
         self.count = 0
+        # moves[l, j]: joint j moves link l (links beyond the EE clip to it); row -1 is the base.
+        moves = np.arange(num_joints)[None, :] <= np.arange(num_joints)[:, None]     # (n, n)
+        self._minus_moves = -np.vstack([moves, np.zeros((1, num_joints), dtype=bool)]).astype(float)
+        self._jac_6 = np.zeros((6, num_joints))                 # [J_ee; A] of the queued rows
+        self._ee_jacobians: tuple[np.ndarray, np.ndarray] | None = None
+        self._terms: list[tuple[float, ...]] = []
+        self._links: list[int] = []
+        self._h_points: list[float] = []
 
     def clear(self) -> None:
         """Start a new step with no rows."""
         self.count = 0
+        self._terms.clear()
+        self._links.clear()
+        self._h_points.clear()
 
     def take(self, k: int) -> tuple[np.ndarray, np.ndarray]:
         """Views of the next k rows of g (k, n) and h (k,), to be filled by the caller."""
@@ -48,8 +64,36 @@ class RowBuffer:
         start, self.count = self.count, end
         return self.g[start:end], self.h[start:end]
 
+    def set_ee_jacobians(self, linear: np.ndarray, angular: np.ndarray) -> None:
+        """The EE's linear (3, n) and angular (3, n) Jacobians the queued point rows use."""
+        self._ee_jacobians = (linear, angular)
+
+    def add_point_row(self, terms: tuple[float, ...], link: int, h_m_s: float) -> None:
+        """Queue the row -[n, (p - x_ee) x n]^T [J_ee; A] (masked to `link`'s joints) qd <= h
+        [m/s]; `terms` is (n, (p - x_ee) x n) (6,)."""
+        self._terms.append(terms)
+        self._links.append(link)
+        self._h_points.append(h_m_s)
+
+    def _flush_point_rows(self) -> None:
+        """Write the queued point rows with J_6 = [J_ee; A] (6, n): one product, one mask."""
+        if self._ee_jacobians is None:
+            raise ValueError("point rows queued without set_ee_jacobians")
+        np.concatenate(self._ee_jacobians, out=self._jac_6)
+        links = self._links
+        g, h = self.take(len(links))
+        np.matmul(np.array(self._terms), self._jac_6, out=g)                     # (m, n) n^T J_p
+        g *= self._minus_moves[links]                                             # mask, negate
+        h[:] = self._h_points
+        self._terms.clear()
+        links.clear()
+        self._h_points.clear()
+
     def rows(self) -> tuple[np.ndarray, np.ndarray]:
-        """The rows in use: G (count, n), h (count,) (views)."""
+        """The rows in use (the queued point rows written first): G (count, n), h (count,)
+        (views)."""
+        if self._links:
+            self._flush_point_rows()
         return self.g[:self.count], self.h[:self.count]
 
 
@@ -132,17 +176,14 @@ class LinkClearance(Constraint):
         self.influence_margin_m = influence_margin_m
         self.approach_gain_m_s = approach_gain_m_s
         self.ee_link_index = spec.ee_link_index
-        n = spec.num_joints
-        # moves[l, j]: joint j moves link l (links beyond the EE clip to it); row -1 is the base.
-        self._moves = np.arange(n)[None, :] <= np.arange(n + 1)[:, None]     # (n + 1, n)
-        self._moves = np.vstack([self._moves[:n], np.zeros((1, n), dtype=bool)])
-        self._minus_moves = -self._moves.astype(float)                     # (n + 1, n)
 
     def influence_radius_m(self) -> float:
         """Pairs nearer than this [m] can be constrained."""
         return max(self.arm_clearance_m, self.ee_link_clearance_m) + self.influence_margin_m
 
     def add_rows(self, inp: ControlInput, rows: RowBuffer) -> None:
+        """Queue a point row per pair within its influence distance (`_queue_pair_rows`), or,
+        without the EE's angular Jacobian, write the rows from ControlInput.point_jacobians."""
         arrays = inp.proximity_arrays()
         if arrays is None:
             return
@@ -150,37 +191,27 @@ class LinkClearance(Constraint):
             self._add_rows_from_point_jacobians(inp, arrays, rows)
             return
         links, obstacles, distance, on_link, on_obstacle = arrays
-        x_ee = inp.ee_position_world.tolist()
         velocities = [v.tolist() for v in inp.obstacle_velocities]
-        stacked, kept_links, h_rows = self._pair_terms(
-            links.tolist(), obstacles.tolist(), distance.tolist(), on_link.tolist(), on_obstacle.tolist(),
-            x_ee, velocities)
-        if not kept_links:
-            return
-        g, h = rows.take(len(kept_links))
-        jac_6 = np.concatenate((inp.ee_jacobian, inp.ee_angular_jacobian))        # (6, n)
-        np.matmul(np.array(stacked), jac_6, out=g)                                # (m, n) n^T J_p
-        g *= self._minus_moves[kept_links]                                        # mask, negate
-        h[:] = h_rows
+        rows.set_ee_jacobians(inp.ee_jacobian, inp.ee_angular_jacobian)
+        self._queue_pair_rows(links.tolist(), obstacles.tolist(), distance.tolist(), on_link.tolist(),
+                              on_obstacle.tolist(), inp.ee_position_world.tolist(), velocities, rows)
 
-    def _pair_terms(self, links: list[int], obstacles: list[int], distance: list[float],
-                    on_link: list[list[float]], on_obstacle: list[list[float]], x_ee: list[float],
-                    velocities: list[list[float]]) -> tuple[list[tuple[float, ...]], list[int], list[float]]:
-        """For every pair within its influence distance (the base and touching pairs left out):
-        (n, (p - x_ee) x n) (6,) with n the unit normal obstacle -> link point p, the link, and
+    def _queue_pair_rows(self, links: list[int], obstacles: list[int], distance: list[float],
+                         on_link: list[list[float]], on_obstacle: list[list[float]], x_ee: list[float],
+                         velocities: list[list[float]], rows: RowBuffer) -> None:
+        """For every pair within its influence distance (the base and touching pairs left out),
+        queue (n, (p - x_ee) x n) with n the unit normal obstacle -> link point p, the link, and
         the row's right-hand side xi (d - d_s) / margin - n^T v_obs [m/s].
 
         With the EE's linear Jacobian J_ee and joint axes a_j (the angular Jacobian's columns),
         joint j moves p at J_ee[:, j] + a_j x (p - x_ee), so n^T J_p = [n, (p - x_ee) x n]^T
         [J_ee; A], masked to the joints before p's link."""
-        stacked: list[tuple[float, ...]] = []
-        kept_links: list[int] = []
-        h_rows: list[float] = []
         x0, x1, x2 = x_ee
         gain = self.approach_gain_m_s / self.influence_margin_m
+        ee_link, margin = self.ee_link_index, self.influence_margin_m
         for i, (link, d) in enumerate(zip(links, distance)):
-            d_s = self.ee_link_clearance_m if link == self.ee_link_index else self.arm_clearance_m
-            if link < 0 or d >= d_s + self.influence_margin_m:
+            d_s = self.ee_link_clearance_m if link == ee_link else self.arm_clearance_m
+            if link < 0 or d >= d_s + margin:
                 continue
             (p0, p1, p2), o = on_link[i], on_obstacle[i]
             n0, n1, n2 = p0 - o[0], p1 - o[1], p2 - o[2]
@@ -189,11 +220,9 @@ class LinkClearance(Constraint):
                 continue
             n0, n1, n2 = n0 / length, n1 / length, n2 / length
             r0, r1, r2 = p0 - x0, p1 - x1, p2 - x2
-            stacked.append((n0, n1, n2, r1 * n2 - r2 * n1, r2 * n0 - r0 * n2, r0 * n1 - r1 * n0))
-            kept_links.append(link)
             v = velocities[obstacles[i]] if velocities else (0.0, 0.0, 0.0)
-            h_rows.append(gain * (d - d_s) - (n0 * v[0] + n1 * v[1] + n2 * v[2]))
-        return stacked, kept_links, h_rows
+            rows.add_point_row((n0, n1, n2, r1 * n2 - r2 * n1, r2 * n0 - r0 * n2, r0 * n1 - r1 * n0), link,
+                               gain * (d - d_s) - (n0 * v[0] + n1 * v[1] + n2 * v[2]))
 
     def _add_rows_from_point_jacobians(self, inp: ControlInput, arrays: ProximityArrays,
                                        rows: RowBuffer) -> None:
@@ -221,20 +250,38 @@ class EeClearance(Constraint):
     within d_min + `influence_m` it approaches at most at xi (d - d_hard) / (d_i - d_hard) and
     never closer than d_hard = d_min - `hard_margin_m` (relaxed by the slack)."""
 
-    def __init__(self, influence_m: float, hard_margin_m: float, approach_gain_m_s: float) -> None:
+    def __init__(self, influence_m: float, hard_margin_m: float, approach_gain_m_s: float,
+                 spec: RobotSpec = IIWA14) -> None:
         self.influence_m = influence_m
+        self.ee_link_index = spec.ee_link_index
         self.hard_margin_m = hard_margin_m
         self.approach_gain_m_s = approach_gain_m_s
 
     def add_rows(self, inp: ControlInput, rows: RowBuffer) -> None:
+        """One row per obstacle within d_min + influence: the EE point's -n^T J_ee qd <= h, queued
+        as a point row (p = x_ee, every joint moves it) when the angular Jacobian is given."""
         if inp.d_min is None or not inp.ee_clearances:
             return
         d_hard = inp.d_min - self.hard_margin_m
         d_i = inp.d_min + self.influence_m
+        gain = self.approach_gain_m_s / (d_i - d_hard)
+        angular = inp.ee_angular_jacobian
+        queue = angular is not None
+        if angular is not None:
+            rows.set_ee_jacobians(inp.ee_jacobian, angular)
         for k, (distance, normal) in enumerate(inp.ee_clearances):
-            if distance < d_i:
-                g, h = rows.take(1)
-                g[0] = normal @ inp.ee_jacobian
-                np.negative(g[0], out=g[0])
-                v_obs = float(normal @ inp.obstacle_velocities[k]) if inp.obstacle_velocities else 0.0
-                h[0] = self.approach_gain_m_s * (distance - d_hard) / (d_i - d_hard) - v_obs
+            if distance >= d_i:
+                continue
+            n0, n1, n2 = normal.tolist()
+            v_obs = 0.0
+            if inp.obstacle_velocities:
+                v0, v1, v2 = inp.obstacle_velocities[k].tolist()
+                v_obs = n0 * v0 + n1 * v1 + n2 * v2
+            h_m_s = gain * (distance - d_hard) - v_obs
+            if queue:
+                rows.add_point_row((n0, n1, n2, 0.0, 0.0, 0.0), self.ee_link_index, h_m_s)
+                continue
+            g, h = rows.take(1)
+            np.matmul(normal, inp.ee_jacobian, out=g[0])
+            np.negative(g[0], out=g[0])
+            h[0] = h_m_s

@@ -182,6 +182,19 @@ def capsule_urdf_path(capsules: Capsules) -> str:
 
 
 _urdf_path_cache: list[str] = []
+PAIR_COLUMNS = 9
+"""A pair row: link, obstacle, surface distance [m], point on the link (3) and on the obstacle (3) [m]."""
+
+
+def pair_table_arrays(rows: list[tuple[float, ...]]) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray,
+                                                               np.ndarray]:
+    """Pair rows (link, obstacle, surface distance [m] with the contact offset already added,
+    point on link (3), point on obstacle (3) [m]) as the proximity arrays, from one (m, 9)
+    table: links (m,) int, obstacles (m,) int, distances (m,) [m] and the points (m, 3),
+    (m, 3) [m] are views of it (one conversion, no per-column copies of the floats)."""
+    table = np.array(rows, dtype=float).reshape(-1, PAIR_COLUMNS)               # (m, 9)
+    index = table[:, :2].astype(np.intp)                                        # (m, 2)
+    return index[:, 0], index[:, 1], table[:, 2], table[:, 3:6], table[:, 6:9]
 
 
 def split_pairs(rows: list[tuple[float, ...]], offsets_m: Sequence[float]) -> tuple[
@@ -211,6 +224,7 @@ class CapsuleArm:
         self._offsets = list(contact_distances_m)
         self._joint_indices = list(iiwa.JOINT_INDICES)
         self._moving = [(body, o) for body, o in zip(self.obstacle_ids, self.obstacles) if o.moving]
+        self._queries = list(zip(range(len(self.obstacle_ids)), self.obstacle_ids, self._offsets))
 
     def sync(self, q_rad: np.ndarray) -> None:
         """Put the capsules at q [rad] and the obstacle bodies where the obstacles are now."""
@@ -228,11 +242,10 @@ class CapsuleArm:
         self.sync(q_rad)
         rows: list[tuple[float, ...]] = []
         cid, robot = self._cid, self.robot_id
-        for k, body in enumerate(self.obstacle_ids):
-            offset = self._offsets[k]
-            rows.extend([(c[3], k, c[8], *c[5], *c[6]) for c in
+        for k, body, offset in self._queries:
+            rows.extend([(c[3], k, c[8] + offset, *c[5], *c[6]) for c in
                          pb.getClosestPoints(robot, body, within_m - offset, physicsClientId=cid)])
-        return split_pairs(rows, self._offsets)
+        return pair_table_arrays(rows)
 
     def close(self) -> None:
         """Disconnect this model's client."""
