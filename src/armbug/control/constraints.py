@@ -20,6 +20,8 @@ from .limits import POSITION_DAMPER_GAIN_1_S, POSITION_MARGIN_RAD, SPEED_LIMIT_S
 
 INITIAL_ROWS = 32
 """Rows preallocated by a RowBuffer; it doubles when a step needs more."""
+ZERO_VELOCITY = (0.0, 0.0, 0.0)
+"""An obstacle's velocity [m/s] when none is given."""
 TOUCH_EPS_M = 1e-9
 """Closer than this [m] a link touches the obstacle: no normal direction, the slack takes it."""
 
@@ -29,29 +31,31 @@ class RowBuffer:
     h (capacity,) [m/s]; `count` rows are in use this step.
 
     Point rows -n^T J_p qd <= h (n a unit normal (3,), J_p (3, n) the linear Jacobian of a point
-    p on a link) are gathered as Python floats by `add_point_row` and written with one
-    product by `flush_point_rows`: n^T J_p = [n, (p - x_ee) x n]^T [J_ee; A], masked to the
-    joints that move p's link (see LinkClearance)."""
+    p on a link) are queued as Python floats in `point_terms` and `point_h` (`add_point_row`)
+    and written by `rows` with one product: n^T J_p = [n, (p - x_ee) x n]^T [J_ee; A], masked to
+    the joints that move p's link (see LinkClearance); J_ee and A are the EE's linear and
+    angular Jacobians (`set_ee_jacobians`)."""
 
     def __init__(self, num_joints: int, capacity: int = INITIAL_ROWS) -> None:
         self.g = np.zeros((capacity, num_joints))
         self.h = np.zeros(capacity)
         self.count = 0
-        # moves[l, j]: joint j moves link l (links beyond the EE clip to it); row -1 is the base.
-        moves = np.arange(num_joints)[None, :] <= np.arange(num_joints)[:, None]     # (n, n)
-        self._minus_moves = -np.vstack([moves, np.zeros((1, num_joints), dtype=bool)]).astype(float)
+        # minus_moves[l][j] = -1.0 if joint j moves link l, else 0.0; [-1] is the fixed base.
+        self.minus_moves: tuple[tuple[float, ...], ...] = (
+            *(tuple(-1.0 if j <= link else 0.0 for j in range(num_joints)) for link in range(num_joints)),
+            (0.0,) * num_joints)
         self._jac_6 = np.zeros((6, num_joints))                 # [J_ee; A] of the queued rows
         self._ee_jacobians: tuple[np.ndarray, np.ndarray] | None = None
-        self._terms: list[tuple[float, ...]] = []
-        self._links: list[int] = []
-        self._h_points: list[float] = []
+        self.point_terms: list[tuple[float, ...]] = []
+        """Queued rows: (n (3), (p - x_ee) x n (3), minus_moves[link] (n)) [1, m]."""
+        self.point_h: list[float] = []
+        """Their right-hand sides [m/s]."""
 
     def clear(self) -> None:
         """Start a new step with no rows."""
         self.count = 0
-        self._terms.clear()
-        self._links.clear()
-        self._h_points.clear()
+        self.point_terms.clear()
+        self.point_h.clear()
 
     def take(self, k: int) -> tuple[np.ndarray, np.ndarray]:
         """Views of the next k rows of g (k, n) and h (k,), to be filled by the caller."""
@@ -71,28 +75,26 @@ class RowBuffer:
     def add_point_row(self, terms: tuple[float, ...], link: int, h_m_s: float) -> None:
         """Queue the row -[n, (p - x_ee) x n]^T [J_ee; A] (masked to `link`'s joints) qd <= h
         [m/s]; `terms` is (n, (p - x_ee) x n) (6,)."""
-        self._terms.append(terms)
-        self._links.append(link)
-        self._h_points.append(h_m_s)
+        self.point_terms.append(terms + self.minus_moves[link])
+        self.point_h.append(h_m_s)
 
     def _flush_point_rows(self) -> None:
         """Write the queued point rows with J_6 = [J_ee; A] (6, n): one product, one mask."""
         if self._ee_jacobians is None:
             raise ValueError("point rows queued without set_ee_jacobians")
         np.concatenate(self._ee_jacobians, out=self._jac_6)
-        links = self._links
-        g, h = self.take(len(links))
-        np.matmul(np.array(self._terms), self._jac_6, out=g)                     # (m, n) n^T J_p
-        g *= self._minus_moves[links]                                             # mask, negate
-        h[:] = self._h_points
-        self._terms.clear()
-        links.clear()
-        self._h_points.clear()
+        table = np.array(self.point_terms)                                       # (m, 6 + n)
+        g, h = self.take(table.shape[0])
+        np.matmul(table[:, :6], self._jac_6, out=g)                              # (m, n) n^T J_p
+        g *= table[:, 6:]                                                         # mask, negate
+        h[:] = self.point_h
+        self.point_terms.clear()
+        self.point_h.clear()
 
     def rows(self) -> tuple[np.ndarray, np.ndarray]:
         """The rows in use (the queued point rows written first): G (count, n), h (count,)
         (views)."""
-        if self._links:
+        if self.point_terms:
             self._flush_point_rows()
         return self.g[:self.count], self.h[:self.count]
 
@@ -108,6 +110,13 @@ class Constraint(ABC):  # noqa: B024 - every method has a do-nothing default; su
 
     def add_rows(self, inp: ControlInput, rows: RowBuffer) -> None:
         """Append this step's rows of G qd <= h to `rows` (none by default)."""
+
+    def intersect_bounds(self, inp: ControlInput, lower: np.ndarray, upper: np.ndarray) -> None:
+        """Tighten lower (n,), upper (n,) [rad/s] in place by this step's `bounds`."""
+        found = self.bounds(inp)
+        if found is not None:
+            np.maximum(lower, found[0], out=lower)
+            np.minimum(upper, found[1], out=upper)
 
 
 class JointSpeedLimit(Constraint):
@@ -143,6 +152,10 @@ class JointPositionLimit(Constraint):
         self._high_rad = spec.joint_upper_rad - margin_rad         # (n,)
         self._low_list, self._high_list = self._low_rad.tolist(), self._high_rad.tolist()
         self.gain_1_s = gain_1_s
+        self._limits_rad = np.vstack([self._low_rad, self._high_rad])     # (2, n)
+        self._room = np.zeros_like(self._limits_rad)                      # (2, n) scratch
+        self._signed_rate_dt_s = math.nan
+        self._signed_rate_1_s = np.zeros((2, 1))                          # [rate; -rate]
 
     def velocity_bounds(self, q_rad: np.ndarray, timestep_s: float) -> tuple[np.ndarray, np.ndarray]:
         """Lower (n,), upper (n,) joint-velocity bounds [rad/s] at q [rad]."""
@@ -161,6 +174,21 @@ class JointPositionLimit(Constraint):
 
     def bounds(self, inp: ControlInput) -> tuple[np.ndarray, np.ndarray]:
         return self.velocity_bounds(inp.q_rad, inp.timestep_s)
+
+    def intersect_bounds(self, inp: ControlInput, lower: np.ndarray, upper: np.ndarray) -> None:
+        """`velocity_bounds` intersected into lower, upper [rad/s] in place, both sides in one
+        (2, n) pass: [rate (low - q); -rate (high - q)] capped at 0 is [lower; -upper]."""
+        if inp.timestep_s != self._signed_rate_dt_s:
+            rate = min(self.gain_1_s, 1.0 / inp.timestep_s)
+            self._signed_rate_1_s[:, 0] = (rate, -rate)
+            self._signed_rate_dt_s = inp.timestep_s
+        room = self._room
+        np.subtract(self._limits_rad, inp.q_rad, out=room)
+        room *= self._signed_rate_1_s
+        np.minimum(room, 0.0, out=room)
+        np.maximum(lower, room[0], out=lower)
+        np.negative(room[1], out=room[1])
+        np.minimum(upper, room[1], out=upper)
 
 
 class LinkClearance(Constraint):
@@ -209,20 +237,20 @@ class LinkClearance(Constraint):
         x0, x1, x2 = x_ee
         gain = self.approach_gain_m_s / self.influence_margin_m
         ee_link, margin = self.ee_link_index, self.influence_margin_m
-        for i, (link, d) in enumerate(zip(links, distance)):
+        terms, h_rows, masks = rows.point_terms, rows.point_h, rows.minus_moves
+        for link, k, d, (p0, p1, p2), (o0, o1, o2) in zip(links, obstacles, distance, on_link, on_obstacle):
             d_s = self.ee_link_clearance_m if link == ee_link else self.arm_clearance_m
             if link < 0 or d >= d_s + margin:
                 continue
-            (p0, p1, p2), o = on_link[i], on_obstacle[i]
-            n0, n1, n2 = p0 - o[0], p1 - o[1], p2 - o[2]
+            n0, n1, n2 = p0 - o0, p1 - o1, p2 - o2
             length = math.sqrt(n0 * n0 + n1 * n1 + n2 * n2)
             if length <= TOUCH_EPS_M:
                 continue
             n0, n1, n2 = n0 / length, n1 / length, n2 / length
             r0, r1, r2 = p0 - x0, p1 - x1, p2 - x2
-            v = velocities[obstacles[i]] if velocities else (0.0, 0.0, 0.0)
-            rows.add_point_row((n0, n1, n2, r1 * n2 - r2 * n1, r2 * n0 - r0 * n2, r0 * n1 - r1 * n0), link,
-                               gain * (d - d_s) - (n0 * v[0] + n1 * v[1] + n2 * v[2]))
+            v0, v1, v2 = velocities[k] if velocities else ZERO_VELOCITY
+            terms.append((n0, n1, n2, r1 * n2 - r2 * n1, r2 * n0 - r0 * n2, r0 * n1 - r1 * n0) + masks[link])
+            h_rows.append(gain * (d - d_s) - (n0 * v0 + n1 * v1 + n2 * v2))
 
     def _add_rows_from_point_jacobians(self, inp: ControlInput, arrays: ProximityArrays,
                                        rows: RowBuffer) -> None:

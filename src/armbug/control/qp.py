@@ -32,7 +32,7 @@ from ..core.errors import InputError
 from ..core.iiwa import EE_LINK_REACH_CAPSULE_M, EE_LINK_REACH_MESH_M, IIWA14, RobotSpec
 from .base import ControlInput, Controller, ControlOutput
 from .constraints import Constraint, EeClearance, JointPositionLimit, JointSpeedLimit, LinkClearance, RowBuffer
-from .solvers import make_qp_solver
+from .solvers import QpWorkspace, make_qp_solver
 
 ARM_CLEARANCE_M = 0.1
 """d_s: the distance every link keeps from every obstacle surface [m] (`--arm-clearance`)."""
@@ -61,6 +61,10 @@ START_CLEARANCE_MARGIN_M = 0.01
 SOLVER = "daqp"
 """daqp is called directly (~5 us at this size); any other qpsolvers dense solver goes through
 qpsolvers.solve_qp (the fallback, ~15 us more)."""
+
+
+INITIAL_STACK_ROWS = 32
+"""Point rows preallocated in the cost-and-rows stack; it doubles when a step needs more."""
 
 
 LINK_MODELS = ("capsules", "mesh")
@@ -124,7 +128,7 @@ class QpController(Controller):
         super().__init__()
         self.params = p = QpParams() if params is None else params
         self.spec = spec
-        self._solver = make_qp_solver(p.solver, spec.num_joints + 1)
+        self._solver = make_qp_solver(p.solver)
         self._link_clearance = LinkClearance(p.arm_clearance, max(p.ee_link_clearance, 0.0), p.influence_margin,
                                              p.approach_gain, spec)
         self._ee_d_min_m: float | None = None
@@ -134,16 +138,13 @@ class QpController(Controller):
         self.bound_constraints: list[Constraint] = [JointSpeedLimit(spec), JointPositionLimit(spec)]
         n = spec.num_joints
         self._rows = RowBuffer(n)
-        self._p_base = np.zeros((n + 1, n + 1))
-        self._p_base[:n, :n] = p.regularisation * np.eye(n)
-        self._p_base[n, n] = p.slack_weight
-        self._p_mat = self._p_base.copy()                          # (n + 1, n + 1)
+        self._stack = CostAndRowStack(n)
+        self._workspace = QpWorkspace(n + 1)
+        self._p_mat = np.zeros((n + 1, n + 1))                     # (n + 1, n + 1)
+        self._p_mat[n, n] = p.slack_weight
         self._q_vec = np.zeros(n + 1)                              # (n + 1,)
-        self._regularisation = self._p_base[:n, :n].copy()         # (n, n) lambda I
+        self._regularisation = p.regularisation * np.eye(n)        # (n, n) lambda I
         self._p_qd, self._q_qd = self._p_mat[:n, :n], self._q_vec[:n]   # views: the qd block
-        self._lb = np.zeros(n + 1)                                 # (n + 1,) qd, then sigma
-        self._ub = np.zeros(n + 1)
-        self._ub[n] = p.slack_max
 
     @property
     def constraints(self) -> list[Constraint]:
@@ -178,40 +179,51 @@ class QpController(Controller):
         return self._rows.rows()
 
     def _fill_bounds(self, inp: ControlInput) -> None:
-        """Intersect every constraint's bounds into lb[:n], ub[:n] [rad/s]."""
+        """Intersect every constraint's bounds into the workspace's lb[:n], ub[:n] [rad/s]; the
+        slack's are 0 and sigma_max."""
         n = self.spec.num_joints
-        lb, ub = self._lb[:n], self._ub[:n]
-        first = True
+        ws = self._workspace
+        lb, ub = ws.lb[:n], ws.ub[:n]
+        lb.fill(-np.inf)
+        ub.fill(np.inf)
         for constraint in self.bound_constraints:
-            found = constraint.bounds(inp)
-            if found is None:
-                continue
-            if first:
-                lb[:], ub[:] = found
-                first = False
-            else:
-                np.maximum(lb, found[0], out=lb)
-                np.minimum(ub, found[1], out=ub)
-        if first:
-            lb.fill(-np.inf)
-            ub.fill(np.inf)
+            constraint.intersect_bounds(inp, lb, ub)
+        ws.lb[n], ws.ub[n] = 0.0, self.params.slack_max
+
+    def _fill_cost_and_rows(self, inp: ControlInput) -> int:
+        """P = J^T J + lambda I, q = -J^T v_des and every clearance row (the rows written into
+        `_rows`, then the queued point rows) into the workspace; returns the row count."""
+        n, rows, ws = self.spec.num_joints, self._rows, self._workspace
+        generic, points = rows.count, len(rows.point_terms)
+        m = generic + points
+        ws.reserve(m)
+        product = self._stack.product(inp.ee_jacobian, inp.ee_angular_jacobian, inp.v_des_world,
+                                      rows.point_terms)
+        np.add(product[:n], self._regularisation, out=self._p_qd)
+        self._q_qd[:] = product[n]
+        g, h = ws.g(m), ws.h(m)
+        if generic:
+            g[:generic], h[:generic] = rows.g[:generic], rows.h[:generic]
+        if points:
+            np.multiply(product[n + 1:], self._stack.masks(points), out=g[generic:])
+            h[generic:] = rows.point_h
+        return m
 
     def compute(self, inp: ControlInput) -> ControlOutput:
-        """Gather every constraint's rows and bounds into the preallocated arrays; one solve.
+        """Gather every constraint's rows and bounds into the preallocated workspace; one solve.
         qd [rad/s], or a safe stop (qd = 0) with the reason when the QP is infeasible."""
         n = self.spec.num_joints
-        jac = inp.ee_jacobian                                      # (3, n)
         if inp.d_min is not None and inp.d_min != self._ee_d_min_m:
             self._ee_d_min_m = inp.d_min
             found = self.ee_link_clearance_m(inp.d_min)
             self._link_clearance.ee_link_clearance_m = self.params.arm_clearance if found is None else found
-        g_qd, h = self.constraint_rows(inp)
+        self._rows.clear()
+        for constraint in self.clearance_constraints:
+            constraint.add_rows(inp, self._rows)
+        m = self._fill_cost_and_rows(inp)
         self._fill_bounds(inp)
-        np.add(jac.T @ jac, self._regularisation, out=self._p_qd)   # J^T J + lambda I
-        np.matmul(inp.v_des_world, jac, out=self._q_qd)
-        np.negative(self._q_qd, out=self._q_qd)                         # -J^T v_des
         start = time.perf_counter()
-        z, reason = self._solver.solve(self._p_mat, self._q_vec, g_qd, h, self._lb, self._ub)
+        z, reason = self._solver.solve(self._p_mat, self._q_vec, self._workspace, m)
         self.counters.solve_times_s.append(time.perf_counter() - start)
         if z is None:
             self.counters.safe_stops += 1
@@ -220,3 +232,38 @@ class QpController(Controller):
         if slack > self.counters.max_slack_m_s:
             self.counters.max_slack_m_s = slack
         return ControlOutput(z[:n], slack=slack)
+
+
+class CostAndRowStack:
+    """One matrix product gives the QP's cost and its point rows: with J_6 = [J_ee; A] (6, n)
+    (A the EE's angular Jacobian) and the stack S = [[J_ee^T, 0] (n, 6); [-v_des^T, 0] (1, 6);
+    the point rows' (n_k, (p_k - x_ee) x n_k) (k, 6)], S J_6 = [J^T J; -(J^T v_des)^T; n_k^T J_p,k]
+    (the zero columns drop A). Its columns 6: hold each point row's joint mask."""
+
+    def __init__(self, num_joints: int, capacity: int = INITIAL_STACK_ROWS) -> None:
+        self._n = num_joints
+        self._stack = np.zeros((num_joints + 1 + capacity, 6 + num_joints))
+        self._jac_6 = np.zeros((6, num_joints))
+
+    def product(self, jac: np.ndarray, angular: np.ndarray | None, v_des_m_s: np.ndarray,
+                terms: list[tuple[float, ...]]) -> np.ndarray:
+        """S J_6 (n + 1 + k, n) for J_ee (3, n), A (3, n) (None: no point rows), v_des (3,)
+        [m/s] and the k point rows' terms (RowBuffer.point_terms)."""
+        n, k = self._n, len(terms)
+        if n + 1 + k > self._stack.shape[0]:
+            grown = np.zeros((n + 1 + max(k, 2 * (self._stack.shape[0] - n - 1)), 6 + n))
+            grown[:n + 1] = self._stack[:n + 1]
+            self._stack = grown
+        stack = self._stack
+        stack[:n, :3] = jac.T
+        np.negative(v_des_m_s, out=stack[n, :3])
+        if k:
+            stack[n + 1:n + 1 + k] = terms
+        self._jac_6[:3] = jac
+        self._jac_6[3:] = 0.0 if angular is None else angular
+        out: np.ndarray = stack[:n + 1 + k, :6] @ self._jac_6
+        return out
+
+    def masks(self, k: int) -> np.ndarray:
+        """The last product's k point rows' masks (k, n): -1 where the joint moves the point."""
+        return self._stack[self._n + 1:self._n + 1 + k, 6:]

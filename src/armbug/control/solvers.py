@@ -1,8 +1,9 @@
-"""Dense QP solvers for the controllers: daqp called directly with preallocated arrays, any
+"""Dense QP solvers for the controllers: daqp called directly on a preallocated workspace, any
 other qpsolvers solver through qpsolvers.solve_qp (the documented fallback).
 
 Both solve  min 1/2 z^T P z + q^T z  s.t.  G z[:n] - z[n] <= h,  lb <= z <= ub, where z = [qd
-(n) [rad/s], sigma (1) [m/s]]: the slack sigma relaxes every row alike.
+(n) [rad/s], sigma (1) [m/s]]: the slack sigma relaxes every row alike. The caller writes G,
+h, lb and ub straight into a `QpWorkspace` (daqp's layout: no copies per step).
 """
 
 from __future__ import annotations
@@ -16,52 +17,69 @@ import numpy as np
 from ..core.errors import InputError
 
 INITIAL_ROWS = 32
-"""General rows preallocated by the daqp solver; it doubles when a step needs more."""
+"""General rows preallocated by a workspace; it doubles when a step needs more."""
 INFINITE_BOUND = 1e30
 """daqp's 'no bound' [same unit as the bound]."""
 INFEASIBLE = "QP infeasible: no joint velocity keeps every link clear"
+
+
+class QpWorkspace:
+    """daqp's arrays for num_vars = n + 1 variables (qd, then sigma) and up to `capacity` rows:
+    a (capacity, n + 1) = [G, -1]; upper (n + 1 + capacity,) = [ub, h]; lower = [lb, -inf].
+    The views `lb`, `ub` (n + 1,), `g(m)` (m, n) and `h(m)` (m,) are where the caller writes."""
+
+    def __init__(self, num_vars: int, capacity: int = INITIAL_ROWS) -> None:
+        self.num_vars = num_vars
+        self._allocate(capacity)
+
+    def _allocate(self, capacity: int) -> None:
+        n = self.num_vars
+        self.a = np.zeros((capacity, n))
+        self.a[:, n - 1] = -1.0                                    # the slack column
+        self.upper = np.zeros(n + capacity)
+        self.lower = np.full(n + capacity, -INFINITE_BOUND)
+        self.sense = np.zeros(n + capacity, dtype=np.intc)
+        self.lb, self.ub = self.lower[:n], self.upper[:n]
+
+    def reserve(self, m: int) -> None:
+        """Make room for m rows (grows by doubling). Call it before writing a step's rows and
+        bounds: growing does not keep them."""
+        if m > self.a.shape[0]:
+            self._allocate(max(m, 2 * self.a.shape[0]))
+
+    def g(self, m: int) -> np.ndarray:
+        """The first m rows' G block (m, n) (view; the slack column is fixed at -1)."""
+        return self.a[:m, :self.num_vars - 1]
+
+    def h(self, m: int) -> np.ndarray:
+        """The first m rows' right-hand sides (m,) [m/s] (view)."""
+        return self.upper[self.num_vars:self.num_vars + m]
 
 
 class QpSolver(ABC):
     """One dense QP solve per step (see the module docstring)."""
 
     @abstractmethod
-    def solve(self, p_mat: np.ndarray, q_vec: np.ndarray, g_qd: np.ndarray, h: np.ndarray,
-              lb: np.ndarray, ub: np.ndarray) -> tuple[np.ndarray | None, str]:
-        """z (n + 1,) or None with the reason: P (n+1, n+1), q (n+1,), G (m, n), h (m,),
-        lb, ub (n+1,)."""
+    def solve(self, p_mat: np.ndarray, q_vec: np.ndarray, workspace: QpWorkspace,
+              m: int) -> tuple[np.ndarray | None, str]:
+        """z (n + 1,) or None with the reason: P (n+1, n+1), q (n+1,), and the first m rows
+        and the bounds of `workspace`."""
 
 
 class DaqpSolver(QpSolver):
-    """daqp.solve on preallocated A = [G, -1], bupper = [ub, h], blower = [lb, -inf]."""
+    """daqp.solve on the workspace's arrays as they are."""
 
-    def __init__(self, num_vars: int) -> None:
+    def __init__(self) -> None:
         import daqp  # type: ignore[import-not-found, unused-ignore]  # only the QP needs it
 
         self._daqp: Any = daqp
-        self._n = num_vars
-        self._allocate(INITIAL_ROWS)
 
-    def _allocate(self, rows: int) -> None:
-        n = self._n
-        self._a = np.zeros((rows, n))
-        self._a[:, n - 1] = -1.0                                   # the slack column
-        self._bu = np.zeros(n + rows)
-        self._bl = np.full(n + rows, -INFINITE_BOUND)
-        self._sense = np.zeros(n + rows, dtype=np.intc)
-
-    def solve(self, p_mat: np.ndarray, q_vec: np.ndarray, g_qd: np.ndarray, h: np.ndarray,
-              lb: np.ndarray, ub: np.ndarray) -> tuple[np.ndarray | None, str]:
-        n, m = self._n, h.size
-        if m > self._a.shape[0]:
-            self._allocate(max(m, 2 * self._a.shape[0]))
-        a = self._a[:m]
-        a[:, :n - 1] = g_qd
-        bu, bl = self._bu[:n + m], self._bl[:n + m]
-        bu[:n], bl[:n] = ub, lb
-        bu[n:] = h
+    def solve(self, p_mat: np.ndarray, q_vec: np.ndarray, workspace: QpWorkspace,
+              m: int) -> tuple[np.ndarray | None, str]:
+        end = workspace.num_vars + m
         try:
-            z, _, exitflag, _ = self._daqp.solve(p_mat, q_vec, a, bu, bl, self._sense[:n + m])
+            z, _, exitflag, _ = self._daqp.solve(p_mat, q_vec, workspace.a[:m], workspace.upper[:end],
+                                                 workspace.lower[:end], workspace.sense[:end])
         except Exception as exc:  # noqa: BLE001 - a solver failure is a safe stop, not a crash
             return None, f"QP solver error: {type(exc).__name__}: {exc}"
         if exitflag <= 0 or not math.isfinite(float(z @ z)):
@@ -81,14 +99,14 @@ class QpsolversSolver(QpSolver):
         self.name = name
         self._solve_qp: Any = qpsolvers.solve_qp
 
-    def solve(self, p_mat: np.ndarray, q_vec: np.ndarray, g_qd: np.ndarray, h: np.ndarray,
-              lb: np.ndarray, ub: np.ndarray) -> tuple[np.ndarray | None, str]:
+    def solve(self, p_mat: np.ndarray, q_vec: np.ndarray, workspace: QpWorkspace,
+              m: int) -> tuple[np.ndarray | None, str]:
         g_mat = h_vec = None
-        if h.size:
-            g_mat = np.hstack([g_qd, -np.ones((h.size, 1))])       # G qd - sigma <= h
-            h_vec = h
+        if m:
+            g_mat, h_vec = workspace.a[:m].copy(), workspace.h(m).copy()     # G qd - sigma <= h
         try:
-            z = self._solve_qp(p_mat, q_vec, g_mat, h_vec, lb=lb, ub=ub, solver=self.name)
+            z = self._solve_qp(p_mat, q_vec, g_mat, h_vec, lb=workspace.lb.copy(), ub=workspace.ub.copy(),
+                               solver=self.name)
         except Exception as exc:  # noqa: BLE001 - a solver failure is a safe stop, not a crash
             return None, f"QP solver error: {type(exc).__name__}: {exc}"
         if z is None or not np.all(np.isfinite(z)):
@@ -96,11 +114,11 @@ class QpsolversSolver(QpSolver):
         return np.asarray(z), ""
 
 
-def make_qp_solver(name: str, num_vars: int = 8) -> QpSolver:
+def make_qp_solver(name: str) -> QpSolver:
     """daqp (direct) for "daqp", else the qpsolvers fallback; InputError if not installed."""
     if name == "daqp":
         try:
-            return DaqpSolver(num_vars)
+            return DaqpSolver()
         except ImportError as exc:
             raise InputError("qp.solver", "daqp is not installed; pip install daqp, or pick "
                                           "another qpsolvers solver") from exc
