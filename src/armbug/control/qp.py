@@ -183,7 +183,7 @@ class QpController(Controller):
         slack's are 0 and sigma_max."""
         n = self.spec.num_joints
         ws = self._workspace
-        lb, ub = ws.lb[:n], ws.ub[:n]
+        lb, ub = ws.lb_qd, ws.ub_qd
         lb.fill(-np.inf)
         ub.fill(np.inf)
         for constraint in self.bound_constraints:
@@ -201,7 +201,8 @@ class QpController(Controller):
                                       rows.point_terms)
         np.add(product[:n], self._regularisation, out=self._p_qd)
         self._q_qd[:] = product[n]
-        g, h = ws.g(m), ws.h(m)
+        views = ws.views(m)
+        g, h = views.g, views.h
         if generic:
             g[:generic], h[:generic] = rows.g[:generic], rows.h[:generic]
         if points:
@@ -244,6 +245,7 @@ class CostAndRowStack:
         self._n = num_joints
         self._stack = np.zeros((num_joints + 1 + capacity, 6 + num_joints))
         self._jac_6 = np.zeros((6, num_joints))
+        self._no_angular = np.zeros((3, num_joints))
 
     def product(self, jac: np.ndarray, angular: np.ndarray | None, v_des_m_s: np.ndarray,
                 terms: list[tuple[float, ...]]) -> np.ndarray:
@@ -259,8 +261,7 @@ class CostAndRowStack:
         np.negative(v_des_m_s, out=stack[n, :3])
         if k:
             stack[n + 1:n + 1 + k] = terms
-        self._jac_6[:3] = jac
-        self._jac_6[3:] = 0.0 if angular is None else angular
+        np.concatenate((jac, self._no_angular if angular is None else angular), out=self._jac_6)
         out: np.ndarray = stack[:n + 1 + k, :6] @ self._jac_6
         return out
 

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import math
 from abc import ABC, abstractmethod
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -26,7 +26,8 @@ INFEASIBLE = "QP infeasible: no joint velocity keeps every link clear"
 class QpWorkspace:
     """daqp's arrays for num_vars = n + 1 variables (qd, then sigma) and up to `capacity` rows:
     a (capacity, n + 1) = [G, -1]; upper (n + 1 + capacity,) = [ub, h]; lower = [lb, -inf].
-    The views `lb`, `ub` (n + 1,), `g(m)` (m, n) and `h(m)` (m,) are where the caller writes."""
+    The views `lb`, `ub` (n + 1,) (`lb_qd`, `ub_qd` (n,) without the slack's), `g(m)` (m, n)
+    and `h(m)` (m,) are where the caller writes."""
 
     def __init__(self, num_vars: int, capacity: int = INITIAL_ROWS) -> None:
         self.num_vars = num_vars
@@ -40,6 +41,8 @@ class QpWorkspace:
         self.lower = np.full(n + capacity, -INFINITE_BOUND)
         self.sense = np.zeros(n + capacity, dtype=np.intc)
         self.lb, self.ub = self.lower[:n], self.upper[:n]
+        self.lb_qd, self.ub_qd = self.lower[:n - 1], self.upper[:n - 1]     # without the slack's
+        self._views: dict[int, WorkspaceViews] = {}
 
     def reserve(self, m: int) -> None:
         """Make room for m rows (grows by doubling). Call it before writing a step's rows and
@@ -47,13 +50,35 @@ class QpWorkspace:
         if m > self.a.shape[0]:
             self._allocate(max(m, 2 * self.a.shape[0]))
 
+    def views(self, m: int) -> WorkspaceViews:
+        """The views of the first m rows (made once per m): G block (m, n), h (m,) [m/s], and
+        daqp's a (m, n + 1), upper, lower, sense (n + 1 + m,)."""
+        found = self._views.get(m)
+        if found is None:
+            n, end = self.num_vars, self.num_vars + m
+            found = WorkspaceViews(self.a[:m, :n - 1], self.upper[n:end], self.a[:m], self.upper[:end],
+                                   self.lower[:end], self.sense[:end])
+            self._views[m] = found
+        return found
+
     def g(self, m: int) -> np.ndarray:
         """The first m rows' G block (m, n) (view; the slack column is fixed at -1)."""
-        return self.a[:m, :self.num_vars - 1]
+        return self.views(m).g
 
     def h(self, m: int) -> np.ndarray:
         """The first m rows' right-hand sides (m,) [m/s] (view)."""
-        return self.upper[self.num_vars:self.num_vars + m]
+        return self.views(m).h
+
+
+class WorkspaceViews(NamedTuple):
+    """Views of a QpWorkspace's first m rows (see QpWorkspace.views)."""
+
+    g: np.ndarray
+    h: np.ndarray
+    a: np.ndarray
+    upper: np.ndarray
+    lower: np.ndarray
+    sense: np.ndarray
 
 
 class QpSolver(ABC):
@@ -76,10 +101,9 @@ class DaqpSolver(QpSolver):
 
     def solve(self, p_mat: np.ndarray, q_vec: np.ndarray, workspace: QpWorkspace,
               m: int) -> tuple[np.ndarray | None, str]:
-        end = workspace.num_vars + m
+        views = workspace.views(m)
         try:
-            z, _, exitflag, _ = self._daqp.solve(p_mat, q_vec, workspace.a[:m], workspace.upper[:end],
-                                                 workspace.lower[:end], workspace.sense[:end])
+            z, _, exitflag, _ = self._daqp.solve(p_mat, q_vec, views.a, views.upper, views.lower, views.sense)
         except Exception as exc:  # noqa: BLE001 - a solver failure is a safe stop, not a crash
             return None, f"QP solver error: {type(exc).__name__}: {exc}"
         if exitflag <= 0 or not math.isfinite(float(z @ z)):
