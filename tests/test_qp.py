@@ -294,3 +294,47 @@ def test_qp_with_the_capsule_model_keeps_the_mesh_clearance() -> None:
         result = run_trial(seed_scenario(seed), controller="qp", controller_params={"arm_clearance": 0.1})
         assert result.status == "reached"
         assert result.metrics["min_clearance_arm"] >= 0.09
+
+
+def test_compute_writes_the_cost_rows_and_bounds_of_the_constraints() -> None:
+    """The solve's workspace holds exactly what the constraint objects say: its rows are
+    `constraint_rows` (link and EE rows, fused with the cost into one product), P = J^T J +
+    lambda I, q = -J^T v_des, and the bounds are the speed limits intersected with the
+    position dampers (independently computed here)."""
+    from armbug.control.limits import POSITION_DAMPER_GAIN_1_S, POSITION_MARGIN_RAD, SPEED_LIMIT_SAFETY
+    from armbug.core.obstacles import BoxObstacle
+
+    obstacles = [SphereObstacle(np.array([-0.3, 0.15, 0.55]), radius_m=0.05),
+                 BoxObstacle(np.array([-0.25, -0.2, 0.7]), half_extents_m=np.array([0.04, 0.05, 0.03]))]
+    params = QpParams(influence_margin=0.5)
+    controller = QpController(params)
+    rng = np.random.default_rng(2)
+    sim = ArmSimulation(obstacles, mode="kinematic")
+    n = iiwa.NUM_JOINTS
+    with sim:
+        for _ in range(4):
+            q = np.clip(iiwa.HOME_Q_RAD + rng.uniform(-0.6, 0.6, n), iiwa.JOINT_LOWER_RAD, iiwa.JOINT_UPPER_RAD)
+            sim.reset(q)
+            x = sim.ee_position_world()
+            inp = ControlInput(q, sim.ee_jacobian_world(), rng.normal(size=3), sim.timestep_s,
+                               proximity_batch=sim.capsule_proximity_arrays(controller.proximity_radius_m()),
+                               obstacle_velocities=[rng.normal(size=3) * 0.1 for _ in obstacles],
+                               ee_clearances=[o.distance_and_normal(x) for o in obstacles], d_min=0.5,
+                               ee_angular_jacobian=sim.ee_angular_jacobian_world(), ee_position_world=x)
+            controller.compute(inp)
+            g_rows, h = controller.constraint_rows(inp)
+            assert 3 <= h.size
+            views = controller._workspace.views(h.size)
+            np.testing.assert_allclose(views.g, g_rows, atol=1e-14)
+            np.testing.assert_allclose(views.h, h, atol=1e-15)
+            np.testing.assert_array_equal(views.a[:, n], -1.0)                  # the slack column
+            jac = inp.ee_jacobian
+            np.testing.assert_allclose(controller._p_mat[:n, :n], jac.T @ jac + params.regularisation * np.eye(n),
+                                       atol=1e-14)
+            np.testing.assert_allclose(controller._q_vec[:n], -jac.T @ inp.v_des_world, atol=1e-14)
+            rate = min(POSITION_DAMPER_GAIN_1_S, 1.0 / sim.timestep_s)
+            speed = iiwa.JOINT_SPEED_LIMIT_RAD_S * SPEED_LIMIT_SAFETY
+            low = np.maximum(-speed, np.minimum(-rate * (q - iiwa.JOINT_LOWER_RAD - POSITION_MARGIN_RAD), 0.0))
+            high = np.minimum(speed, np.maximum(rate * (iiwa.JOINT_UPPER_RAD - POSITION_MARGIN_RAD - q), 0.0))
+            np.testing.assert_allclose(controller._workspace.lb, [*low, 0.0], atol=1e-12)
+            np.testing.assert_allclose(controller._workspace.ub, [*high, params.slack_max], atol=1e-12)

@@ -31,10 +31,11 @@ class RowBuffer:
     h (capacity,) [m/s]; `count` rows are in use this step.
 
     Point rows -n^T J_p qd <= h (n a unit normal (3,), J_p (3, n) the linear Jacobian of a point
-    p on a link) are queued as Python floats in `point_terms` and `point_h` (`add_point_row`)
-    and written by `rows` with one product: n^T J_p = [n, (p - x_ee) x n]^T [J_ee; A], masked to
-    the joints that move p's link (see LinkClearance); J_ee and A are the EE's linear and
-    angular Jacobians (`set_ee_jacobians`)."""
+    p on a link) are queued as Python floats in `point_terms` and `point_h` (`add_point_row`):
+    n^T J_p = [n, (p - x_ee) x n]^T [J_ee; A], masked to the joints that move p's link (see
+    LinkClearance), with J_ee, A the EE's linear and angular Jacobians (`set_ee_jacobians`).
+    `rows` writes them with one product; the QP controller instead reads the queue into its own
+    cost-and-rows product (qp.CostAndRowStack), the same arithmetic."""
 
     def __init__(self, num_joints: int, capacity: int = INITIAL_ROWS) -> None:
         self.g = np.zeros((capacity, num_joints))
@@ -47,7 +48,7 @@ class RowBuffer:
         self._jac_6 = np.zeros((6, num_joints))                 # [J_ee; A] of the queued rows
         self._ee_jacobians: tuple[np.ndarray, np.ndarray] | None = None
         self.point_terms: list[tuple[float, ...]] = []
-        """Queued rows: (n (3), (p - x_ee) x n (3), minus_moves[link] (n)) [1, m]."""
+        """Queued rows: n (3) [1], (p - x_ee) x n (3) [m], minus_moves[link] (n) [1]."""
         self.point_h: list[float] = []
         """Their right-hand sides [m/s]."""
 
