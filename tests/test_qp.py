@@ -306,8 +306,13 @@ def test_compute_writes_the_cost_rows_and_bounds_of_the_constraints() -> None:
 
     obstacles = [SphereObstacle(np.array([-0.3, 0.15, 0.55]), radius_m=0.05),
                  BoxObstacle(np.array([-0.25, -0.2, 0.7]), half_extents_m=np.array([0.04, 0.05, 0.03]))]
+    from armbug.control.qp import CostAndRowStack
+    from armbug.control.solvers import QpWorkspace
+
     params = QpParams(influence_margin=0.5)
     controller = QpController(params)
+    controller._stack = CostAndRowStack(iiwa.NUM_JOINTS, capacity=2)       # both must grow
+    controller._workspace = QpWorkspace(iiwa.NUM_JOINTS + 1, capacity=2)
     rng = np.random.default_rng(2)
     sim = ArmSimulation(obstacles, mode="kinematic")
     n = iiwa.NUM_JOINTS
