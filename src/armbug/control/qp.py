@@ -252,6 +252,8 @@ class CostAndRowStack:
         """S J_6 (n + 1 + k, n) for J_ee (3, n), A (3, n) (None: no point rows), v_des (3,)
         [m/s] and the k point rows' terms (RowBuffer.point_terms)."""
         n, k = self._n, len(terms)
+        if k and angular is None:
+            raise ValueError("point rows need the EE's angular Jacobian")
         if n + 1 + k > self._stack.shape[0]:
             grown = np.zeros((n + 1 + max(k, 2 * (self._stack.shape[0] - n - 1)), 6 + n))
             grown[:n + 1] = self._stack[:n + 1]
