@@ -1,12 +1,13 @@
 """The clutter table of docs/results/clutter.md: every planner x dls/qp on clutter and clutter-hard.
 
     python benchmarks/clutter_table.py --out DIR [--trials 50] [--first-seed 0] [--arm-clearance 0.05]
-        [--workers 2] [--rows planner/controller/suite,...] [--table-only]
+        [--workers 2] [--rows planner/controller/suite,...] [--table-only] [--seeds 3,15,28 --tag NAME]
 
 Runs `armbug bench --suite S --trials N --planners P --controller C --arm-clearance D` for
 each row into DIR/<planner>_<controller>_<suite>/ (skipped when its results.csv exists) --
 with `--first-seed F` > 0 (scenarios not tuned on), `armbug sweep` of seeds F..F+N-1 into
-DIR/<planner>_<controller>_<suite>_<F>/results.sqlite instead -- then prints the markdown
+DIR/<planner>_<controller>_<suite>_<F>/results.sqlite instead (`--seeds` a list of seeds:
+DIR/<planner>_<controller>_<suite>_<NAME>/ with `--tag NAME`) -- then prints the markdown
 table from the rows' results stores: reached, collisions, the smallest arm
 and end-effector clearances [m], median path over the straight line (reached trials), median
 time [s], how many trials ran the fallback, median planning wall time [s] of those, and the
@@ -32,11 +33,12 @@ SUITES = ("clutter", "clutter-hard")
 
 
 def run_row(folder: Path, planner: str, controller: str, suite: str, trials: int, first_seed: int,
-            clearance: float, workers: int) -> None:
-    """Run the row into `folder` unless its store is complete."""
-    if (folder / "results.csv").exists() or (first_seed > 0 and (folder / "done").exists()):
+            clearance: float, workers: int, seeds: str = "") -> None:
+    """Run the row into `folder` unless its store is complete; `seeds` ("3,15,..."): those
+    seeds only (through armbug sweep)."""
+    if (folder / "results.csv").exists() or (folder / "done").exists():
         return
-    if first_seed == 0:
+    if first_seed == 0 and not seeds:
         subprocess.run([sys.executable, "-m", "armbug.cli", "bench", "--suite", suite, "--trials", str(trials),
                         "--planners", planner, "--controller", controller, "--arm-clearance", str(clearance),
                         "--workers", str(workers), "--quiet", "--out", str(folder)], check=True,
@@ -45,8 +47,8 @@ def run_row(folder: Path, planner: str, controller: str, suite: str, trials: int
     folder.mkdir(parents=True, exist_ok=True)
     config = folder / "sweep.toml"
     config.write_text(f'[grid]\nplanners = ["{planner}"]\ncontrollers = ["{controller}"]\nsuites = ["{suite}"]\n'
-                      f'seeds = {{ start = {first_seed}, count = {trials} }}\n'
-                      f'[params]\n"qp.arm_clearance" = [{clearance}]\n[sweep]\nsave_trajectories = true\n')
+                      + (f'seeds = [{seeds}]\n' if seeds else f'seeds = {{ start = {first_seed}, count = {trials} }}\n')
+                      + f'[params]\n"qp.arm_clearance" = [{clearance}]\n[sweep]\nsave_trajectories = true\n')
     subprocess.run([sys.executable, "-m", "armbug.cli", "sweep", str(config), "--store",
                     str(folder / "results.sqlite"), "--workers", str(workers), "--quiet"], check=True,
                    stdout=subprocess.DEVNULL)
@@ -123,6 +125,8 @@ def main() -> None:
     p.add_argument("--arm-clearance", type=float, default=0.05)
     p.add_argument("--workers", type=int, default=2)
     p.add_argument("--rows", default="", help="planner/controller/suite,... (default: every combination)")
+    p.add_argument("--seeds", default="", help="a comma-separated seed list instead (through armbug sweep)")
+    p.add_argument("--tag", default="seeds", help="the folder suffix of a --seeds row")
     p.add_argument("--table-only", action="store_true", help="only print the table of the rows already run")
     p.add_argument("--both", default="", help="ROW_DIR_A,ROW_DIR_B (names under --out): also print their "
                    "median path ratios on the seeds both reach")
@@ -131,10 +135,11 @@ def main() -> None:
               [(pl, c, s) for s in SUITES for c in CONTROLLERS for pl in PLANNERS])
     lines = [HEADER]
     for planner, controller, suite in combos:
-        tail = f"_{args.first_seed}" if args.first_seed > 0 else ""
+        tail = f"_{args.tag}" if args.seeds else f"_{args.first_seed}" if args.first_seed > 0 else ""
         folder = args.out / f"{planner}_{controller}_{suite}{tail}"
         if not args.table_only:
-            run_row(folder, planner, controller, suite, args.trials, args.first_seed, args.arm_clearance, args.workers)
+            run_row(folder, planner, controller, suite, args.trials, args.first_seed, args.arm_clearance, args.workers,
+                    args.seeds)
         if (folder / "results.sqlite").exists():
             lines.append(table_row(folder, f"{planner}/{controller}/{suite}"))
     if args.both:

@@ -283,6 +283,8 @@ def test_a_plan_from_a_backoff_configuration_retraces_the_recorded_path(monkeypa
 
     def fake_plan(checker: object, q_from: np.ndarray, q_to: np.ndarray, cap_s: float,
                   **options: object) -> JointPlan:
+        if not options["backoff_rad"]:                # stage 0, from the wedge alone: nothing found
+            return JointPlan(None, 0.01)
         offered["backoff"] = list(options["backoff_rad"])  # type: ignore[call-overload]
         return JointPlan(plan_path.copy(), 0.01, start_index=2)
 

@@ -13,9 +13,14 @@ an earlier one is tracked by retracing the recorded joint path first), to the cl
 configuration -- then, if that finds nothing in FIRST_STAGE_CHECKS, to it or further clear
 IK solutions of the target (seeded from the arm's configurations and from random ones) --
 tracked in joint space (TRACKING; the command overrides the controller's), then back to
-REACTIVE. OMPL is seeded from the planner's `plan_rng` (a child of the trial's generator).
-No plan within the cap ends the trial as `no_path` (MAX_PLAN_FAILURES attempts;
-`rrt-connect`: one); more than MAX_FALLBACKS fallbacks as `deadlock`. `rrt-connect` plans at once.
+REACTIVE -- for `arm-aware` as soon as the arm is past the wedge (hand-back: the EE is
+HANDBACK_PROGRESS_M nearer the goal than where it stalled, the straight line to the goal keeps
+d_min + HANDBACK_LINE_MARGIN_M, and every link keeps HANDBACK_ARM_MARGIN_M beyond its
+clearance), at most MAX_HANDBACKS times per trial (then plans are tracked to their end).
+OMPL is seeded from the planner's `plan_rng` (a child of the trial's generator). No plan
+within the cap ends the trial as `no_path` (MAX_PLAN_FAILURES attempts; `rrt-connect`: one);
+a stall after MAX_FALLBACKS fallbacks (less hand-backs) as `deadlock`. `rrt-connect` plans
+at once.
 """
 
 from __future__ import annotations
@@ -67,25 +72,41 @@ RANDOM_GOALS = 4
 """... and up to this many more, once per trial, from random seeds (other branches) ..."""
 RANDOM_GOAL_TRIES = 12
 """... of at most this many random IK seeds."""
+OWN_STAGE_CHECKS = 2000
+"""Validity checks of an attempt's stage 0: from the arm's configuration alone to the target on
+its own IK branch (no retrace, the shortest joint path)."""
 FIRST_STAGE_CHECKS = 6000
 """Validity checks of an attempt's first stage (the clear target configuration the only goal)."""
 GOAL_EXTRA_CLEARANCE_M = 0.015
 """Those goals are moved in the null space to keep this much [m] beyond the arm clearance."""
 GOAL_DISTINCT_RAD = 0.1
 """A further goal within this [rad] (every joint) of one already held is dropped."""
+HANDBACK_PROGRESS_M = 0.05
+"""Hand back to the reactive planner once the EE is this much [m] nearer the goal than where
+the fallback was called ..."""
+HANDBACK_FRACTION = 0.5
+"""... or once this fraction of the plan's waypoints (after any retrace) has been tracked ..."""
+HANDBACK_LINE_MARGIN_M = 0.02
+"""... the straight line from the EE to the goal keeps d_min plus this [m] from every obstacle ..."""
+HANDBACK_ARM_MARGIN_M = 0.015
+"""... and every link keeps this much [m] beyond its clearance (mesh distances)."""
+MAX_HANDBACKS = 2
+"""Hand-backs per trial; after that a plan is tracked to its end (no ping-pong)."""
 SEED_BOUND = 2 ** 31
 """OMPL's seed is drawn from [0, SEED_BOUND) by the trial's generator."""
 
 
 @dataclass
 class SupervisorCounters:
-    """What the supervisor did: fallbacks, their tracked time [s], planning wall time [s], re-choices."""
+    """What the supervisor did: fallbacks, their tracked time [s], planning wall time [s],
+    re-choices, hand-backs to the reactive planner before a plan's end."""
 
     fallback_count: int = 0
     fallback_time_s: float = 0.0
     planning_time_s: float = 0.0
     planning_attempts: int = 0
     rechoices: int = 0
+    handbacks: int = 0
 
 
 class ArmAwareSupervisor:
@@ -108,16 +129,23 @@ class ArmAwareSupervisor:
         self._seed = int(seed_rng.integers(SEED_BOUND)) if seed_rng is not None else None
         self._goal_rng = seed_rng if seed_rng is not None else np.random.default_rng(0)
         self._random_goals: list[np.ndarray] | None = None
+        self._stalled_goal_m = math.inf
+        self._plan_from = 0
 
     def override(self, x_world: np.ndarray, q_rad: np.ndarray) -> np.ndarray | None:
         """This step's joint-velocity command [rad/s] when the supervisor drives the arm; None:
         the planner and controller act. Sets `status` when the trial must end."""
         if self.tracker is not None:
+            if self._may_hand_back(x_world, q_rad):
+                self.counters.handbacks += 1
+                self._end_tracking()
+                return None
             return self._track(self.tracker, q_rad)
         self._history.append(np.array(q_rad, dtype=float))
         goal_m = float(np.linalg.norm(self.planner.goal_world - x_world))
         if self.pending_plan or self.stall.update(x_world, goal_m):
             self.pending_plan = False
+            self._stalled_goal_m = goal_m
             if self._rechoose(x_world, q_rad):
                 return None
             self._fallback(q_rad)
@@ -129,16 +157,38 @@ class ArmAwareSupervisor:
         self.counters.fallback_time_s += self.dt_s
         qd = tracker.command(q_rad)
         if tracker.done:
-            self.tracker = None
-            self.stall.clear()
-            self._history.clear()
-            resume = getattr(self.planner, "resume", None)
-            if resume is not None:
-                resume()
+            self._end_tracking()
         return qd
 
+    def _end_tracking(self) -> None:
+        """Back to REACTIVE: stall window and joint history cleared, the planner resumed."""
+        self.tracker = None
+        self.stall.clear()
+        self._history.clear()
+        resume = getattr(self.planner, "resume", None)
+        if resume is not None:
+            resume()
+
+    def _may_hand_back(self, x_world: np.ndarray, q_rad: np.ndarray) -> bool:
+        """Whether the tracked plan may stop here (EE at x [m], arm at q [rad]): `arm-aware`
+        only, fewer than MAX_HANDBACKS so far, HANDBACK_PROGRESS_M past the stall, the line to
+        the goal clear by HANDBACK_LINE_MARGIN_M, every link HANDBACK_ARM_MARGIN_M clear."""
+        planner = self.planner
+        if planner.name != "arm-aware" or self.counters.handbacks >= MAX_HANDBACKS:
+            return False
+        goal = planner.goal_world
+        tracker = self.tracker
+        tracked = tracker is not None and tracker.index >= self._plan_from + HANDBACK_FRACTION * (
+            len(tracker.path_rad) - self._plan_from)
+        if not tracked and float(np.linalg.norm(goal - x_world)) > self._stalled_goal_m - HANDBACK_PROGRESS_M:
+            return False
+        line_m = planner.d_min + HANDBACK_LINE_MARGIN_M
+        if any(o.segment_clearance_m(x_world, goal) < line_m for o in self.checker.obstacles):
+            return False
+        return self.checker.margin_m(q_rad, HANDBACK_ARM_MARGIN_M) >= HANDBACK_ARM_MARGIN_M
+
     def _fallback(self, q_rad: np.ndarray) -> None:
-        if self.counters.fallback_count >= MAX_FALLBACKS:
+        if self.counters.fallback_count - self.counters.handbacks >= MAX_FALLBACKS:
             self.status = "deadlock"
             return
         self.counters.planning_attempts += 1
@@ -156,30 +206,46 @@ class ArmAwareSupervisor:
         self.counters.fallback_count += 1
         self._rechoices_in_row = 0
         path = plan.path_rad
+        self._plan_from = 0
         if plan.start_index > 0:                  # retrace the recorded path back to the plan's start
             stop = back[plan.start_index - 1]
             retrace = np.array([self._history[i] for i in range(len(self._history) - 1, stop, -1)])
             path = np.vstack([retrace, path])
+            self._plan_from = len(retrace)
         self.tracker = JointPathTracker(path, iiwa.JOINT_SPEED_LIMIT_RAD_S)
 
     def _plan(self, q_rad: np.ndarray, backoff_rad: list[np.ndarray]) -> JointPlan:
-        """One planning attempt from q [rad] or the backoff configurations: first to the clear
-        target configuration (FIRST_STAGE_CHECKS checks), then -- the target's branch may not
-        connect -- to it and further IK solutions of the target (seeded from the arm's own
-        configurations and from random ones), within the attempt's time cap in all."""
+        """One planning attempt in up to three stages, within the attempt's time cap in all:
+        0. from q [rad] alone (no retrace) to the target's clear IK solution seeded from q (the
+           arm's own branch, near in joint space), in OWN_STAGE_CHECKS checks;
+        1. from q or the backoff configurations to the clear target configuration, in
+           FIRST_STAGE_CHECKS checks;
+        2. -- that branch may not connect -- to it or further IK solutions of the target
+           (seeded from the arm's own configurations and from random ones)."""
         started = time.perf_counter()
         seed = None if self._seed is None else self._seed + self.counters.planning_attempts
-        plan = plan_joint_path(self.checker, q_rad, self.q_target_rad, self.time_cap_s, seed=seed,
+        own = self._goal_near(q_rad, [])                 # the target on the arm's own IK branch
+        if own is not None:                              # from the wedge itself: no retrace
+            plan = plan_joint_path(self.checker, q_rad, own, self.time_cap_s, seed=seed, backoff_rad=(),
+                                   check_budget=OWN_STAGE_CHECKS)
+            if plan.path_rad is not None:
+                return plan
+        checks = 0 if own is None else plan.checks
+        plan = plan_joint_path(self.checker, q_rad, self.q_target_rad, self._left_s(started), seed=seed,
                                backoff_rad=backoff_rad, check_budget=FIRST_STAGE_CHECKS)
+        plan.checks += checks
         if plan.path_rad is not None:
             return plan
         branch = [q for q in (self._goal_near(g, [self.q_target_rad]) for g in [q_rad, *backoff_rad][:GOAL_SEEDS])
                   if q is not None]
-        left_s = self.time_cap_s - (time.perf_counter() - started)
-        second = plan_joint_path(self.checker, q_rad, self.q_target_rad, left_s, seed=seed, backoff_rad=backoff_rad,
-                                 goals_rad=branch + self._random_goal_pool())
+        second = plan_joint_path(self.checker, q_rad, self.q_target_rad, self._left_s(started), seed=seed,
+                                 backoff_rad=backoff_rad, goals_rad=branch + self._random_goal_pool())
         second.checks += plan.checks
         return second
+
+    def _left_s(self, started_s: float) -> float:
+        """What is left [s] of the attempt's time cap, started at perf_counter() = started_s [s]."""
+        return self.time_cap_s - (time.perf_counter() - started_s)
 
     def _random_goal_pool(self) -> list[np.ndarray]:
         """Up to RANDOM_GOALS clear IK solutions [rad] of the target from random seeds (once per trial)."""
@@ -201,7 +267,8 @@ class ArmAwareSupervisor:
         checker = self.checker
         q = clear_ik_near(checker.sim, self.planner.goal_world, q_seed_rad,
                           checker.arm_clearance_m + GOAL_EXTRA_CLEARANCE_M)
-        if q is None or not checker.valid(q) or min(float(np.max(np.abs(q - g))) for g in held) < GOAL_DISTINCT_RAD:
+        if q is None or not checker.valid(q) or min((float(np.max(np.abs(q - g))) for g in held),
+                                                    default=math.inf) < GOAL_DISTINCT_RAD:
             return None
         return q
 
@@ -263,11 +330,11 @@ class ArmAwareSupervisor:
 
     def metrics(self) -> dict[str, float | int]:
         """result.json's supervisor metrics: fallback_count, fallback_time [s], planning_time [s]
-        (wall time, summed), planning_attempts, rechoices."""
+        (wall time, summed), planning_attempts, rechoices, handbacks."""
         c = self.counters
         return {"fallback_count": c.fallback_count, "fallback_time": c.fallback_time_s,
                 "planning_time": c.planning_time_s, "planning_attempts": c.planning_attempts,
-                "rechoices": c.rechoices}
+                "rechoices": c.rechoices, "handbacks": c.handbacks}
 
     def close(self) -> None:
         """Release the checker's PyBullet client."""
