@@ -2,6 +2,7 @@
 
     python benchmarks/clutter_table.py --out DIR [--trials 50] [--first-seed 0] [--arm-clearance 0.05]
         [--workers 2] [--rows planner/controller/suite,...] [--table-only] [--seeds 3,15,28 --tag NAME]
+        [--mink ROW_DIR,MINK_JSON]
 
 Runs `armbug bench --suite S --trials N --planners P --controller C --arm-clearance D` for
 each row into DIR/<planner>_<controller>_<suite>/ (skipped when its results.csv exists) --
@@ -110,6 +111,24 @@ def both_reached(first: Path, second: Path) -> str:
             f"{second.name} {_median([b[k]['straight_ratio'] for k in common])}")
 
 
+def against_mink(folder: Path, mink_json: Path, suite: str) -> str:
+    """Median path over the straight line of a row and of mink on the seeds both reach; mink's
+    per-seed `path` [m] (the EE path length to the target, from mink_clutter_runner.py --out)
+    over |target - start| of the same scenario (its own path_ratio treats the nearest obstacle
+    as a point, so it is not used)."""
+    from armbug.core.scenario import make_scenario
+    runs = json.loads(mink_json.read_text())["runs"]
+    mink = {}
+    for run in runs:
+        if run["success"]:
+            scenario = make_scenario(suite, int(run["seed"]))
+            mink[int(run["seed"])] = run["path"] / float(np.linalg.norm(np.subtract(scenario.target, scenario.start)))
+    ours = {seed: m["straight_ratio"] for seed, st, m in _trials(folder) if st == "reached"}
+    common = sorted(set(ours) & set(mink))
+    return (f"on the {len(common)} seeds both reach (mink {len(mink)}/{len(runs)}): {folder.name} "
+            f"{_median([ours[k] for k in common])}, mink {_median([mink[k] for k in common])}")
+
+
 HEADER = ("| planner | controller | suite | reached | collisions | min arm clr [m] | min clr, EE link not "
           "closest [m] | min EE clr [m] | median path / straight | median time [s] | fallback trials | "
           "median planning [s] | failures |\n"
@@ -130,6 +149,8 @@ def main() -> None:
     p.add_argument("--table-only", action="store_true", help="only print the table of the rows already run")
     p.add_argument("--both", default="", help="ROW_DIR_A,ROW_DIR_B (names under --out): also print their "
                    "median path ratios on the seeds both reach")
+    p.add_argument("--mink", default="", help="ROW_DIR,MINK_JSON: also compare the row (name under --out) with "
+                   "mink's per-seed results (mink_clutter_runner.py --out) on the seeds both reach")
     args = p.parse_args()
     combos = ([tuple(r.split("/")) for r in args.rows.split(",")] if args.rows else
               [(pl, c, s) for s in SUITES for c in CONTROLLERS for pl in PLANNERS])
@@ -145,6 +166,9 @@ def main() -> None:
     if args.both:
         first, second = args.both.split(",")
         lines.append(both_reached(args.out / first, args.out / second))
+    if args.mink:
+        row, mink_json = args.mink.split(",")
+        lines.append(against_mink(args.out / row, Path(mink_json), row.split("_")[2]))
     print("\n".join(lines))
 
 

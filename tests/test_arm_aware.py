@@ -308,3 +308,34 @@ def test_a_plan_from_a_backoff_configuration_retraces_the_recorded_path(monkeypa
     retrace = path[: len(path) - len(plan_path)]
     np.testing.assert_allclose(retrace[:, 0], 0.01 * np.arange(steps - 1, 10, -1))   # 0.30 back to 0.11
     np.testing.assert_allclose(path[len(retrace):], plan_path)
+
+
+@pytest.mark.slow
+def test_the_reactive_planner_takes_over_from_a_plan_once_past_the_wedge(monkeypatch: pytest.MonkeyPatch) -> None:
+    """clutter 12 wedges the arm and falls back to a joint-space plan; the supervisor hands
+    back before the plan's end, and from there the EE goes to the goal about straight (the
+    reactive planner drives it: the joint-space plan's EE path wanders)."""
+    handed: list[np.ndarray] = []
+    may_hand_back = arm_aware.ArmAwareSupervisor._may_hand_back
+
+    def spy(self: arm_aware.ArmAwareSupervisor, x_world: np.ndarray, q_rad: np.ndarray) -> bool:
+        ok = may_hand_back(self, x_world, q_rad)
+        if ok:
+            handed.append(np.array(x_world))
+        return ok
+
+    monkeypatch.setattr(arm_aware.ArmAwareSupervisor, "_may_hand_back", spy)
+    scenario = clutter_scenario(12)
+    result = run_trial(scenario, planner="arm-aware", controller="qp", sim="dynamic",
+                       controller_params={"arm_clearance": ARM_CLEARANCE_M})
+    assert result.status == "reached"
+    assert result.metrics["fallback_count"] == 1
+    assert result.metrics["handbacks"] == 1 and len(handed) == 1
+    x = result.trajectory.x
+    k = int(np.argmin(np.linalg.norm(x - handed[0], axis=1)))
+    assert float(np.linalg.norm(x[k] - handed[0])) < 1e-9
+    after_m = float(np.sum(np.linalg.norm(np.diff(x[k:], axis=0), axis=1)))
+    straight_m = float(np.linalg.norm(np.asarray(scenario.target) - x[k]))
+    assert straight_m > 0.05                                        # handed back well before the end
+    assert after_m < 1.2 * straight_m
+    assert result.metrics["fallback_time"] < result.metrics["time"] - 1.0
