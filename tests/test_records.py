@@ -20,7 +20,7 @@ def _trajectory() -> Trajectory:
 def test_uncompressed_and_compressed_npz_hold_the_same_arrays(tmp_path):
     traj = _trajectory()
     traj.save_npz(tmp_path / "a.npz")
-    traj.save_npz_uncompressed(tmp_path / "b.npz")
+    traj.save_npz(tmp_path / "b.npz", compress=False)
     a, b = Trajectory.load_npz(tmp_path / "a.npz"), Trajectory.load_npz(tmp_path / "b.npz")
     for name, value in vars(traj).items():
         assert np.array_equal(getattr(a, name), value, equal_nan=True), name

@@ -289,12 +289,13 @@ class _TrialLoop:
     def _record_arm_clearances(self, i_rec: int) -> tuple[ProximityArrays | None, bool]:
         """Record row i_rec's arm clearances; the mesh pairs' arrays if the controller reads them; a touch."""
         contact = self.sim.contact_distances_m
-        if self.arm is not None and (self.capsules or not self.controller.needs_proximity):   # PyBullet's + offset
-            rows = [(int(r[0]), k, r[2] + contact[k]) for r in self.arm.arm_proximity_rows(0.0) for k in (int(r[1]),)]
-            return None, self.rec.record_arm_pairs(i_rec, rows, contact)
+        if self.arm is not None and (self.capsules or not self.controller.needs_proximity):
+            pairs = [(int(link), int(k), distance_m + contact[int(k)])   # PyBullet's + the contact offset
+                     for link, k, distance_m, *_ in self.arm.arm_proximity_rows(0.0)]
+            return None, self.rec.record_arm_pairs(i_rec, pairs, contact)
         batch = self._proximities()
-        pairs = zip(batch[0].tolist(), batch[1].tolist(), batch[2].tolist())
-        return batch, self.rec.record_arm_pairs(i_rec, pairs, contact)
+        batch_pairs = zip(batch[0].tolist(), batch[1].tolist(), batch[2].tolist())
+        return batch, self.rec.record_arm_pairs(i_rec, batch_pairs, contact)
 
     def _proximities(self) -> ProximityArrays:
         """This step's link-obstacle pairs within the controller's radius, as arrays."""

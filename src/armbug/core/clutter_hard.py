@@ -63,9 +63,9 @@ SIDE_EXTRA_M = 0.03
 MIN_HALF_M = 0.015
 """Boxes thinner than this [m] (half extent) are drawn again."""
 NEAR_EXTRA_M = (0.02, 0.12)
+"""Posts and side balls are placed this much [m] beyond the witness's required clearance."""
 POST_REACH_EXTRA_M = (0.06, 0.2)
 """A post's axis lies this much [m] beyond the elbow link's capsule plus the clearances."""
-"""Posts and side balls are placed this much [m] beyond the witness's required clearance."""
 SLOT_PROBABILITY = 0.5
 SLOT_HALF_M = (0.12, 0.12, 0.01)
 SLOT_GAP_M = 0.04

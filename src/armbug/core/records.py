@@ -65,10 +65,6 @@ class Trajectory:
         save = np.savez_compressed if compress else np.savez
         save(path, **{f.name: getattr(self, f.name) for f in fields(self)})
 
-    def save_npz_uncompressed(self, path: str | Path) -> None:
-        """`save_npz` without compression (what an experiment's workers write, trial after trial)."""
-        self.save_npz(path, compress=False)
-
     @classmethod
     def load_npz(cls, path: str | Path) -> Trajectory:
         """Read a `trajectory.npz` written by `save_npz`."""

@@ -28,6 +28,7 @@ from collections.abc import Callable, Iterator
 from concurrent.futures import FIRST_COMPLETED, Executor, Future, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
 from contextlib import contextmanager
+from functools import partial
 from pathlib import Path
 from typing import Any
 
@@ -178,7 +179,8 @@ def execute_payload(payload: dict[str, Any], timeout_s: float, trajectory_dir: s
         spec = TrialSpec.from_payload(payload)
         status, metrics, trajectory = _run_limited(trial_fn, spec, timeout_s)
         if trajectory_dir is not None and trajectory is not None:
-            write_atomic(Path(trajectory_dir) / f"{spec.key}.npz", trajectory.save_npz_uncompressed, "trajectory")
+            write_atomic(Path(trajectory_dir) / f"{spec.key}.npz",
+                         partial(trajectory.save_npz, compress=False), "trajectory")
         return {"status": status, "metrics": metrics, "error": None, "wall_time": time.perf_counter() - start}
     except Exception as exc:  # noqa: BLE001 - a failing trial is a result, not a crash of the experiment
         return {"status": "error", "metrics": {}, "error": f"{type(exc).__name__}: {exc}",
