@@ -206,10 +206,6 @@ class LinkClearance(Constraint):
         self.approach_gain_m_s = approach_gain_m_s
         self.ee_link_index = spec.ee_link_index
 
-    def influence_radius_m(self) -> float:
-        """Pairs nearer than this [m] can be constrained."""
-        return max(self.arm_clearance_m, self.ee_link_clearance_m) + self.influence_margin_m
-
     def add_rows(self, inp: ControlInput, rows: RowBuffer) -> None:
         """Queue a point row per pair within its influence distance (`_queue_pair_rows`), or,
         without the EE's angular Jacobian, write the rows from ControlInput.point_jacobians."""
