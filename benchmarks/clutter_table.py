@@ -4,7 +4,8 @@
         [--workers 2] [--rows planner/controller/suite,...] [--table-only] [--seeds 3,15,28 --tag NAME]
         [--mink ROW_DIR,MINK_JSON]
 
-Runs `armbug bench --suite S --trials N --planners P --controller C --arm-clearance D` for
+Runs `armbug bench --suite S --trials N --planners P --controller C --arm-clearance D` (not
+for dls: DLS keeps no link clearance, and arm-aware's plans with it keep the QP's default) for
 each row into DIR/<planner>_<controller>_<suite>/ (skipped when its results.csv exists) --
 with `--first-seed F` > 0 (scenarios not tuned on), `armbug sweep` of seeds F..F+N-1 into
 DIR/<planner>_<controller>_<suite>_<F>/results.sqlite instead (`--seeds` a list of seeds:
@@ -39,9 +40,11 @@ def run_row(folder: Path, planner: str, controller: str, suite: str, trials: int
     seeds only (through armbug sweep)."""
     if (folder / "results.csv").exists() or (folder / "done").exists():
         return
+    qp = controller == "qp"                  # DLS keeps no link clearance: no --arm-clearance
     if first_seed == 0 and not seeds:
         subprocess.run([sys.executable, "-m", "armbug.cli", "bench", "--suite", suite, "--trials", str(trials),
-                        "--planners", planner, "--controller", controller, "--arm-clearance", str(clearance),
+                        "--planners", planner, "--controller", controller,
+                        *(["--arm-clearance", str(clearance)] if qp else []),
                         "--workers", str(workers), "--quiet", "--out", str(folder)], check=True,
                        stdout=subprocess.DEVNULL)
         return
@@ -49,7 +52,8 @@ def run_row(folder: Path, planner: str, controller: str, suite: str, trials: int
     config = folder / "sweep.toml"
     config.write_text(f'[grid]\nplanners = ["{planner}"]\ncontrollers = ["{controller}"]\nsuites = ["{suite}"]\n'
                       + (f'seeds = [{seeds}]\n' if seeds else f'seeds = {{ start = {first_seed}, count = {trials} }}\n')
-                      + f'[params]\n"qp.arm_clearance" = [{clearance}]\n[sweep]\nsave_trajectories = true\n')
+                      + (f'[params]\n"qp.arm_clearance" = [{clearance}]\n' if qp else '')
+                      + '[sweep]\nsave_trajectories = true\n')
     subprocess.run([sys.executable, "-m", "armbug.cli", "sweep", str(config), "--store",
                     str(folder / "results.sqlite"), "--workers", str(workers), "--quiet"], check=True,
                    stdout=subprocess.DEVNULL)

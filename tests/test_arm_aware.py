@@ -70,13 +70,16 @@ def test_clear_start_ik_where_the_plain_ik_puts_a_link_inside() -> None:
 
 @pytest.mark.slow
 def test_local_minimum_that_boundary_following_fails_and_arm_aware_reaches() -> None:
-    """clutter seed 2 at 5 cm: the arm wedges (a link at its clearance blocks the EE's chosen way)."""
-    scenario = clutter_scenario(2)
-    params = {"arm_clearance": ARM_CLEARANCE_M}
-    plain = run_trial(scenario, planner="boundary-following", controller="qp", controller_params=params)
-    assert plain.status in ("deadlock", "timeout")
-    aware = run_trial(scenario, planner="arm-aware", controller="qp", controller_params=params)
-    assert aware.status == "reached"
+    """clutter seed 27 at 5 cm: the arm wedges (a link at its clearance blocks the EE's chosen way),
+    for boundary following and for the plain servo alike, on the same (mesh) link geometry
+    arm-aware's QP uses."""
+    scenario = clutter_scenario(27)
+    params = {"arm_clearance": ARM_CLEARANCE_M, "link_model": "mesh"}
+    for planner in ("boundary-following", "go-to-goal"):
+        plain = run_trial(scenario, planner=planner, controller="qp", controller_params=params)
+        assert plain.status in ("deadlock", "timeout")
+    aware = run_trial(scenario, planner="arm-aware", controller="qp", controller_params={"arm_clearance": ARM_CLEARANCE_M})
+    assert aware.status == "reached" and aware.metrics["link_model"] == "mesh"
     assert aware.metrics["min_clearance_arm"] >= ARM_CLEARANCE_M - 0.01
     assert aware.metrics["fallback_count"] + aware.metrics["rechoices"] >= 1
 
@@ -312,7 +315,7 @@ def test_a_plan_from_a_backoff_configuration_retraces_the_recorded_path(monkeypa
 
 @pytest.mark.slow
 def test_the_reactive_planner_takes_over_from_a_plan_once_past_the_wedge(monkeypatch: pytest.MonkeyPatch) -> None:
-    """clutter 12 wedges the arm and falls back to a joint-space plan; the supervisor hands
+    """clutter 27 wedges the arm and falls back to a joint-space plan; the supervisor hands
     back before the plan's end, and from there the EE goes to the goal about straight (the
     reactive planner drives it: the joint-space plan's EE path wanders)."""
     handed: list[np.ndarray] = []
@@ -325,7 +328,7 @@ def test_the_reactive_planner_takes_over_from_a_plan_once_past_the_wedge(monkeyp
         return ok
 
     monkeypatch.setattr(arm_aware.ArmAwareSupervisor, "_may_hand_back", spy)
-    scenario = clutter_scenario(12)
+    scenario = clutter_scenario(27)
     result = run_trial(scenario, planner="arm-aware", controller="qp", sim="dynamic",
                        controller_params={"arm_clearance": ARM_CLEARANCE_M})
     assert result.status == "reached"

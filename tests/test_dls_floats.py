@@ -62,3 +62,34 @@ def test_fast_path_agrees_with_the_limit_constraints(seed: int, max_room_rad: fl
         assert np.array_equal(out.qd_rad_s, expected) and out.speed_scale == scale
     assert np.all(out.qd_rad_s >= lower - 1e-12) and np.all(out.qd_rad_s <= upper + 1e-12)
     assert np.all(np.abs(out.qd_rad_s) <= IIWA14.joint_speed_limit_rad_s * ctrl.speed_limit.safety + 1e-12)
+
+
+def _reference_clamped(ctrl: DlsController, q: np.ndarray, jac: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """Lock-and-resolve on arrays: clamp the joints whose damper binds, re-solve the rest for
+    what remains of v (np.linalg.solve inside), until none binds; clip; speed-scale."""
+    lower, upper = ctrl.position_limit.velocity_bounds(q, TIMESTEP_S)
+    qd = _reference_solve(jac, v, ctrl.params)
+    locked = np.zeros(7, dtype=bool)
+    for _ in range(7):
+        outside = ((qd < lower) | (qd > upper)) & ~locked
+        if not outside.any():
+            break
+        locked |= outside
+        qd_locked = np.where(locked, np.clip(qd, lower, upper), 0.0)
+        qd = qd_locked + _reference_solve(jac * ~locked, v - jac @ qd_locked, ctrl.params)
+    return ctrl.speed_limit.scale(np.clip(qd, lower, upper))[0]
+
+
+@SETTINGS
+@given(seeds, st.floats(0.0, 0.5))
+def test_lock_and_resolve_matches_numpy(seed: int, max_room_rad: float) -> None:
+    """Joints near their limits so that dampers bind: the float lock-and-resolve gives the array
+    algorithm's command."""
+    rng = np.random.default_rng(seed)
+    ctrl = DlsController()
+    room_rad = rng.uniform(-OVERSHOOT_RAD, max_room_rad + OVERSHOOT_RAD, 7)
+    q = rng.choice([-1.0, 1.0], 7) * (IIWA14.joint_upper_rad - room_rad)
+    jac = rng.normal(0.0, 0.5, (3, 7))
+    v = rng.normal(0.0, 1.0, 3)
+    out = ctrl.compute(ControlInput(q, jac, v, TIMESTEP_S))
+    np.testing.assert_allclose(out.qd_rad_s, _reference_clamped(ctrl, q, jac, v), rtol=1e-9, atol=1e-12)

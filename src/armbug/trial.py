@@ -40,7 +40,7 @@ from .planners import MODE_NAMES, Mode, Planner, PlannerOutput, make_planner, pl
 from .robots import ArmSimulation, Simulation
 from .robots.wheeled import WheeledSimulation
 from .supervisors import SUPERVISOR_METRICS, ArmAwareSupervisor, make_supervisor, supervision_clearances
-from .trial_setup import check_before_building, make_sim
+from .trial_setup import check_before_building, effective_controller_params, make_sim
 
 __all__ = ["STATUSES", "StepObserver", "TrialConfig", "TrialObserver", "TrialResult", "run_trial",
            "run_trial_config"]
@@ -123,8 +123,8 @@ def run_trial_config(scenario: Scenario, config: TrialConfig, seed: int | None =
     """`run_trial` with a prepared TrialConfig."""
     trial_seed = seed if seed is not None else (scenario.seed if scenario.seed is not None else 0)
     planner_rng, noise_rng, ik_rng = (np.random.default_rng(s) for s in np.random.SeedSequence(trial_seed).spawn(3))
-    ctrl = make_controller(config.controller, config.controller_params)
     supervised = config.planner in SUPERVISED_PLANNERS
+    ctrl = make_controller(config.controller, effective_controller_params(config, supervised))
     check_before_building(scenario, config, supervised)
     planner_params = dict(config.planner_params)
     if scenario.dim == 2:
@@ -203,11 +203,13 @@ def _body_metrics(sim: Simulation, traj: Trajectory, metrics: dict[str, Any]) ->
 
 
 def _controller_metrics(ctrl: Controller, traj: Trajectory, safe_stop_reason: str) -> dict[str, Any]:
-    """What the controller had to do: safe stops (and the first one's reason), QP solve time."""
+    """What the controller had to do: safe stops (and the first one's reason), QP solve time;
+    the link geometry of its clearance rows."""
     times = ctrl.solve_times_s
     return {"safe_stops": int(np.count_nonzero(traj.safe_stop)),
             "safe_stop_reason": safe_stop_reason or None,
-            "qp_solve_us_median": float(np.median(times) * 1e6) if times else None}
+            "qp_solve_us_median": float(np.median(times) * 1e6) if times else None,
+            "link_model": ctrl.proximity_model() if ctrl.needs_proximity else None}
 
 
 class _TrialLoop:

@@ -4,6 +4,7 @@ exists, and the simulation with its start and target configurations."""
 from __future__ import annotations
 
 import importlib.util
+from typing import Any
 
 import numpy as np
 
@@ -16,7 +17,15 @@ from .robots.husky import HuskySimulation
 from .robots.ik import raise_arm_clearance, solve_clear_ik, solve_position_ik
 from .robots.wheeled import UnicycleSimulation
 
-__all__ = ["EXTRA_MODULES", "check_before_building", "make_sim", "resolve_robot"]
+__all__ = ["EXTRA_MODULES", "SUPERVISED_QP_LINK_MODEL", "check_before_building", "effective_controller_params",
+           "make_sim", "resolve_robot"]
+
+SUPERVISED_QP_LINK_MODEL = "mesh"
+"""The QP's link model under a supervised planner unless `qp.link_model` is given: the
+planners that know the whole arm get its clearance rows on PyBullet's meshes. The default
+capsules enclose each link with 2-4 cm to spare and wedge the arm where the links would pass
+(`clutter`, D = 5 cm, go-to-goal/qp: 36/50 reached with capsules, 42/50 with meshes; see
+docs/results/clutter.md); the QP step costs more (issue 10's figures are the capsules')."""
 
 
 def resolve_robot(scenario: Scenario, robot: str) -> str:
@@ -43,6 +52,15 @@ def check_before_building(scenario: Scenario, config: TrialConfig, supervised: b
     for module, extra in needs:
         if importlib.util.find_spec(module) is None:
             raise InputError("extra", f"{module} is not installed: pip install 'armbug[{extra}]'")
+
+
+def effective_controller_params(config: TrialConfig, supervised: bool) -> dict[str, Any]:
+    """The controller's parameters as the trial runs them: the configuration's, and under a
+    supervised planner with the QP the SUPERVISED_QP_LINK_MODEL unless `link_model` is set."""
+    params = dict(config.controller_params)
+    if supervised and config.controller == "qp":
+        params.setdefault("link_model", SUPERVISED_QP_LINK_MODEL)
+    return params
 
 
 def make_sim(scenario: Scenario, config: TrialConfig, gui: bool, start_clearance_m: float | None,

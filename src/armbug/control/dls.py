@@ -82,6 +82,10 @@ def _damped_coefficients(gram: Sym3, v: Sequence[float], params: DlsParams) -> t
     return y
 
 
+def _dot(a: Sequence[float], b: Sequence[float]) -> float:
+    return sum(x * y for x, y in zip(a, b))
+
+
 def dls_solve(jac: np.ndarray, v: np.ndarray, params: DlsParams) -> np.ndarray:
     """qd = J^T (J J^T + lambda^2 I)^-1 v, shape (n,), with the manipulability-dependent lambda:
     the two products in numpy (one call each), the 3x3 solve on floats."""
@@ -120,24 +124,32 @@ class DlsController(Controller):
 
     def _clamped(self, inp: ControlInput, qd: np.ndarray) -> ControlOutput:
         """qd [rad/s] with the joints whose position damper binds clamped and the others
-        re-solved for what remains of v, then speed-scaled (the rare path, on arrays)."""
-        low_list, high_list = self.position_limit.velocity_bound_lists(inp.q_rad, inp.timestep_s)
-        jac = inp.ee_jacobian                                      # (3, 7)
-        lower, upper = np.array(low_list), np.array(high_list)
-        locked = np.zeros(self.spec.num_joints, dtype=bool)
-        for _ in range(self.spec.num_joints):
+        re-solved for what remains of v, then speed-scaled. On floats: at n = 7 the loop's
+        dozen numpy calls per round cost more than the arithmetic (this path runs whenever a
+        damper binds, a third of the potential field's steps)."""
+        low, high = self.position_limit.velocity_bound_lists(inp.q_rad, inp.timestep_s)
+        jac_rows = inp.ee_jacobian.tolist()                        # 3 rows of n [m/rad]
+        v = inp.v_des_world.tolist()
+        q = qd.tolist()
+        n = len(q)
+        locked = [False] * n
+        for _ in range(n):
             # Position limits: clamp the joints whose damper binds and re-solve the others.
-            outside = ((qd < lower) | (qd > upper)) & ~locked
-            if not outside.any():
+            outside = [i for i in range(n) if not locked[i] and (q[i] < low[i] or q[i] > high[i])]
+            if not outside:
                 break
-            locked |= outside
-            qd_locked = np.where(locked, np.clip(qd, lower, upper), 0.0)
-            residual = inp.v_des_world - jac @ qd_locked
-            free_jac = jac * ~locked                               # locked columns zeroed
-            qd = qd_locked + dls_solve(free_jac, residual, self.params)
-        qd = np.clip(qd, lower, upper)
-        qd, scale = self.speed_limit.scale(qd)
-        return ControlOutput(qd, speed_scale=scale)
+            for i in outside:
+                locked[i] = True
+            q_locked = [min(max(q[i], low[i]), high[i]) if locked[i] else 0.0 for i in range(n)]
+            residual = [vr - sum(a * b for a, b in zip(row, q_locked)) for vr, row in zip(v, jac_rows)]
+            free = [[0.0 if locked[i] else row[i] for i in range(n)] for row in jac_rows]   # locked columns zeroed
+            f0, f1, f2 = free
+            gram = (_dot(f0, f0), _dot(f0, f1), _dot(f0, f2), _dot(f1, f1), _dot(f1, f2), _dot(f2, f2))
+            y0, y1, y2 = _damped_coefficients(gram, residual, self.params)
+            q = [q_locked[i] + f0[i] * y0 + f1[i] * y1 + f2[i] * y2 for i in range(n)]
+        clipped = np.array([min(max(qi, lo), hi) for qi, lo, hi in zip(q, low, high)])
+        qd_out, scale = self.speed_limit.scale(clipped)
+        return ControlOutput(qd_out, speed_scale=scale)
 
     def _speed_ratio_within_dampers(self, qd: list[float], q: list[float], timestep_s: float) -> float | None:
         """max_i |qd_i| / (safety x limit_i) -- the factor JointSpeedLimit.scale divides by --

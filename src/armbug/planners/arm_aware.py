@@ -26,9 +26,11 @@ SLIDE_MIN_SIN = 0.1
 """Slide (servo with the inward part removed) unless the goal lies within ~6 deg of dead
 behind the obstacle (sine of the angle between -n and the goal direction below this): then
 boundary following decides the way round (the seed experiment's head-on case)."""
-SLIDE_GAIN_1_S = 3.0
+SLIDE_GAIN_1_S = 10.0
 """Within the look-ahead, the speed towards an obstacle is at most this times the distance
-left to d_min [1/s]."""
+left to d_min [1/s]: the QP's own bound on the EE point (approach gain 0.5 m/s over its
+0.05 m influence), so that with the QP the slide adds no detour of its own (3 s^-1 gave
+1.042 median path/straight on `clutter` against 1.039 at 10; docs/results/clutter.md)."""
 
 
 class ArmAwarePlanner(BoundaryFollowingPlanner):

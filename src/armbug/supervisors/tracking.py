@@ -23,8 +23,10 @@ FINAL_TOLERANCE_RAD = 0.002
 """The last waypoint is reached within this [rad] (every joint)."""
 TRACK_GAIN_1_S = 8.0
 """Proportional gain towards the carrot waypoint [1/s]."""
-TRACK_SPEED_FRACTION = 0.3
-"""No joint is commanded faster than this fraction of its speed limit."""
+TRACK_SPEED_FRACTION = 0.6
+"""No joint is commanded faster than this fraction of its speed limit (0.3 left `clutter` 54,
+seeds 50-99, 0.23 m short at 30 s after 17 s of tracking; the smallest arm clearance of the
+fallback trials is the same at 0.6)."""
 STALL_WINDOW_S = 1.0
 STALL_MOVE_M = 0.01
 """Stalled: the EE moved less than this [m] in STALL_WINDOW_S [s] ..."""
