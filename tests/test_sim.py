@@ -76,6 +76,15 @@ def test_ik_reaches_start_and_target(kin_sim, suite, seed):
         assert residual <= 1e-4
 
 
+def test_ik_restarts_where_the_home_and_pybullet_seeds_miss(kin_sim):
+    """clutter-hard 22's start: both first seeds stop at a 2.6 mm residual, a
+    restart from inside the limits reaches it."""
+    point = armbug.make_scenario("clutter-hard", 22).start
+    q = solve_position_ik(kin_sim, point, "start")
+    assert np.all(q >= iiwa.JOINT_LOWER_RAD) and np.all(q <= iiwa.JOINT_UPPER_RAD)
+    assert np.linalg.norm(kin_sim.forward_position_world(q) - point) <= IK_TOLERANCE_M
+
+
 def test_ik_unreachable_target_raises(kin_sim):
     with pytest.raises(armbug.UnreachableError) as info:
         solve_position_ik(kin_sim, np.array([2.0, 0.0, 0.5]))

@@ -109,7 +109,8 @@ def raise_arm_clearance(sim: ArmSimulation, q_rad: NDArray[np.float64], x_target
 
 def solve_position_ik(sim: ArmSimulation, x_target_world: NDArray[np.float64],
                       field: str = "target") -> NDArray[np.float64]:
-    """Joint positions [rad] (7,) putting the end effector at x_target [m] within 0.1 mm.
+    """Joint positions [rad] (7,) putting the end effector at x_target [m] within 0.1 mm:
+    Newton steps seeded from home, then from PyBullet's IK, then from IK_RESTARTS fixed restarts.
 
     Leaves the simulated arm at the answer. Raises UnreachableError naming `field`.
     """
@@ -124,9 +125,33 @@ def solve_position_ik(sim: ArmSimulation, x_target_world: NDArray[np.float64],
             physicsClientId=sim.client_id))
         q, residual = _refine(sim, x_target_world, q_pb)
     if residual > IK_TOLERANCE_M:
+        q, residual = _refine_from_restarts(sim, x_target_world, q, residual)
+    if residual > IK_TOLERANCE_M:
         raise UnreachableError(field, f"{x_target_world.round(4).tolist()} is not reachable by the "
                                       f"arm (best IK residual {residual * 1000:.1f} mm)")
     return q
+
+
+IK_RESTARTS = 20
+"""Further seeds of the position IK when the home- and PyBullet-seeded answers miss: drawn
+uniformly inside the joint limits by a generator of fixed seed IK_RESTART_SEED (the same
+restarts for every trial: a scenario's start IK does not depend on the trial seed)."""
+IK_RESTART_SEED = 0
+
+
+def _refine_from_restarts(sim: ArmSimulation, x_target_world: NDArray[np.float64], q_best: NDArray[np.float64],
+                          residual_best: float) -> tuple[NDArray[np.float64], float]:
+    """The best of `q_best` and the IK_RESTARTS restarts' answers (the first within tolerance wins)."""
+    rng = np.random.default_rng(IK_RESTART_SEED)
+    lower, upper = iiwa.JOINT_LOWER_RAD + IK_LIMIT_MARGIN_RAD, iiwa.JOINT_UPPER_RAD - IK_LIMIT_MARGIN_RAD
+    for _ in range(IK_RESTARTS):
+        q, residual = _refine(sim, x_target_world, rng.uniform(lower, upper))
+        if residual < residual_best:
+            q_best, residual_best = q, residual
+        if residual_best <= IK_TOLERANCE_M:
+            break
+    sim.reset(q_best)
+    return q_best, residual_best
 
 
 CLEAR_IK_RESTARTS = 30
