@@ -81,7 +81,8 @@ def test_local_minimum_that_boundary_following_fails_and_arm_aware_reaches() -> 
         # Stuck with a link at its clearance while the end effector is off its own boundary.
         assert plain.trajectory.d_arm[-1] <= ARM_CLEARANCE_M + 0.002
         assert plain.trajectory.d_ee[-1] > scenario.d_min
-    aware = run_trial(scenario, planner="arm-aware", controller="qp", controller_params={"arm_clearance": ARM_CLEARANCE_M})
+    aware = run_trial(scenario, planner="arm-aware", controller="qp",
+                      controller_params={"arm_clearance": ARM_CLEARANCE_M})
     assert aware.status == "reached" and aware.metrics["link_model"] == "mesh"
     assert aware.metrics["min_clearance_arm"] >= ARM_CLEARANCE_M - 0.01
     assert aware.metrics["fallback_count"] + aware.metrics["rechoices"] >= 1
