@@ -83,6 +83,7 @@ def _damped_coefficients(gram: Sym3, v: Sequence[float], params: DlsParams) -> t
 
 
 def _dot(a: Sequence[float], b: Sequence[float]) -> float:
+    """a . b on floats."""
     return sum(x * y for x, y in zip(a, b))
 
 
@@ -141,7 +142,7 @@ class DlsController(Controller):
             for i in outside:
                 locked[i] = True
             q_locked = [min(max(q[i], low[i]), high[i]) if locked[i] else 0.0 for i in range(n)]
-            residual = [vr - sum(a * b for a, b in zip(row, q_locked)) for vr, row in zip(v, jac_rows)]
+            residual = [vr - _dot(row, q_locked) for vr, row in zip(v, jac_rows)]
             free = [[0.0 if locked[i] else row[i] for i in range(n)] for row in jac_rows]   # locked columns zeroed
             f0, f1, f2 = free
             gram = (_dot(f0, f0), _dot(f0, f1), _dot(f0, f2), _dot(f1, f1), _dot(f1, f2), _dot(f2, f2))
