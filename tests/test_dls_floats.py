@@ -40,18 +40,23 @@ def test_damped_solve_matches_numpy(seed: int, jac_scale: float) -> None:
     np.testing.assert_allclose(got, _reference_solve(jac, v, params), rtol=1e-9, atol=1e-12)
 
 
+def _near_limits(seed: int, max_room_rad: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """q (7,) [rad] with every joint within max_room_rad of a position limit (some past its
+    margin), a random Jacobian (3, 7) and a desired velocity (3,) [m/s]."""
+    rng = np.random.default_rng(seed)
+    room_rad = rng.uniform(-OVERSHOOT_RAD, max_room_rad + OVERSHOOT_RAD, 7)
+    q = rng.choice([-1.0, 1.0], 7) * (IIWA14.joint_upper_rad - room_rad)
+    return q, rng.normal(0.0, 0.5, (3, 7)), rng.normal(0.0, 1.0, 3)
+
+
 @SETTINGS
 @given(seeds, st.floats(0.0, 3.0))
 def test_fast_path_agrees_with_the_limit_constraints(seed: int, max_room_rad: float) -> None:
     """Joints drawn near (within max_room_rad [rad] of) a position limit, some past its margin:
     where no damper binds, the command is JointSpeedLimit.scale of the solve; where one binds,
     it lies within the damper bounds."""
-    rng = np.random.default_rng(seed)
     ctrl = DlsController()
-    room_rad = rng.uniform(-OVERSHOOT_RAD, max_room_rad + OVERSHOOT_RAD, 7)
-    q = rng.choice([-1.0, 1.0], 7) * (IIWA14.joint_upper_rad - room_rad)
-    jac = rng.normal(0.0, 0.5, (3, 7))
-    v = rng.normal(0.0, 1.0, 3)
+    q, jac, v = _near_limits(seed, max_room_rad)
     out = ctrl.compute(ControlInput(q, jac, v, TIMESTEP_S))
     lower, upper = ctrl.position_limit.velocity_bounds(q, TIMESTEP_S)
     raw = dls_solve(jac, v, ctrl.params)
@@ -85,11 +90,7 @@ def _reference_clamped(ctrl: DlsController, q: np.ndarray, jac: np.ndarray, v: n
 def test_lock_and_resolve_matches_numpy(seed: int, max_room_rad: float) -> None:
     """Joints near their limits so that dampers bind: the float lock-and-resolve gives the array
     algorithm's command."""
-    rng = np.random.default_rng(seed)
     ctrl = DlsController()
-    room_rad = rng.uniform(-OVERSHOOT_RAD, max_room_rad + OVERSHOOT_RAD, 7)
-    q = rng.choice([-1.0, 1.0], 7) * (IIWA14.joint_upper_rad - room_rad)
-    jac = rng.normal(0.0, 0.5, (3, 7))
-    v = rng.normal(0.0, 1.0, 3)
+    q, jac, v = _near_limits(seed, max_room_rad)
     out = ctrl.compute(ControlInput(q, jac, v, TIMESTEP_S))
     np.testing.assert_allclose(out.qd_rad_s, _reference_clamped(ctrl, q, jac, v), rtol=1e-9, atol=1e-12)
