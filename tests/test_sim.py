@@ -9,7 +9,7 @@ import pytest
 import armbug
 from armbug.core import iiwa
 from armbug.core.obstacles import PointObstacle
-from armbug.robots import ArmSimulation, PointSimulation
+from armbug.robots import ArmSimulation, PointSimulation, ik
 from armbug.robots.ik import IK_TOLERANCE_M, solve_position_ik
 
 FD_STEP_RAD = 1e-3        # PyBullet positions are float32: smaller steps only measure noise
@@ -76,10 +76,14 @@ def test_ik_reaches_start_and_target(kin_sim, suite, seed):
         assert residual <= 1e-4
 
 
-def test_ik_restarts_where_the_home_and_pybullet_seeds_miss(kin_sim):
-    """clutter-hard 22's start: both first seeds stop at a 2.6 mm residual, a
-    restart from inside the limits reaches it."""
-    point = armbug.make_scenario("clutter-hard", 22).start
+def test_ik_restarts_where_the_home_and_pybullet_seeds_miss(kin_sim, monkeypatch):
+    """clutter-hard 22's start: both first seeds stop at a 2.6 mm residual (without restarts:
+    UnreachableError), a restart from inside the limits reaches it."""
+    point = np.array([-0.3389535167614442, -0.15821516585825007, 0.45235171121203444])
+    with monkeypatch.context() as patch:
+        patch.setattr(ik, "IK_RESTARTS", 0)
+        with pytest.raises(armbug.UnreachableError):
+            solve_position_ik(kin_sim, point, "start")
     q = solve_position_ik(kin_sim, point, "start")
     assert np.all(q >= iiwa.JOINT_LOWER_RAD) and np.all(q <= iiwa.JOINT_UPPER_RAD)
     assert np.linalg.norm(kin_sim.forward_position_world(q) - point) <= IK_TOLERANCE_M
