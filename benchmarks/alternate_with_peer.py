@@ -1,0 +1,78 @@
+"""armbug's control step and mink's, alternated round by round: the ratio on a shared machine.
+
+    python benchmarks/alternate_with_peer.py --peer-python PEER_VENV/bin/python --peer-dir PEERS_DIR
+        [--rounds 20] [--steps 6000] [--json]
+
+Each round runs the peer's seed runner (`mink_runner.py`) and clutter runner
+(`mink_clutter_runner.py`, beside it or in its `peers/` folder), 5 seeds each, then armbug's
+step (`control_step.time_control_step`: planner + distances + controller, median over
+`--steps` steps) for dls and qp on the seed and clutter suites. A machine whose speed drifts
+within minutes moves both sides of one round alike; the report gives every round's ratio and
+the ratios of the medians over the rounds. OMP_NUM_THREADS=1 for both sides.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import statistics
+import subprocess
+import sys
+from pathlib import Path
+
+from control_step import time_control_step
+
+PEER_SEEDS = 5
+"""Seeds per peer run (as the peer's README times it)."""
+CASES = (("dls", "seed"), ("dls", "clutter"), ("qp", "seed"), ("qp", "clutter"))
+
+
+def _peer_us(python: str, peer_dir: Path, script: str) -> float:
+    """The peer's median solve time [us] from its SUMMARY line."""
+    path = next(p for p in (peer_dir / script, peer_dir / "peers" / script) if p.exists())
+    out = subprocess.run([python, str(path), "--seeds", str(PEER_SEEDS)], cwd=path.parent,
+                         env=dict(os.environ, OMP_NUM_THREADS="1"), capture_output=True, text=True, check=True).stdout
+    summary = out.split("SUMMARY", 1)[1].strip().splitlines()[0]
+    return float(json.loads(summary)["solve_us"])
+
+
+def _step_us(controller: str, suite: str, steps: int) -> float:
+    raw = time_control_step(steps, controller, suite)
+    return statistics.median([a + b + c for a, b, c in zip(raw["planner"], raw["distances"], raw["controller"])]) / 1000.0
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=(__doc__ or "").splitlines()[0])
+    parser.add_argument("--peer-python", required=True, help="the peer venv's python")
+    parser.add_argument("--peer-dir", required=True, type=Path, help="the folder holding mink_runner.py")
+    parser.add_argument("--rounds", type=int, default=20)
+    parser.add_argument("--steps", type=int, default=6000)
+    parser.add_argument("--json", action="store_true", help="print one JSON object")
+    args = parser.parse_args()
+    if args.rounds < 1 or args.steps < 1:
+        parser.error("--rounds and --steps must be >= 1")
+    os.environ["OMP_NUM_THREADS"] = "1"
+    runs: dict[str, list[float]] = {"mink_seed": [], "mink_clutter": [], **{f"{c}_{s}": [] for c, s in CASES}}
+    for _ in range(args.rounds):
+        runs["mink_seed"].append(_peer_us(args.peer_python, args.peer_dir, "mink_runner.py"))
+        runs["mink_clutter"].append(_peer_us(args.peer_python, args.peer_dir, "mink_clutter_runner.py"))
+        for controller, suite in CASES:
+            runs[f"{controller}_{suite}"].append(_step_us(controller, suite, args.steps))
+    medians = {k: statistics.median(v) for k, v in runs.items()}
+    ratios = {f"{c}_{s}": medians[f"{c}_{s}"] / medians[f"mink_{s}"] for c, s in CASES}
+    per_round = {f"{c}_{s}": [a / b for a, b in zip(runs[f"{c}_{s}"], runs[f"mink_{s}"])] for c, s in CASES}
+    report = {"rounds": args.rounds, "cores": os.cpu_count(), "median_us": medians, "ratio_of_medians": ratios,
+              "median_of_round_ratios": {k: statistics.median(v) for k, v in per_round.items()}, "runs_us": runs}
+    if args.json:
+        print(json.dumps(report))
+        return
+    for key, value in medians.items():
+        print(f"{key:14s} {value:8.1f} us")
+    for key, value in ratios.items():
+        print(f"{key:14s} {value:6.3f} x mink (median of rounds {report['median_of_round_ratios'][key]:.3f})")
+    sys.stdout.flush()
+
+
+if __name__ == "__main__":
+    main()
