@@ -38,8 +38,10 @@ def _peer_us(python: str, peer_dir: Path, script: str) -> float:
 
 
 def _step_us(controller: str, suite: str, steps: int) -> float:
+    """armbug's median step [us]: planner + distances + controller."""
     raw = time_control_step(steps, controller, suite)
-    return statistics.median([a + b + c for a, b, c in zip(raw["planner"], raw["distances"], raw["controller"])]) / 1000.0
+    step_ns = [a + b + c for a, b, c in zip(raw["planner"], raw["distances"], raw["controller"])]
+    return statistics.median(step_ns) / 1000.0
 
 
 def main() -> None:
