@@ -36,6 +36,14 @@ def _shapes_2d(center: tuple[float, ...], yaw_rad: float) -> list[Obstacle]:
             BoxObstacle(c.copy(), half_extents_m=np.array([0.4, 0.1]), yaw_rad=yaw_rad)]
 
 
+@SETTINGS
+@given(st.lists(coord, min_size=1, max_size=9), st.floats(0.25, 2.0))
+def test_dot_of_any_length_matches_numpy(a: list[float], shift: float) -> None:
+    """The DLS lock-and-resolve takes dot products of 7-vectors (joint rows)."""
+    b = [x + shift for x in reversed(a)]
+    assert abs(fv.dot(a, b) - float(np.array(a) @ np.array(b))) <= TOL
+
+
 def _check(obstacle: Obstacle, x: tuple[float, ...]) -> None:
     d_ref, n_ref = obstacle.distance_and_normal(np.array(x))
     d, n = obstacle.distance_and_normal_floats(x)

@@ -19,6 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..core import floatvec as fv
 from ..core.errors import InputError
 from ..core.iiwa import IIWA14, RobotSpec
 from .base import ControlInput, Controller, ControlOutput
@@ -82,11 +83,6 @@ def _damped_coefficients(gram: Sym3, v: Sequence[float], params: DlsParams) -> t
     return y
 
 
-def _dot(a: Sequence[float], b: Sequence[float]) -> float:
-    """a . b on floats."""
-    return sum(x * y for x, y in zip(a, b))
-
-
 def dls_solve(jac: np.ndarray, v: np.ndarray, params: DlsParams) -> np.ndarray:
     """qd = J^T (J J^T + lambda^2 I)^-1 v, shape (n,), with the manipulability-dependent lambda:
     the two products in numpy (one call each), the 3x3 solve on floats."""
@@ -142,10 +138,10 @@ class DlsController(Controller):
             for i in outside:
                 locked[i] = True
             q_locked = [min(max(q[i], low[i]), high[i]) if locked[i] else 0.0 for i in range(n)]
-            residual = [vr - _dot(row, q_locked) for vr, row in zip(v, jac_rows)]
+            residual = [vr - fv.dot(row, q_locked) for vr, row in zip(v, jac_rows)]
             free = [[0.0 if locked[i] else row[i] for i in range(n)] for row in jac_rows]   # locked columns zeroed
             f0, f1, f2 = free
-            gram = (_dot(f0, f0), _dot(f0, f1), _dot(f0, f2), _dot(f1, f1), _dot(f1, f2), _dot(f2, f2))
+            gram = (fv.dot(f0, f0), fv.dot(f0, f1), fv.dot(f0, f2), fv.dot(f1, f1), fv.dot(f1, f2), fv.dot(f2, f2))
             y0, y1, y2 = _damped_coefficients(gram, residual, self.params)
             q = [q_locked[i] + f0[i] * y0 + f1[i] * y1 + f2[i] * y2 for i in range(n)]
         clipped = np.array([min(max(qi, lo), hi) for qi, lo, hi in zip(q, low, high)])

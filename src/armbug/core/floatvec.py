@@ -20,10 +20,12 @@ PARALLEL_EPS = 1e-9
 
 
 def dot(a: Sequence[float], b: Sequence[float]) -> float:
-    """a . b, summed in index order."""
+    """a . b, summed in index order (unrolled for 3 and 2 components, any length else)."""
     if len(a) == 3:
         return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
-    return a[0] * b[0] + a[1] * b[1]
+    if len(a) == 2:
+        return a[0] * b[0] + a[1] * b[1]
+    return sum(x * y for x, y in zip(a, b))
 
 
 def norm(a: Sequence[float]) -> float:
