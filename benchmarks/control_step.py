@@ -76,8 +76,7 @@ def time_control_step(steps: int, controller_name: str, suite: str) -> dict[str,
         scenario, sim, planner, controller = _setup(suite, seed, controller_name)
         radius = controller.proximity_radius_m()
         needs = controller.needs_proximity
-        query = (sim.capsule_proximity_arrays if controller.proximity_model() == "capsules"
-                 else sim.arm_proximity_arrays)
+        capsules = controller.proximity_model() == "capsules"
         for _ in range(min(STEPS_PER_SCENARIO, steps - done)):
             t0 = time.perf_counter_ns()
             x = sim.ee_position_world()
@@ -88,13 +87,15 @@ def time_control_step(steps: int, controller_name: str, suite: str) -> dict[str,
             out = planner.plan(x, sim.obstacles)
             t2 = time.perf_counter_ns()
             if needs:
-                batch = query(radius)
-                ee_clearances = [o.distance_and_normal(x) for o in sim.obstacles]
+                rows = sim.capsule_proximity_rows(radius) if capsules else None
+                batch = None if capsules else sim.arm_proximity_arrays(radius)
+                x_floats = x.tolist()
+                ee_clearances = [o.distance_and_normal_floats(x_floats) for o in sim.obstacles]
                 velocities = [o.velocity_world for o in sim.obstacles]
             t3 = time.perf_counter_ns()
             inp = ControlInput(q, jac, out.v_des_world, sim.timestep_s)
             if needs:
-                inp.proximity_batch = batch
+                inp.proximity_rows, inp.proximity_batch = rows, batch
                 inp.obstacle_velocities = velocities
                 inp.ee_clearances = ee_clearances
                 inp.d_min = scenario.d_min

@@ -247,32 +247,6 @@ def test_qp_takes_its_limits_from_the_robot_spec() -> None:
     assert np.max(np.abs(qd) / slow.joint_speed_limit_rad_s) > 0.9
 
 
-def test_capsule_model_is_never_farther_than_the_mesh() -> None:
-    """At many random configurations, every link's capsule distance to every obstacle (point,
-    sphere, box) is at most PyBullet's mesh distance: the model is conservative."""
-    from armbug.core.obstacles import BoxObstacle
-
-    obstacles = [PointObstacle(np.array([-0.4, 0.0, 0.5])),
-                 SphereObstacle(np.array([-0.3, 0.2, 0.4]), radius_m=0.05),
-                 BoxObstacle(np.array([-0.2, -0.3, 0.6]), half_extents_m=np.array([0.03, 0.05, 0.04]))]
-    rng = np.random.default_rng(11)
-    worst = -np.inf
-    sim = ArmSimulation(obstacles, mode="kinematic")
-    with sim:
-        for _ in range(200):
-            sim.reset(rng.uniform(iiwa.JOINT_LOWER_RAD, iiwa.JOINT_UPPER_RAD))
-            mesh_links, mesh_obs, mesh_d, _, _ = sim.arm_proximity_arrays(5.0)
-            links, obs, d, _, _ = sim.capsule_proximity_arrays(5.0)
-            assert set(zip(links.tolist(), obs.tolist())) == {(j, k) for j in range(iiwa.NUM_JOINTS)
-                                                               for k in range(len(obstacles))}
-            for j in range(iiwa.NUM_JOINTS):
-                for k in range(len(obstacles)):
-                    model = d[(links == j) & (obs == k)].min()
-                    mesh = mesh_d[(mesh_links == j) & (mesh_obs == k)].min()
-                    worst = max(worst, model - mesh)
-    assert worst <= 0.0, f"capsule model {worst * 1e3:.2f} mm farther than the mesh"
-
-
 @pytest.mark.parametrize("seed", range(5))
 def test_fit_capsule_holds_every_vertex(seed: int) -> None:
     """Random elongated point clouds: every point lies at least the pad inside its capsule."""

@@ -30,6 +30,7 @@ from .core.config import (
     SUPERVISED_PLANNERS,
     TrialConfig,
 )
+from .core.floatvec import FloatVec
 from .core.metrics import effort_metrics, straight_line_ratio, trial_metrics
 from .core.obstacles import Obstacle
 from .core.records import Trajectory, TrajectoryRecorder
@@ -259,11 +260,12 @@ class _TrialLoop:
             self._act(x, ee_clearances, proximities)
         return status, self.rec.finish()
 
-    def _measure(self, i: int) -> tuple[np.ndarray, list[tuple[float, np.ndarray]], ProximityArrays | None, bool]:
+    def _measure(self, i: int) -> tuple[np.ndarray, list[tuple[float, FloatVec]], ProximityArrays | None, bool]:
         """Record this step's state and clearances; whether any part of the robot touches."""
         sim, rec = self.sim, self.rec
         x = sim.ee_position_world()
-        ee_clearances = [o.distance_and_normal(x) for o in sim.obstacles]
+        x_floats = x.tolist()
+        ee_clearances = [o.distance_and_normal_floats(x_floats) for o in sim.obstacles]
         d_ee_each = [d for d, _ in ee_clearances]
         i_rec = rec.n
         rec.n += 1
@@ -338,7 +340,7 @@ class _TrialLoop:
         self.sensor.predict(out.v_des_world)
         return out
 
-    def _act(self, x: np.ndarray, ee_clearances: list[tuple[float, np.ndarray]],
+    def _act(self, x: np.ndarray, ee_clearances: list[tuple[float, FloatVec]],
              proximities: ProximityArrays | None) -> None:
         """Plan at x, turn the plan into a command, tell the observers, step the simulation."""
         sim, rec = self.sim, self.rec
@@ -355,7 +357,7 @@ class _TrialLoop:
             if self.controller.needs_proximity:
                 inp.proximity_batch = proximities
                 if self.capsules and self.arm is not None:   # (arm is not None: for mypy)
-                    inp.proximity_batch = self.arm.capsule_proximity_arrays(self.proximity_radius_m)
+                    inp.proximity_rows = self.arm.capsule_proximity_rows(self.proximity_radius_m)
                 inp.point_jacobians = sim.point_jacobians_at_world
                 inp.obstacle_velocities = [o.velocity_world for o in sim.obstacles]
                 inp.ee_clearances = ee_clearances

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import ClassVar
 
@@ -15,6 +15,9 @@ ProximityArrays = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarr
 """Link-obstacle closest pairs as arrays: link indices (m,) int (-1 the base), obstacle
 indices (m,) int, surface distances (m,) [m], points on the links (m, 3) and on the
 obstacles (m, 3) [m], world frame."""
+PairRow = tuple[float, ...]
+"""One link-obstacle closest pair as floats: link index (-1 the base), obstacle index, surface
+distance [m], point on the link (3) and on the obstacle (3) [m], world frame."""
 
 
 @dataclass
@@ -30,18 +33,28 @@ class ControlInput:
     """(link indices (m,), points (m, 3) [m] in world) -> (m, 3, 7) linear Jacobians of those
     points, each fixed to its link."""
     obstacle_velocities: list[np.ndarray] = field(default_factory=list)  # (3,) each [m/s]
-    ee_clearances: list[tuple[float, np.ndarray]] = field(default_factory=list)
-    """Per obstacle: the EE point's surface distance [m] and unit outward normal (3,)."""
+    ee_clearances: Sequence[tuple[float, Sequence[float]]] = field(default_factory=list)
+    """Per obstacle: the EE point's surface distance [m] and unit outward normal (3,) (floats
+    or an array)."""
     d_min: float | None = None     # the EE clearance the task asks for [m]
     proximity_batch: ProximityArrays | None = None
-    """The same pairs as `proximities`, as arrays (the fast path; either may be given)."""
+    """The same pairs as `proximities`, as arrays (either may be given)."""
+    proximity_rows: list[PairRow] | None = None
+    """The same pairs as rows of floats (the fastest path: no arrays to build and unpack)."""
     ee_angular_jacobian: np.ndarray | None = None
     """(3, 7) angular Jacobian of the EE link: its columns are the joint axes in world."""
     ee_position_world: np.ndarray | None = None
     """(3,) the EE point [m]; with ee_angular_jacobian it gives any link point's Jacobian."""
 
     def proximity_arrays(self) -> ProximityArrays | None:
-        """`proximity_batch`, else `proximities` as arrays; None when there are no pairs."""
+        """`proximity_rows`, `proximity_batch` or `proximities` as arrays; None when there are
+        no pairs."""
+        if self.proximity_rows is not None:
+            if not self.proximity_rows:
+                return None
+            table = np.array(self.proximity_rows, dtype=float)                 # (m, 9)
+            index = table[:, :2].astype(np.intp)
+            return index[:, 0], index[:, 1], table[:, 2], table[:, 3:6], table[:, 6:9]
         if self.proximity_batch is not None:
             return self.proximity_batch if self.proximity_batch[0].size else None
         if not self.proximities:
@@ -51,6 +64,17 @@ class ControlInput:
                 np.array([p.distance_m for p in pairs]),
                 np.array([p.point_on_link_world for p in pairs]),
                 np.array([p.point_on_obstacle_world for p in pairs]))
+
+    def pair_rows(self) -> list[PairRow]:
+        """`proximity_rows`, else the pairs of `proximity_arrays` as rows (empty: no pairs)."""
+        if self.proximity_rows is not None:
+            return self.proximity_rows
+        arrays = self.proximity_arrays()
+        if arrays is None:
+            return []
+        links, obstacles, distance, on_link, on_obstacle = arrays
+        rows: list[PairRow] = np.column_stack((links, obstacles, distance, on_link, on_obstacle)).tolist()
+        return rows
 
 
 @dataclass

@@ -15,7 +15,7 @@ from abc import ABC
 import numpy as np
 
 from ..core.iiwa import IIWA14, RobotSpec
-from .base import ControlInput, ProximityArrays
+from .base import ControlInput, PairRow, ProximityArrays
 from .limits import POSITION_DAMPER_GAIN_1_S, POSITION_MARGIN_RAD, SPEED_LIMIT_SAFETY
 
 INITIAL_ROWS = 32
@@ -153,8 +153,8 @@ class JointPositionLimit(Constraint):
         self._high_rad = spec.joint_upper_rad - margin_rad         # (n,)
         self._low_list, self._high_list = self._low_rad.tolist(), self._high_rad.tolist()
         self.gain_1_s = gain_1_s
-        self._limits_rad = np.vstack([self._low_rad, self._high_rad])     # (2, n)
-        self._room = np.zeros_like(self._limits_rad)                      # (2, n) scratch
+        self.limits_rad = np.vstack([self._low_rad, self._high_rad])      # (2, n) [low; high]
+        self._room = np.zeros_like(self.limits_rad)                       # (2, n) scratch
         self._signed_rate_dt_s = math.nan
         self._signed_rate_1_s = np.zeros((2, 1))                          # [rate; -rate]
 
@@ -184,12 +184,42 @@ class JointPositionLimit(Constraint):
             self._signed_rate_1_s[:, 0] = (rate, -rate)
             self._signed_rate_dt_s = inp.timestep_s
         room = self._room
-        np.subtract(self._limits_rad, inp.q_rad, out=room)
+        np.subtract(self.limits_rad, inp.q_rad, out=room)
         room *= self._signed_rate_1_s
         np.minimum(room, 0.0, out=room)
         np.maximum(lower, room[0], out=lower)
         np.negative(room[1], out=room[1])
         np.minimum(upper, room[1], out=upper)
+
+
+class JointBox:
+    """A JointSpeedLimit and a JointPositionLimit intersected in one pass: both keep
+    lower <= 0 <= upper, so the intersection is the damper's bounds clipped to the speed box,
+    [lower; upper] = clip(rate [low - q; high - q], [-speed; 0], [0; speed]) (2, n) [rad/s]."""
+
+    def __init__(self, speed: JointSpeedLimit, position: JointPositionLimit) -> None:
+        self._limits_rad = position.limits_rad                                     # (2, n)
+        self._gain_1_s = position.gain_1_s
+        speed_rad_s = speed.limit_rad_s * speed.safety                              # (n,)
+        zeros = np.zeros_like(speed_rad_s)
+        self._clip_low = np.vstack([-speed_rad_s, zeros])                           # (2, n)
+        self._clip_high = np.vstack([zeros, speed_rad_s])                           # (2, n)
+        self._room = np.zeros_like(self._limits_rad)                               # (2, n) scratch
+        self._rate_dt_s = math.nan
+        self._rate_1_s = 0.0
+
+    def fill(self, q_rad: np.ndarray, timestep_s: float, lower: np.ndarray, upper: np.ndarray) -> None:
+        """Write the intersected bounds at q [rad] into lower (n,), upper (n,) [rad/s]."""
+        if timestep_s != self._rate_dt_s:
+            self._rate_1_s = min(self._gain_1_s, 1.0 / timestep_s)
+            self._rate_dt_s = timestep_s
+        room = self._room
+        np.subtract(self._limits_rad, q_rad, out=room)
+        room *= self._rate_1_s
+        np.maximum(room, self._clip_low, out=room)            # np.clip's wrapper costs ~2 us more
+        np.minimum(room, self._clip_high, out=room)
+        lower[:] = room[0]
+        upper[:] = room[1]
 
 
 class LinkClearance(Constraint):
@@ -209,21 +239,20 @@ class LinkClearance(Constraint):
     def add_rows(self, inp: ControlInput, rows: RowBuffer) -> None:
         """Queue a point row per pair within its influence distance (`_queue_pair_rows`), or,
         without the EE's angular Jacobian, write the rows from ControlInput.point_jacobians."""
-        arrays = inp.proximity_arrays()
-        if arrays is None:
-            return
         if inp.ee_angular_jacobian is None or inp.ee_position_world is None:
-            self._add_rows_from_point_jacobians(inp, arrays, rows)
+            arrays = inp.proximity_arrays()
+            if arrays is not None:
+                self._add_rows_from_point_jacobians(inp, arrays, rows)
             return
-        links, obstacles, distance, on_link, on_obstacle = arrays
+        pairs = inp.pair_rows()
+        if not pairs:
+            return
         velocities = [v.tolist() for v in inp.obstacle_velocities]
         rows.set_ee_jacobians(inp.ee_jacobian, inp.ee_angular_jacobian)
-        self._queue_pair_rows(links.tolist(), obstacles.tolist(), distance.tolist(), on_link.tolist(),
-                              on_obstacle.tolist(), inp.ee_position_world.tolist(), velocities, rows)
+        self._queue_pair_rows(pairs, inp.ee_position_world.tolist(), velocities, rows)
 
-    def _queue_pair_rows(self, links: list[int], obstacles: list[int], distance: list[float],
-                         on_link: list[list[float]], on_obstacle: list[list[float]], x_ee: list[float],
-                         velocities: list[list[float]], rows: RowBuffer) -> None:
+    def _queue_pair_rows(self, pairs: list[PairRow], x_ee: list[float], velocities: list[list[float]],
+                         rows: RowBuffer) -> None:
         """For every pair within its influence distance (the base and touching pairs left out),
         queue (n, (p - x_ee) x n) with n the unit normal obstacle -> link point p, the link, and
         the row's right-hand side xi (d - d_s) / margin - n^T v_obs [m/s].
@@ -235,7 +264,8 @@ class LinkClearance(Constraint):
         gain = self.approach_gain_m_s / self.influence_margin_m
         ee_link, margin = self.ee_link_index, self.influence_margin_m
         terms, h_rows, masks = rows.point_terms, rows.point_h, rows.minus_moves
-        for link, k, d, (p0, p1, p2), (o0, o1, o2) in zip(links, obstacles, distance, on_link, on_obstacle):
+        for link_index, obstacle_index, d, p0, p1, p2, o0, o1, o2 in pairs:
+            link = int(link_index)
             d_s = self.ee_link_clearance_m if link == ee_link else self.arm_clearance_m
             if link < 0 or d >= d_s + margin:
                 continue
@@ -245,7 +275,7 @@ class LinkClearance(Constraint):
                 continue
             n0, n1, n2 = n0 / length, n1 / length, n2 / length
             r0, r1, r2 = p0 - x0, p1 - x1, p2 - x2
-            v0, v1, v2 = velocities[k] if velocities else ZERO_VELOCITY
+            v0, v1, v2 = velocities[int(obstacle_index)] if velocities else ZERO_VELOCITY
             terms.append((n0, n1, n2, r1 * n2 - r2 * n1, r2 * n0 - r0 * n2, r0 * n1 - r1 * n0) + masks[link])
             h_rows.append(gain * (d - d_s) - (n0 * v0 + n1 * v1 + n2 * v2))
 
@@ -297,7 +327,7 @@ class EeClearance(Constraint):
         for k, (distance, normal) in enumerate(inp.ee_clearances):
             if distance >= d_i:
                 continue
-            n0, n1, n2 = normal.tolist()
+            n0, n1, n2 = normal
             v_obs = 0.0
             if inp.obstacle_velocities:
                 v0, v1, v2 = inp.obstacle_velocities[k].tolist()
@@ -307,6 +337,6 @@ class EeClearance(Constraint):
                 rows.add_point_row((n0, n1, n2, 0.0, 0.0, 0.0), self.ee_link_index, h_m_s)
                 continue
             g, h = rows.take(1)
-            np.matmul(normal, inp.ee_jacobian, out=g[0])
+            np.matmul(np.asarray(normal, dtype=float), inp.ee_jacobian, out=g[0])
             np.negative(g[0], out=g[0])
             h[0] = h_m_s

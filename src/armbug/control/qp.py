@@ -31,7 +31,15 @@ import numpy as np
 from ..core.errors import InputError
 from ..core.iiwa import EE_LINK_REACH_CAPSULE_M, EE_LINK_REACH_MESH_M, IIWA14, RobotSpec
 from .base import ControlInput, Controller, ControlOutput
-from .constraints import Constraint, EeClearance, JointPositionLimit, JointSpeedLimit, LinkClearance, RowBuffer
+from .constraints import (
+    Constraint,
+    EeClearance,
+    JointBox,
+    JointPositionLimit,
+    JointSpeedLimit,
+    LinkClearance,
+    RowBuffer,
+)
 from .solvers import QpWorkspace, make_qp_solver
 
 ARM_CLEARANCE_M = 0.1
@@ -135,7 +143,12 @@ class QpController(Controller):
         self.clearance_constraints: list[Constraint] = [
             self._link_clearance,
             EeClearance(p.ee_influence, p.ee_hard_margin, p.approach_gain)]
-        self.bound_constraints: list[Constraint] = [JointSpeedLimit(spec), JointPositionLimit(spec)]
+        speed, position = JointSpeedLimit(spec), JointPositionLimit(spec)
+        self.bound_constraints: list[Constraint] = [speed, position]
+        self._joint_box = JointBox(speed, position)
+        """The default bound constraints' intersection in one pass (used while `bound_constraints`
+        is still exactly them)."""
+        self._default_bounds = [speed, position]
         n = spec.num_joints
         self._rows = RowBuffer(n)
         self._stack = CostAndRowStack(n)
@@ -184,10 +197,13 @@ class QpController(Controller):
         n = self.spec.num_joints
         ws = self._workspace
         lb, ub = ws.lb_qd, ws.ub_qd
-        lb.fill(-np.inf)
-        ub.fill(np.inf)
-        for constraint in self.bound_constraints:
-            constraint.intersect_bounds(inp, lb, ub)
+        if self.bound_constraints == self._default_bounds:
+            self._joint_box.fill(inp.q_rad, inp.timestep_s, lb, ub)
+        else:
+            lb.fill(-np.inf)
+            ub.fill(np.inf)
+            for constraint in self.bound_constraints:
+                constraint.intersect_bounds(inp, lb, ub)
         ws.lb[n], ws.ub[n] = 0.0, self.params.slack_max
 
     def _fill_cost_and_rows(self, inp: ControlInput) -> int:

@@ -19,13 +19,17 @@ from ..core.proximity import LinkProximity
 from ._pybullet import pb
 from .base import Simulation
 from .bodies import D_MIN_SPHERE_RGBA, create_obstacle_body
-from .link_capsules import CapsuleArm, link_capsules, split_pairs
+from .capsule_distances import PinocchioCapsuleArm, pinocchio_available
+from .link_capsules import CapsuleArm, link_capsules, pair_table_arrays, split_pairs
 
 GRAVITY_M_S2 = 9.81
 CLOSEST_POINTS_QUERY_M = 5.0
 """Search radius for getClosestPoints [m]: larger than the workspace, so every link answers."""
 ARM_REACH_M = 1.5
 """More than any point of the iiwa can be from its base [m] (0.36 + 0.42 + 0.40 + flange)."""
+CAPSULE_BACKENDS = ("auto", "pinocchio", "pybullet")
+"""Who answers the capsule model's distances: Pinocchio + coal (one C++ call per step; "auto"
+picks it when the `dynamics` extra is installed) or a second PyBullet client (always there)."""
 PROXIMITY_MOTION_MARGIN_M = 0.01
 """Query radius beyond last step's closest distance [m]: more than a pair separates in one
 1/240 s step (a few mm), so the repeat over the whole workspace is rare; small, because every
@@ -80,6 +84,8 @@ class ArmSimulation(Simulation):
     """What `step` takes: joint velocities [rad/s] (the torque-actuated subclass: torques [N m])."""
     urdf_flags = 0
     """loadURDF flags: none, PyBullet's default (inertias recomputed from the collision meshes)."""
+    capsule_backend = "auto"
+    """One of CAPSULE_BACKENDS (set on an instance before the first capsule query)."""
 
     def __init__(self, obstacles: Sequence[Obstacle], mode: str = "dynamic", gui: bool = False,
                  q_init_rad: np.ndarray | None = None) -> None:
@@ -104,7 +110,7 @@ class ArmSimulation(Simulation):
         self._moving = [(body, o) for body, o in zip(self.obstacle_ids, self.obstacles) if o.moving]
         """The bodies of the obstacles that move (a static one is never checked again)."""
         self._query_radius_m = [CLOSEST_POINTS_QUERY_M] * len(self.obstacles)
-        self._capsules: CapsuleArm | None = None
+        self._capsules: CapsuleArm | PinocchioCapsuleArm | None = None
         self.reset(iiwa.HOME_Q_RAD if q_init_rad is None else q_init_rad)
 
     def _new_world(self, mode: str, gui: bool) -> tuple[int, int]:
@@ -258,10 +264,20 @@ class ArmSimulation(Simulation):
         """As `arm_proximity_arrays`, from the conservative capsule model of the links
         (robots.link_capsules: never farther than the mesh distance), every pair nearer than
         `within_m` [m]; far cheaper than the mesh query. The base is not modelled."""
+        return pair_table_arrays(self.capsule_proximity_rows(within_m))
+
+    def capsule_proximity_rows(self, within_m: float) -> list[tuple[float, ...]]:
+        """`capsule_proximity_arrays` as rows of floats (link, obstacle, surface distance [m],
+        point on the capsule (3), point on the obstacle (3) [m]): the controller's fast path."""
         if self._capsules is None:
-            self._capsules = CapsuleArm(self.obstacles, self.contact_distances_m,
-                                        link_capsules(self._cid, self.robot_id))
-        return self._capsules.proximity_arrays(self._q, within_m)
+            if self.capsule_backend not in CAPSULE_BACKENDS:
+                raise InputError("capsule_backend", f"unknown {self.capsule_backend!r}; use one of "
+                                                    f"{list(CAPSULE_BACKENDS)}")
+            use_pinocchio = self.capsule_backend == "pinocchio" or (
+                self.capsule_backend == "auto" and pinocchio_available())
+            model = PinocchioCapsuleArm if use_pinocchio else CapsuleArm
+            self._capsules = model(self.obstacles, self.contact_distances_m, link_capsules(self._cid, self.robot_id))
+        return self._capsules.proximity_rows(self._q, within_m)
 
     def arm_proximity_arrays(self, within_m: float = 0.0) -> tuple[np.ndarray, np.ndarray, np.ndarray,
                                                                     np.ndarray, np.ndarray]:

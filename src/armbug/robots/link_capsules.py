@@ -239,13 +239,18 @@ class CapsuleArm:
         """Every capsule's closest pair with every obstacle nearer than `within_m` [m] at q:
         link indices (m,), obstacle indices (m,), surface distances (m,) [m], points on the
         capsules (m, 3) and on the obstacles (m, 3) [m] (as ArmSimulation.arm_proximity_arrays)."""
+        return pair_table_arrays(self.proximity_rows(q_rad, within_m))
+
+    def proximity_rows(self, q_rad: np.ndarray, within_m: float) -> list[tuple[float, ...]]:
+        """`proximity_arrays` as rows (link, obstacle, surface distance [m], point on the
+        capsule (3), point on the obstacle (3) [m])."""
         self.sync(q_rad)
         rows: list[tuple[float, ...]] = []
         cid, robot = self._cid, self.robot_id
         for k, body, offset in self._queries:
             rows.extend([(c[3], k, c[8] + offset, *c[5], *c[6]) for c in
                          pb.getClosestPoints(robot, body, within_m - offset, physicsClientId=cid)])
-        return pair_table_arrays(rows)
+        return rows
 
     def close(self) -> None:
         """Disconnect this model's client."""

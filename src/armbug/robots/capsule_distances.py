@@ -1,0 +1,149 @@
+"""The capsule model's link-obstacle distances from Pinocchio and coal: one call per step.
+
+The same capsules as robots.link_capsules (one per link, fitted round the link's mesh and
+PyBullet's hull of it, in the link's URDF frame) become coal capsules attached to the iiwa's
+joints in a Pinocchio model of the same URDF; the obstacles become coal spheres and boxes
+fixed in the world. `pinocchio.computeDistances` then does the forward kinematics and every
+capsule-obstacle distance in C++ in one call (~3.5 us for 7 links x 2 obstacles, against ~30 us
+for the same query through a second PyBullet client); the answer is read from result objects
+kept from the first step. coal's capsule-sphere distance is analytic; capsule-box is GJK to
+its default tolerance (1e-6), and lands at or below PyBullet's capsule answer (PyBullet's GJK
+stops up to ~0.6 mm outside): it stays conservative against the meshes (tests check it at
+many random configurations).
+
+Pinocchio and coal come with the `dynamics` extra (package `pin`); without them the capsules
+are queried through PyBullet (`link_capsules.CapsuleArm`), the same model and arrays.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+from ..core import iiwa
+from ..core.obstacles import BoxObstacle, Obstacle, SphereObstacle
+from .base import POINT_BODY_RADIUS_M
+from .link_capsules import Capsules, pair_table_arrays
+
+Z_AXIS = np.array([0.0, 0.0, 1.0])
+"""coal's capsule axis in its own frame."""
+
+
+def pinocchio_available() -> bool:
+    """True when Pinocchio and coal import (the `dynamics` extra)."""
+    try:
+        import coal  # noqa: F401
+        import pinocchio  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+_model_cache: list[Any] = []
+"""The iiwa's Pinocchio model, built once per process (the geometry differs per scenario)."""
+
+
+def _iiwa_model(pin: Any) -> Any:
+    if not _model_cache:
+        from .dynamics import urdf_file_path
+
+        _model_cache.append(pin.buildModelFromUrdf(urdf_file_path()))
+    return _model_cache[0]
+
+
+def capsule_placement(pin: Any, a: np.ndarray, b: np.ndarray) -> tuple[Any, float]:
+    """The SE3 placing coal's capsule (axis z, centred) from a (3,) to b (3,) [m] in the link
+    frame, and its axis length [m]."""
+    d = b - a
+    length = float(np.linalg.norm(d))
+    rotation = np.eye(3) if length == 0.0 else pin.Quaternion.FromTwoVectors(Z_AXIS, d / length).matrix()
+    return pin.SE3(rotation, 0.5 * (a + b)), length
+
+
+def obstacle_geometry(pin: Any, coal: Any, obstacle: Obstacle) -> tuple[Any, Any]:
+    """coal's shape for the obstacle (a point: a POINT_BODY_RADIUS_M ball, as in PyBullet) and
+    its world pose (SE3)."""
+    if isinstance(obstacle, BoxObstacle):
+        shape = coal.Box(*(2.0 * obstacle.half_extents_m).tolist())
+    elif isinstance(obstacle, SphereObstacle):
+        shape = coal.Sphere(float(obstacle.radius_m))
+    else:
+        shape = coal.Sphere(POINT_BODY_RADIUS_M)
+    return shape, obstacle_pose(pin, obstacle)
+
+
+def obstacle_pose(pin: Any, obstacle: Obstacle) -> Any:
+    """The obstacle's world pose as an SE3 (its orientation quaternion is x, y, z, w)."""
+    x, y, z, w = obstacle.orientation_xyzw.tolist()
+    rotation = pin.Quaternion(w, x, y, z).matrix()
+    return pin.SE3(rotation, np.asarray(obstacle.center_world, dtype=float).copy())
+
+
+class PinocchioCapsuleArm:
+    """The capsule model (`link_capsules.link_capsules`) and the obstacles as a Pinocchio
+    geometry model: every capsule paired with every obstacle; the same interface as
+    link_capsules.CapsuleArm."""
+
+    def __init__(self, obstacles: Sequence[Obstacle], contact_distances_m: Sequence[float],
+                 capsules: Capsules) -> None:
+        import coal
+        import pinocchio as pin
+
+        self._pin = pin
+        self.model = _iiwa_model(pin)
+        self.data = self.model.createData()
+        geometry = pin.GeometryModel()
+        capsule_links: list[int] = []
+        for link, link_capsules in enumerate(capsules):
+            for a, b, radius in link_capsules:
+                placement, length = capsule_placement(pin, a, b)
+                geometry.addGeometryObject(pin.GeometryObject(f"link_{link + 1}_capsule", link + 1, placement,
+                                                              coal.Capsule(float(radius), length)))
+                capsule_links.append(link)
+        self.obstacles = list(obstacles)
+        first_obstacle = len(capsule_links)
+        for k, obstacle in enumerate(self.obstacles):
+            shape, pose = obstacle_geometry(pin, coal, obstacle)
+            geometry.addGeometryObject(pin.GeometryObject(f"obstacle_{k}", 0, pose, shape))
+        pairs: list[tuple[int, int, float]] = []
+        for g, link in enumerate(capsule_links):
+            for k, offset in enumerate(contact_distances_m):
+                geometry.addCollisionPair(pin.CollisionPair(g, first_obstacle + k))
+                pairs.append((link, k, float(offset)))
+        self.geometry = geometry
+        self.geometry_data = pin.GeometryData(geometry)
+        results = list(self.geometry_data.distanceResults)     # views: refreshed by every call
+        self._pairs = [(link, k, offset, result) for (link, k, offset), result in zip(pairs, results)]
+        self._moving = [(first_obstacle + k, o) for k, o in enumerate(self.obstacles) if o.moving]
+        self._q = np.zeros(iiwa.NUM_JOINTS)
+
+    def sync(self, q_rad: np.ndarray) -> None:
+        """Put the capsules at q [rad] and the obstacles where they are now (distances computed)."""
+        for index, obstacle in self._moving:
+            self.geometry.geometryObjects[index].placement = obstacle_pose(self._pin, obstacle)
+        self._q[:] = q_rad
+        self._pin.computeDistances(self.model, self.data, self.geometry, self.geometry_data, self._q)
+
+    def proximity_arrays(self, q_rad: np.ndarray, within_m: float) -> tuple[np.ndarray, np.ndarray, np.ndarray,
+                                                                              np.ndarray, np.ndarray]:
+        """Every capsule's closest pair with every obstacle nearer than `within_m` [m] at q:
+        link indices (m,), obstacle indices (m,), surface distances (m,) [m] (coal's plus the
+        obstacle's contact offset), points on the capsules (m, 3) and on the obstacles (m, 3) [m]."""
+        return pair_table_arrays(self.proximity_rows(q_rad, within_m))
+
+    def proximity_rows(self, q_rad: np.ndarray, within_m: float) -> list[tuple[float, ...]]:
+        """`proximity_arrays` as rows (link, obstacle, surface distance [m], point on the
+        capsule (3), point on the obstacle (3) [m])."""
+        self.sync(q_rad)
+        rows: list[tuple[float, ...]] = []
+        for link, k, offset, result in self._pairs:
+            distance = result.min_distance + offset
+            if distance < within_m:
+                rows.append((link, k, distance, *result.getNearestPoint1().tolist(),
+                             *result.getNearestPoint2().tolist()))
+        return rows
+
+    def close(self) -> None:
+        """Nothing to release (no PyBullet client); for the CapsuleArm interface."""

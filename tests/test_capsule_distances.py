@@ -1,0 +1,180 @@
+"""The capsule model's distances from Pinocchio + coal: conservative against the meshes, the same
+model as the PyBullet capsule client, the gradient of the rows built from them, moving
+obstacles followed; the rows path and the one-pass joint bounds equal the general ones."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from armbug.control import ControlInput
+from armbug.control.constraints import JointBox, JointPositionLimit, JointSpeedLimit, LinkClearance, RowBuffer
+from armbug.core import iiwa
+from armbug.core.obstacles import BoxObstacle, Obstacle, PointObstacle, SphereObstacle
+from armbug.robots import ArmSimulation
+from armbug.robots.link_capsules import pair_table_arrays
+
+pytest.importorskip("pinocchio")
+
+FD_STEP_RAD = 1e-4
+_TILTED_XYZW = np.array([0.2, -0.3, 0.1, 0.9]) / np.linalg.norm([0.2, -0.3, 0.1, 0.9])
+"""A box turned about an oblique axis (coal's box frame must follow the quaternion)."""
+
+
+def _obstacles() -> list[Obstacle]:
+    return [PointObstacle(np.array([-0.4, 0.0, 0.5])),
+            SphereObstacle(np.array([-0.3, 0.2, 0.4]), radius_m=0.05),
+            BoxObstacle(np.array([-0.2, -0.3, 0.6]), half_extents_m=np.array([0.03, 0.05, 0.04]),
+                        quat_xyzw=_TILTED_XYZW)]
+
+
+def _sim(obstacles: list[Obstacle], backend: str) -> ArmSimulation:
+    sim = ArmSimulation(obstacles, mode="kinematic")
+    sim.capsule_backend = backend
+    return sim
+
+
+def _pair_distances(sim: ArmSimulation) -> dict[tuple[int, int], float]:
+    links, obs, d, _, _ = sim.capsule_proximity_arrays(5.0)
+    return {(int(j), int(k)): float(v) for j, k, v in zip(links, obs, d)}
+
+
+@pytest.mark.parametrize("backend", ["pinocchio", "pybullet"])
+def test_capsule_distance_is_never_more_than_the_mesh_distance(backend: str) -> None:
+    """At 200 random configurations, every link-obstacle pair (point, sphere, yawed box): the
+    capsule model's distance <= PyBullet's mesh distance, and every pair is reported."""
+    obstacles = _obstacles()
+    rng = np.random.default_rng(11)
+    worst = -np.inf
+    with _sim(obstacles, backend) as sim:
+        for _ in range(200):
+            sim.reset(rng.uniform(iiwa.JOINT_LOWER_RAD, iiwa.JOINT_UPPER_RAD))
+            mesh_links, mesh_obs, mesh_d, _, _ = sim.arm_proximity_arrays(5.0)
+            model = _pair_distances(sim)
+            assert set(model) == {(j, k) for j in range(iiwa.NUM_JOINTS) for k in range(len(obstacles))}
+            for (j, k), d in model.items():
+                mesh = mesh_d[(mesh_links == j) & (mesh_obs == k)].min()
+                worst = max(worst, d - mesh)
+    assert worst <= 0.0, f"capsule model {worst * 1e3:.2f} mm farther than the mesh"
+
+
+def test_pinocchio_and_pybullet_answer_for_the_same_capsules() -> None:
+    """Both backends hold the same capsules: distances within 1 mm (PyBullet's GJK stops a little
+    outside), and coal's points lie on the capsule and the obstacle, |p_link - p_obstacle| = d
+    for every separated pair."""
+    obstacles = _obstacles()
+    rng = np.random.default_rng(4)
+    with _sim(obstacles, "pinocchio") as fast, _sim(obstacles, "pybullet") as reference:
+        for _ in range(50):
+            q = rng.uniform(iiwa.JOINT_LOWER_RAD, iiwa.JOINT_UPPER_RAD)
+            fast.reset(q)
+            reference.reset(q)
+            a, b = _pair_distances(fast), _pair_distances(reference)
+            assert a.keys() == b.keys()
+            for pair, d in a.items():
+                assert d == pytest.approx(b[pair], abs=1e-3)
+                assert d <= b[pair] + 1e-6
+            offsets = fast.contact_distances_m
+            for _link, k, d, *points in fast.capsule_proximity_rows(5.0):
+                gap = np.linalg.norm(np.subtract(points[:3], points[3:]))
+                if d - offsets[int(k)] > 1e-4:
+                    assert gap == pytest.approx(d - offsets[int(k)], abs=1e-6)
+                    assert obstacles[int(k)].surface_distance_m(np.array(points[3:])) == pytest.approx(
+                        offsets[int(k)], abs=1e-6)   # a point: on its PyBullet ball
+
+
+def test_rows_from_pinocchio_pairs_are_the_capsule_distance_gradient() -> None:
+    """LinkClearance's rows built from the Pinocchio pairs (the rows path) are -d'(q) of the same
+    model's distance: central finite differences, one joint at a time."""
+    obstacle = SphereObstacle(np.array([-0.2, -0.1, 0.6]), radius_m=0.05)
+    clearance = LinkClearance(0.1, 0.1, 1.0, 0.5)              # every pair within 1.1 m
+    rng = np.random.default_rng(3)
+    with _sim([obstacle], "pinocchio") as sim:
+        for _ in range(3):
+            q = iiwa.HOME_Q_RAD + rng.uniform(-0.4, 0.4, iiwa.NUM_JOINTS)
+            sim.reset(q)
+            x = sim.ee_position_world()
+            pairs = sim.capsule_proximity_rows(5.0)
+            inp = ControlInput(q, sim.ee_jacobian_world(), np.zeros(3), sim.timestep_s, proximity_rows=pairs,
+                               obstacle_velocities=[np.zeros(3)], ee_angular_jacobian=sim.ee_angular_jacobian_world(),
+                               ee_position_world=x)
+            rows = RowBuffer(iiwa.NUM_JOINTS)
+            clearance.add_rows(inp, rows)
+            g_rows, _ = rows.rows()
+            kept = [(int(p[0]), p[2]) for p in pairs if p[2] < 1.1]
+            assert len(kept) == g_rows.shape[0] >= 5
+            for row, (link, d) in zip(g_rows, kept):
+                if d < 0.03:
+                    continue
+                grad = np.zeros(iiwa.NUM_JOINTS)
+                for j in range(iiwa.NUM_JOINTS):
+                    step = np.eye(iiwa.NUM_JOINTS)[j] * FD_STEP_RAD
+                    sim.reset(q + step)
+                    ahead = _pair_distances(sim)[(link, 0)]
+                    sim.reset(q - step)
+                    behind = _pair_distances(sim)[(link, 0)]
+                    grad[j] = (ahead - behind) / (2 * FD_STEP_RAD)
+                np.testing.assert_allclose(-row, grad, atol=1e-5)
+
+
+def test_pinocchio_capsules_follow_a_moving_obstacle() -> None:
+    """An obstacle moved by the simulation: the Pinocchio distances are those of a fresh model
+    with the obstacle where it is now."""
+    moving = SphereObstacle(np.array([-0.3, 0.2, 0.4]), radius_m=0.05, velocity_world=np.array([0.2, -0.1, 0.1]))
+    with _sim([moving], "pinocchio") as sim:
+        sim.reset(iiwa.HOME_Q_RAD)
+        before = _pair_distances(sim)
+        for _ in range(120):
+            sim.step(np.zeros(iiwa.NUM_JOINTS))
+        after = _pair_distances(sim)
+        fresh_obstacle = SphereObstacle(sim.obstacles[0].center_world.copy(), radius_m=0.05)
+        with _sim([fresh_obstacle], "pinocchio") as fresh:
+            fresh.reset(sim.joint_positions_rad())
+            expected = _pair_distances(fresh)
+    assert max(abs(after[p] - before[p]) for p in after) > 0.01
+    for pair, d in expected.items():
+        assert after[pair] == pytest.approx(d, abs=1e-9)
+
+
+def test_rows_and_arrays_give_the_same_constraint_rows() -> None:
+    """The same pairs as rows of floats or as arrays: identical rows."""
+    obstacles = _obstacles()
+    clearance = LinkClearance(0.1, 0.05, 0.3, 0.5)
+    rng = np.random.default_rng(8)
+    with _sim(obstacles, "pinocchio") as sim:
+        for _ in range(5):
+            q = iiwa.HOME_Q_RAD + rng.uniform(-0.5, 0.5, iiwa.NUM_JOINTS)
+            sim.reset(q)
+            x = sim.ee_position_world()
+            common = {"obstacle_velocities": [rng.normal(size=3) for _ in obstacles],
+                      "ee_angular_jacobian": sim.ee_angular_jacobian_world(), "ee_position_world": x}
+            pairs = sim.capsule_proximity_rows(0.4)
+            by_rows = ControlInput(q, sim.ee_jacobian_world(), np.zeros(3), sim.timestep_s,
+                                   proximity_rows=pairs, **common)
+            by_arrays = ControlInput(q, sim.ee_jacobian_world(), np.zeros(3), sim.timestep_s,
+                                     proximity_batch=pair_table_arrays(pairs), **common)
+            a, b = RowBuffer(iiwa.NUM_JOINTS), RowBuffer(iiwa.NUM_JOINTS)
+            clearance.add_rows(by_rows, a)
+            clearance.add_rows(by_arrays, b)
+            np.testing.assert_array_equal(a.rows()[0], b.rows()[0])
+            np.testing.assert_array_equal(a.rows()[1], b.rows()[1])
+
+
+def test_joint_box_is_the_intersection_of_the_speed_and_position_bounds() -> None:
+    """At random configurations, inside and beyond the limits: JointBox's one pass gives exactly
+    the generic intersection of JointSpeedLimit's and JointPositionLimit's bounds."""
+    speed, position = JointSpeedLimit(), JointPositionLimit()
+    box = JointBox(speed, position)
+    rng = np.random.default_rng(1)
+    n = iiwa.NUM_JOINTS
+    for timestep_s in (1.0 / 240.0, 0.5):
+        for _ in range(200):
+            q = rng.uniform(iiwa.JOINT_LOWER_RAD - 0.2, iiwa.JOINT_UPPER_RAD + 0.2)
+            inp = ControlInput(q, np.zeros((3, n)), np.zeros(3), timestep_s)
+            lower, upper = np.full(n, -np.inf), np.full(n, np.inf)
+            for constraint in (speed, position):
+                constraint.intersect_bounds(inp, lower, upper)
+            fast_lower, fast_upper = np.empty(n), np.empty(n)
+            box.fill(q, timestep_s, fast_lower, fast_upper)
+            np.testing.assert_array_equal(fast_lower, lower)
+            np.testing.assert_array_equal(fast_upper, upper)
