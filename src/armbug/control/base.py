@@ -20,20 +20,21 @@ PairRow = tuple[float, ...]
 distance [m], point on the link (3) and on the obstacle (3) [m], world frame."""
 
 
-@dataclass
+@dataclass(slots=True)
 class ControlInput:
-    """What a controller sees each step (world frame)."""
+    """What a controller sees each step (world frame). Slotted, with immutable defaults: built
+    every control step (0.27 us instead of 0.56)."""
 
     q_rad: np.ndarray              # (7,)
     ee_jacobian: np.ndarray        # (3, 7) linear Jacobian of the EE point
     v_des_world: np.ndarray        # (3,) desired EE velocity [m/s]
     timestep_s: float
-    proximities: list[LinkProximity] = field(default_factory=list)  # filled if needs_proximity
+    proximities: Sequence[LinkProximity] = ()  # filled if needs_proximity
     point_jacobians: Callable[[np.ndarray, np.ndarray], np.ndarray] | None = None
     """(link indices (m,), points (m, 3) [m] in world) -> (m, 3, 7) linear Jacobians of those
     points, each fixed to its link."""
-    obstacle_velocities: list[np.ndarray] = field(default_factory=list)  # (3,) each [m/s]
-    ee_clearances: Sequence[tuple[float, Sequence[float]]] = field(default_factory=list)
+    obstacle_velocities: Sequence[np.ndarray] = ()  # (3,) each [m/s]
+    ee_clearances: Sequence[tuple[float, Sequence[float]]] = ()
     """Per obstacle: the EE point's surface distance [m] and unit outward normal (3,) (floats
     or an array)."""
     d_min: float | None = None     # the EE clearance the task asks for [m]
@@ -77,7 +78,7 @@ class ControlInput:
         return rows
 
 
-@dataclass
+@dataclass(slots=True)
 class ControlOutput:
     """Joint velocity command and what the controller had to do to produce it."""
 

@@ -86,9 +86,9 @@ def _damped_coefficients(gram: Sym3, v: Sequence[float], params: DlsParams) -> t
 def dls_solve(jac: np.ndarray, v: np.ndarray, params: DlsParams) -> np.ndarray:
     """qd = J^T (J J^T + lambda^2 I)^-1 v, shape (n,), with the manipulability-dependent lambda:
     the two products in numpy (one call each), the 3x3 solve on floats."""
-    (a00, a01, a02), (_, a11, a12), (_, _, a22) = (jac @ jac.T).tolist()
+    (a00, a01, a02), (_, a11, a12), (_, _, a22) = jac.dot(jac.T).tolist()
     y = _damped_coefficients((a00, a01, a02, a11, a12, a22), v.tolist(), params)
-    qd: np.ndarray = jac.T @ np.array(y)
+    qd: np.ndarray = np.dot(y, jac)                 # y^T J = (J^T y)^T, one call (no array of y first)
     return qd
 
 

@@ -381,6 +381,10 @@ class BoundaryFollowingPlanner(Planner):
     def _off_plane(self, x: FloatVec, obstacle: Obstacle) -> FloatVec:
         """The part of x's offset [m] from the following plane's point that is normal to the plane
         (3-D): the plane gain pulls the robot back along it."""
-        w = fv.sub(x, fv.add(obstacle.center_world.tolist(), self._plane_offset))
-        e1, e2 = self._e1, self._e2
-        return fv.combine(1.0, fv.combine(1.0, w, -fv.dot(w, e1), e1), -fv.dot(w, e2), e2)
+        c0, c1, c2 = obstacle.center_world.tolist()
+        o0, o1, o2 = self._plane_offset
+        w0, w1, w2 = x[0] - (c0 + o0), x[1] - (c1 + o1), x[2] - (c2 + o2)
+        (a0, a1, a2), (b0, b1, b2) = self._e1, self._e2
+        k1, k2 = w0 * a0 + w1 * a1 + w2 * a2, w0 * b0 + w1 * b1 + w2 * b2       # w . e1, w . e2
+        # w - (w . e1) e1 - (w . e2) e2, inlined (fv.combine twice rounds exactly the same)
+        return (w0 - k1 * a0 - k2 * b0, w1 - k1 * a1 - k2 * b1, w2 - k1 * a2 - k2 * b2)
