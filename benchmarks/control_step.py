@@ -5,10 +5,10 @@ the physics step excluded) and trials per second on the seed suite.
                                       [--steps 20000] [--trials 60] [--json]
 
 The step is timed along real trajectories (boundary-following, dynamic sim), exactly as the
-trial loop runs it: `distances` is what the QP needs -- the link-obstacle pairs from the
-controller's link model (default: the conservative capsules, robots/link_capsules.py) and the
-EE point's clearances (for DLS the trial loop measures distances only for the record, so they
-are not part of its step; the record's mesh distances are not part of either step);
+trial loop runs it: `distances` is the EE point's distance and normal to every obstacle (which
+the planner reads, and the QP) and, for the QP, the link-obstacle pairs from the controller's
+link model (default: the conservative capsules, robots/capsule_distances.py: Pinocchio + coal;
+the record's mesh distances are not part of the step); `planner` is the plan from them;
 `controller` includes building its input.
 Each part is timed with time.perf_counter_ns and the median reported [us]. --json prints one
 JSON object: step_us, parts, cores, trials_per_s ({"1": ..., "<cores>": ...}), trials_cpu_s
@@ -84,14 +84,14 @@ def time_control_step(steps: int, controller_name: str, suite: str) -> dict[str,
             axes = sim.ee_angular_jacobian_world()
             q = sim.joint_positions_rad()
             t1 = time.perf_counter_ns()
-            out = planner.plan(x, sim.obstacles)
-            t2 = time.perf_counter_ns()
+            x_floats = x.tolist()
+            ee_clearances = [o.distance_and_normal_floats(x_floats) for o in sim.obstacles]
             if needs:
                 rows = sim.capsule_proximity_rows(radius) if capsules else None
                 batch = None if capsules else sim.arm_proximity_arrays(radius)
-                x_floats = x.tolist()
-                ee_clearances = [o.distance_and_normal_floats(x_floats) for o in sim.obstacles]
                 velocities = [o.velocity_world for o in sim.obstacles]
+            t2 = time.perf_counter_ns()
+            out = planner.plan(x, sim.obstacles, ee_clearances)
             t3 = time.perf_counter_ns()
             inp = ControlInput(q, jac, out.v_des_world, sim.timestep_s)
             if needs:
@@ -104,7 +104,7 @@ def time_control_step(steps: int, controller_name: str, suite: str) -> dict[str,
             qd = controller.compute(inp).qd_rad_s
             t4 = time.perf_counter_ns()
             sim.step(qd)
-            for name, dt in (("state", t1 - t0), ("planner", t2 - t1), ("distances", t3 - t2),
+            for name, dt in (("state", t1 - t0), ("distances", t2 - t1), ("planner", t3 - t2),
                              ("controller", t4 - t3)):
                 parts[name].append(dt)
             done += 1

@@ -434,3 +434,25 @@ def test_seed_tangent_plane_depends_on_the_trial_seed():
     runs = [armbug.run_trial(sc, sim="point", planner_params=params, seed=s) for s in (0, 0, 1)]
     assert np.array_equal(runs[0].trajectory.x, runs[1].trajectory.x)
     assert not np.array_equal(runs[0].trajectory.tangent, runs[2].trajectory.tangent)
+
+
+@pytest.mark.parametrize("name", ["boundary-following", "bug2", "boundary-following-smooth", "arm-aware"])
+def test_given_clearances_give_the_same_plan(name: str) -> None:
+    """A planner handed the obstacles' distance and normal at x (the trial's record computes
+    them) plans exactly as when it computes them itself, step by step along a clutter run."""
+    from armbug.core.scenario import make_scenario
+
+    scenario = make_scenario("clutter", 2)
+    own, given_ = (make_planner(name, scenario.target, scenario.d_min) for _ in range(2))
+    own.reset(np.random.default_rng(0))
+    given_.reset(np.random.default_rng(0))
+    x = scenario.start.copy()
+    modes = set()
+    for _ in range(400):
+        clearances = [o.distance_and_normal_floats(x.tolist()) for o in scenario.obstacles]
+        a, b = own.plan(x, scenario.obstacles), given_.plan(x, scenario.obstacles, clearances)
+        np.testing.assert_array_equal(a.v_des_world, b.v_des_world)
+        assert a.mode == b.mode
+        modes.add(int(a.mode))
+        x = x + a.v_des_world / 240.0
+    assert modes == {int(Mode.GO_TO_GOAL), int(Mode.FOLLOW_BOUNDARY)}       # both branches ran

@@ -83,10 +83,9 @@ class TrialResult:
         }
         out.update(self.metrics)
         out["modes"] = {str(k): v for k, v in MODE_NAMES.items()}
-        out["q_start"] = None if self.q_start is None else self.q_start.tolist()
-        out["q_target"] = None if self.q_target is None else self.q_target.tolist()
-        out["version"] = __version__
-        out["config"] = self.config.to_dict()
+        out.update({name: None if q is None else q.tolist()
+                    for name, q in (("q_start", self.q_start), ("q_target", self.q_target))})
+        out.update(version=__version__, config=self.config.to_dict())
         return out
 
     def summary_line(self) -> str:
@@ -168,7 +167,7 @@ def _trial_metrics(loop: _TrialLoop, traj: Trajectory, supervisor: ArmAwareSuper
     """Every metric of result.json for the finished loop's record."""
     scenario, config, ctrl = loop.scenario, loop.config, loop.controller
     metrics = trial_metrics(traj, scenario, GOAL_TOLERANCE_M, loop.planner.params.max_speed)
-    metrics.update(_controller_metrics(ctrl, traj, loop.safe_stop_reason))
+    metrics.update(_controller_metrics(loop, traj))
     metrics.update(effort_metrics(traj, iiwa.JOINT_TORQUE_LIMIT_NM))
     metrics["saturated_steps"] = loop.actuator.saturated_steps
     metrics.update(_body_metrics(loop.sim, traj, metrics))
@@ -203,14 +202,15 @@ def _body_metrics(sim: Simulation, traj: Trajectory, metrics: dict[str, Any]) ->
     return {"robot": sim.robot, "min_clearance_body": body}
 
 
-def _controller_metrics(ctrl: Controller, traj: Trajectory, safe_stop_reason: str) -> dict[str, Any]:
+def _controller_metrics(loop: _TrialLoop, traj: Trajectory) -> dict[str, Any]:
     """What the controller had to do: safe stops (and the first one's reason), QP solve time;
-    the link geometry of its clearance rows."""
-    times = ctrl.solve_times_s
+    the link geometry of its clearance rows and who computed the capsules' distances."""
+    ctrl, times = loop.controller, loop.controller.solve_times_s
     return {"safe_stops": int(np.count_nonzero(traj.safe_stop)),
-            "safe_stop_reason": safe_stop_reason or None,
+            "safe_stop_reason": loop.safe_stop_reason or None,
             "qp_solve_us_median": float(np.median(times) * 1e6) if times else None,
-            "link_model": ctrl.proximity_model() if ctrl.needs_proximity else None}
+            "link_model": ctrl.proximity_model() if ctrl.needs_proximity else None,
+            "capsule_backend": loop.arm.capsule_backend_used if loop.arm is not None else None}
 
 
 class _TrialLoop:
@@ -331,10 +331,10 @@ class _TrialLoop:
                 return "deadlock"
         return None
 
-    def _sense_and_plan(self, x: np.ndarray) -> PlannerOutput:
+    def _sense_and_plan(self, x: np.ndarray, ee_clearances: list[tuple[float, FloatVec]]) -> PlannerOutput:
         obstacles: list[Obstacle] = self.sim.obstacles
         if self.sensor is None:
-            return self.planner.plan(x, obstacles)
+            return self.planner.plan(x, obstacles, ee_clearances)     # the record's, computed once
         x_sensed, sensed = self.sensor.sense(x, obstacles)
         out = self.planner.plan(x_sensed, sensed)
         self.sensor.predict(out.v_des_world)
@@ -347,7 +347,7 @@ class _TrialLoop:
         i_rec = rec.n - 1
         if self.supervisor is not None and self._supervise(x, i_rec):
             return
-        out = self._sense_and_plan(x)
+        out = self._sense_and_plan(x, ee_clearances)
         rec.mode[i_rec] = int(out.mode)
         rec.v_des[i_rec] = out.v_des_world
         rec.tangent[i_rec] = out.tangent_world if out.tangent_world is not None else 0.0

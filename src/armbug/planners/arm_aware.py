@@ -15,7 +15,7 @@ import numpy as np
 
 from ..core.floatvec import FloatVec
 from ..core.obstacles import Obstacle
-from .base import Mode, PlannerOutput, attractive_velocity, cap_speed
+from .base import Clearances, Mode, PlannerOutput, attractive_velocity, cap_speed
 from .boundary_following import BoundaryFollowingParams, BoundaryFollowingPlanner
 from .go_to_goal import GoToGoalPlanner
 from .tangents import tangent_projection
@@ -45,7 +45,8 @@ class ArmAwarePlanner(BoundaryFollowingPlanner):
     seen_obstacles: Sequence[Obstacle] | None = None
     """The obstacles of the last `plan` call (where the supervisor plans)."""
 
-    def plan(self, x_world: np.ndarray, obstacles: Sequence[Obstacle]) -> PlannerOutput:
+    def plan(self, x_world: np.ndarray, obstacles: Sequence[Obstacle],
+             clearances: Clearances | None = None) -> PlannerOutput:
         """Boundary following when it is following (or a head-on approach starts it); otherwise
         the attractive velocity slid along every obstacle it would head into: within the
         look-ahead its speed towards an obstacle is capped by SLIDE_GAIN_1_S (d - d_min), its
@@ -53,7 +54,7 @@ class ArmAwarePlanner(BoundaryFollowingPlanner):
         `obstacles` as `seen_obstacles` (where the supervisor plans: they may move)."""
         self.seen_obstacles = obstacles
         if self.mode == Mode.FOLLOW_BOUNDARY:
-            return super().plan(x_world, obstacles)
+            return super().plan(x_world, obstacles, clearances)
         v = attractive_velocity(x_world, self.goal_world, self.params)
         to_goal = self.goal_world - x_world
         goal_m = math.sqrt(float(to_goal @ to_goal))
@@ -65,7 +66,7 @@ class ArmAwarePlanner(BoundaryFollowingPlanner):
             inward = float(v @ n)
             sin_off = math.sqrt(max(0.0, 1.0 - (float(to_goal @ n) / max(goal_m, 1e-12)) ** 2))
             if sin_off < SLIDE_MIN_SIN:
-                return super().plan(x_world, obstacles)
+                return super().plan(x_world, obstacles, clearances)
             allowed = -SLIDE_GAIN_1_S * max(d - self.d_min, 0.0)
             if inward < allowed:
                 v = v + (allowed - inward) * n

@@ -23,6 +23,11 @@ ATTRACTIVE_GAIN_1_S = 8.0
 beyond max_speed / k = 37.5 mm from the goal."""
 
 
+Clearances = Sequence[tuple[float, FloatVec]]
+"""Per obstacle: the surface distance [m] of a point and the unit outward normal there
+(Obstacle.distance_and_normal_floats)."""
+
+
 class Mode(IntEnum):
     """The planner's discrete state, recorded every step in trajectory.npz's `mode`."""
 
@@ -99,8 +104,11 @@ class Planner(ABC):
         """Start a new trial; any random choice the planner makes comes from `rng`."""
 
     @abstractmethod
-    def plan(self, x_world: np.ndarray, obstacles: Sequence[Obstacle]) -> PlannerOutput:
-        """Desired EE velocity at x [m] given the obstacles as sensed now."""
+    def plan(self, x_world: np.ndarray, obstacles: Sequence[Obstacle],
+             clearances: Clearances | None = None) -> PlannerOutput:
+        """Desired EE velocity at x [m] given the obstacles as sensed now; `clearances`, when
+        the caller has them, are every obstacle's `distance_and_normal_floats(x)` (a planner
+        that needs them then does not compute them again)."""
 
     @classmethod
     def make_params(cls, values: dict[str, Any]) -> PlannerParams:

@@ -79,7 +79,7 @@ from ..core.errors import InputError
 from ..core.floatvec import FloatVec
 from ..core.geometry import random_rotation
 from ..core.obstacles import Obstacle
-from .base import Mode, Planner, PlannerOutput, PlannerParams, cap_speed_floats
+from .base import Clearances, Mode, Planner, PlannerOutput, PlannerParams, cap_speed_floats
 from .tangents import rotate_in_plane_floats, tangent_projection_floats
 
 TANGENT_CHOICES = ("seed", "goal", "up")
@@ -267,12 +267,14 @@ class BoundaryFollowingPlanner(Planner):
         return progress and clear_shot
 
     # -- the step ---------------------------------------------------------------------------
-    def plan(self, x_world: np.ndarray, obstacles: Sequence[Obstacle]) -> PlannerOutput:
+    def plan(self, x_world: np.ndarray, obstacles: Sequence[Obstacle],
+             clearances: Clearances | None = None) -> PlannerOutput:
         """Desired velocity at x [m/s]: GO_TO_GOAL, or FOLLOW_BOUNDARY of the union's surface.
-        Each obstacle's distance and normal at x is computed once, on floats."""
+        Each obstacle's distance and normal at x is computed once, on floats (or given)."""
         x: FloatVec = tuple(x_world.tolist())
         to_goal = fv.sub(self._goal, x)
-        clearances = [obstacle.distance_and_normal_floats(x) for obstacle in obstacles]
+        if clearances is None:
+            clearances = [obstacle.distance_and_normal_floats(x) for obstacle in obstacles]
         if self.mode == FOLLOW and self.followed is not None:
             d, n = self._nearest_of_union(x, obstacles, clearances, self.followed)
             if self._may_leave(x, to_goal, n) and self._clear_of_union(to_goal, clearances):

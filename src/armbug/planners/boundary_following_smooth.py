@@ -33,7 +33,7 @@ import numpy as np
 
 from ..core.errors import InputError
 from ..core.obstacles import Obstacle
-from .base import PlannerOutput, cap_speed
+from .base import Clearances, PlannerOutput, cap_speed
 from .boundary_following import BoundaryFollowingParams, BoundaryFollowingPlanner
 
 CONTROL_PERIOD_S = 1.0 / 240.0
@@ -72,8 +72,9 @@ class SmoothBoundaryFollowingPlanner(BoundaryFollowingPlanner):
         self.v_filtered_world = np.zeros_like(self.goal_world)   # v_f [m/s] (2-D or 3-D)
         self.a_filtered_world = np.zeros_like(self.goal_world)   # a_f [m/s^2]
 
-    def plan(self, x_world: np.ndarray, obstacles: Sequence[Obstacle]) -> PlannerOutput:
-        raw = super().plan(x_world, obstacles)
+    def plan(self, x_world: np.ndarray, obstacles: Sequence[Obstacle],
+             clearances: Clearances | None = None) -> PlannerOutput:
+        raw = super().plan(x_world, obstacles, clearances)
         v = self._filter(raw.v_des_world)
         v = self._keep_clear(x_world, obstacles, raw.v_des_world, v)
         return PlannerOutput(cap_speed(v, self.params.max_speed), raw.mode, raw.tangent_world, raw.normal_world)

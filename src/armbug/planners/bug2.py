@@ -18,7 +18,7 @@ import numpy as np
 from ..core import floatvec as fv
 from ..core.floatvec import FloatVec
 from ..core.obstacles import Obstacle
-from .base import PlannerOutput
+from .base import Clearances, PlannerOutput
 from .boundary_following import BoundaryFollowingParams, BoundaryFollowingPlanner
 
 M_LINE_TOLERANCE_FRACTION = 0.02
@@ -45,11 +45,12 @@ class Bug2Planner(BoundaryFollowingPlanner):
         super().reset(rng)
         self.m_line_start_world: np.ndarray | None = None
 
-    def plan(self, x_world: np.ndarray, obstacles: Sequence[Obstacle]) -> PlannerOutput:
+    def plan(self, x_world: np.ndarray, obstacles: Sequence[Obstacle],
+             clearances: Clearances | None = None) -> PlannerOutput:
         """As boundary-following, with Bug2's leaving rule."""
         if self.m_line_start_world is None:
             self.m_line_start_world = x_world.copy()
-        return super().plan(x_world, obstacles)
+        return super().plan(x_world, obstacles, clearances)
 
     def _m_line_distance_m(self, x: FloatVec) -> float:
         """Distance [m] from x [m] to the line through the start and the goal."""

@@ -7,7 +7,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from ..core.obstacles import Obstacle
-from .base import Mode, Planner, PlannerOutput, attractive_velocity
+from .base import Clearances, Mode, Planner, PlannerOutput, attractive_velocity
 
 
 class GoToGoalPlanner(Planner):
@@ -15,5 +15,6 @@ class GoToGoalPlanner(Planner):
 
     name = "go-to-goal"
 
-    def plan(self, x_world: np.ndarray, obstacles: Sequence[Obstacle]) -> PlannerOutput:
+    def plan(self, x_world: np.ndarray, obstacles: Sequence[Obstacle],
+             clearances: Clearances | None = None) -> PlannerOutput:
         return PlannerOutput(attractive_velocity(x_world, self.goal_world, self.params), Mode.GO_TO_GOAL)

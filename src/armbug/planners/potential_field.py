@@ -15,7 +15,7 @@ import numpy as np
 
 from ..core.errors import InputError
 from ..core.obstacles import Obstacle
-from .base import Mode, Planner, PlannerOutput, PlannerParams, attractive_velocity, cap_speed
+from .base import Clearances, Mode, Planner, PlannerOutput, PlannerParams, attractive_velocity, cap_speed
 
 INFLUENCE_MARGIN_M = 0.15
 """Default influence distance rho_0 = d_min + this [m]."""
@@ -55,7 +55,9 @@ class PotentialFieldPlanner(Planner):
                 v += self.eta * (1.0 / rho - 1.0 / self.rho_0) / (rho * rho) * n
         return v
 
-    def plan(self, x_world: np.ndarray, obstacles: Sequence[Obstacle]) -> PlannerOutput:
+    def plan(self, x_world: np.ndarray, obstacles: Sequence[Obstacle],
+             clearances: Clearances | None = None) -> PlannerOutput:
+        """Attractive plus repulsive velocity [m/s] (its own numpy distances: `clearances` unused)."""
         v = attractive_velocity(x_world, self.goal_world, self.params) + self.repulsive_velocity(x_world, obstacles)
         return PlannerOutput(cap_speed(v, self.params.max_speed), Mode.GO_TO_GOAL)
 

@@ -111,6 +111,8 @@ class ArmSimulation(Simulation):
         """The bodies of the obstacles that move (a static one is never checked again)."""
         self._query_radius_m = [CLOSEST_POINTS_QUERY_M] * len(self.obstacles)
         self._capsules: CapsuleArm | PinocchioCapsuleArm | None = None
+        self.capsule_backend_used: str | None = None
+        """Which backend answered the capsule queries ("pinocchio" or "pybullet"; None: none asked)."""
         self.reset(iiwa.HOME_Q_RAD if q_init_rad is None else q_init_rad)
 
     def _new_world(self, mode: str, gui: bool) -> tuple[int, int]:
@@ -276,6 +278,7 @@ class ArmSimulation(Simulation):
             use_pinocchio = self.capsule_backend == "pinocchio" or (
                 self.capsule_backend == "auto" and pinocchio_available())
             model = PinocchioCapsuleArm if use_pinocchio else CapsuleArm
+            self.capsule_backend_used = "pinocchio" if use_pinocchio else "pybullet"
             self._capsules = model(self.obstacles, self.contact_distances_m, link_capsules(self._cid, self.robot_id))
         return self._capsules.proximity_rows(self._q, within_m)
 
