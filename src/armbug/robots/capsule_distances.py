@@ -11,8 +11,9 @@ its default tolerance (1e-6), and lands at or below PyBullet's capsule answer (P
 stops up to ~0.6 mm outside): it stays conservative against the meshes (tests check it at
 many random configurations).
 
-Pinocchio and coal come with the `dynamics` extra (package `pin`); without them the capsules
-are queried through PyBullet (`link_capsules.CapsuleArm`), the same model and arrays.
+Pinocchio and coal come with the `dynamics` extra (package `pin`; coal is Pinocchio's collision
+library from 3.4 on); without them the capsules are queried through PyBullet
+(`link_capsules.CapsuleArm`), the same model and arrays.
 """
 
 from __future__ import annotations
