@@ -12,9 +12,11 @@ from armbug.control.constraints import JointBox, JointPositionLimit, JointSpeedL
 from armbug.core import iiwa
 from armbug.core.obstacles import BoxObstacle, Obstacle, PointObstacle, SphereObstacle
 from armbug.robots import ArmSimulation
+from armbug.robots.capsule_distances import pinocchio_available
 from armbug.robots.link_capsules import pair_table_arrays
 
-pytest.importorskip("pinocchio")
+needs_pinocchio = pytest.mark.skipif(not pinocchio_available(), reason="needs the dynamics extra (pin >= 3.4)")
+BACKENDS = [pytest.param("pinocchio", marks=needs_pinocchio), "pybullet"]
 
 FD_STEP_RAD = 1e-4
 _TILTED_XYZW = np.array([0.2, -0.3, 0.1, 0.9]) / np.linalg.norm([0.2, -0.3, 0.1, 0.9])
@@ -39,7 +41,7 @@ def _pair_distances(sim: ArmSimulation) -> dict[tuple[int, int], float]:
     return {(int(j), int(k)): float(v) for j, k, v in zip(links, obs, d)}
 
 
-@pytest.mark.parametrize("backend", ["pinocchio", "pybullet"])
+@pytest.mark.parametrize("backend", BACKENDS)
 def test_capsule_distance_is_never_more_than_the_mesh_distance(backend: str) -> None:
     """At 200 random configurations, every link-obstacle pair (point, sphere, yawed box): the
     capsule model's distance <= PyBullet's mesh distance, and every pair is reported."""
@@ -58,6 +60,7 @@ def test_capsule_distance_is_never_more_than_the_mesh_distance(backend: str) -> 
     assert worst <= 0.0, f"capsule model {worst * 1e3:.2f} mm farther than the mesh"
 
 
+@needs_pinocchio
 def test_pinocchio_and_pybullet_answer_for_the_same_capsules() -> None:
     """Both backends hold the same capsules: distances within 1 mm (PyBullet's GJK stops a little
     outside), and coal's points lie on the capsule and the obstacle, |p_link - p_obstacle| = d
@@ -83,6 +86,7 @@ def test_pinocchio_and_pybullet_answer_for_the_same_capsules() -> None:
                         offsets[int(k)], abs=1e-6)   # a point: on its PyBullet ball
 
 
+@needs_pinocchio
 def test_rows_from_pinocchio_pairs_are_the_capsule_distance_gradient() -> None:
     """LinkClearance's rows built from the Pinocchio pairs (the rows path) are -d'(q) of the same
     model's distance: central finite differences, one joint at a time."""
@@ -117,25 +121,32 @@ def test_rows_from_pinocchio_pairs_are_the_capsule_distance_gradient() -> None:
                 np.testing.assert_allclose(-row, grad, atol=1e-5)
 
 
-def test_pinocchio_capsules_follow_a_moving_obstacle() -> None:
-    """An obstacle moved by the simulation: the Pinocchio distances are those of a fresh model
-    with the obstacle where it is now."""
-    moving = SphereObstacle(np.array([-0.3, 0.2, 0.4]), radius_m=0.05, velocity_world=np.array([0.2, -0.1, 0.1]))
-    with _sim([moving], "pinocchio") as sim:
-        sim.reset(iiwa.HOME_Q_RAD)
-        before = _pair_distances(sim)
-        for _ in range(120):
-            sim.step(np.zeros(iiwa.NUM_JOINTS))
-        after = _pair_distances(sim)
-        fresh_obstacle = SphereObstacle(sim.obstacles[0].center_world.copy(), radius_m=0.05)
-        with _sim([fresh_obstacle], "pinocchio") as fresh:
-            fresh.reset(sim.joint_positions_rad())
-            expected = _pair_distances(fresh)
-    assert max(abs(after[p] - before[p]) for p in after) > 0.01
-    for pair, d in expected.items():
-        assert after[pair] == pytest.approx(d, abs=1e-9)
+@needs_pinocchio
+def test_pinocchio_capsules_follow_moving_obstacles() -> None:
+    """A tilted box and a sphere moved by the simulation: every step the Pinocchio distances
+    equal the PyBullet capsule client's (whose bodies the simulation moves) to its tolerance."""
+    def moving() -> list[Obstacle]:
+        return [BoxObstacle(np.array([-0.3, -0.3, 0.6]), half_extents_m=np.array([0.03, 0.08, 0.04]),
+                            quat_xyzw=_TILTED_XYZW, velocity_world=np.array([0.1, 0.15, -0.1])),
+                SphereObstacle(np.array([-0.3, 0.2, 0.4]), radius_m=0.05, velocity_world=np.array([0.2, -0.1, 0.1]))]
+    with _sim(moving(), "pinocchio") as fast, _sim(moving(), "pybullet") as reference:
+        q = iiwa.HOME_Q_RAD + 0.2
+        first = None
+        for step in range(240):
+            fast.reset(q)
+            reference.reset(q)
+            fast.step(np.zeros(iiwa.NUM_JOINTS))
+            reference.step(np.zeros(iiwa.NUM_JOINTS))
+            if step % 20:
+                continue
+            a, b = _pair_distances(fast), _pair_distances(reference)
+            first = first or a
+            for pair, d in a.items():
+                assert d == pytest.approx(b[pair], abs=1e-3) and d <= b[pair] + 1e-6
+        assert first is not None and max(abs(a[p] - first[p]) for p in a) > 0.05     # they did move
 
 
+@needs_pinocchio
 def test_rows_and_arrays_give_the_same_constraint_rows() -> None:
     """The same pairs as rows of floats or as arrays: identical rows."""
     obstacles = _obstacles()
@@ -178,3 +189,41 @@ def test_joint_box_is_the_intersection_of_the_speed_and_position_bounds() -> Non
             box.fill(q, timestep_s, fast_lower, fast_upper)
             np.testing.assert_array_equal(fast_lower, lower)
             np.testing.assert_array_equal(fast_upper, upper)
+
+
+def test_qp_bounds_follow_its_bound_constraints() -> None:
+    """The QP's one-pass bounds are used only while its bound constraints are the default pair,
+    and read the damper's gain as it is now; other constraints take the general path."""
+    from dataclasses import replace
+
+    from armbug.control.qp import QpController
+
+    n = iiwa.NUM_JOINTS
+    inp = ControlInput(iiwa.HOME_Q_RAD.copy(), np.zeros((3, n)), np.zeros(3), 1.0 / 240.0)
+    controller = QpController()
+    position = controller.bound_constraints[1]
+    assert isinstance(position, JointPositionLimit)
+    position.gain_1_s = 0.5
+    controller._fill_bounds(inp)
+    expected_lower, expected_upper = position.velocity_bounds(inp.q_rad, inp.timestep_s)
+    speed_rad_s = iiwa.JOINT_SPEED_LIMIT_RAD_S * JointSpeedLimit().safety
+    np.testing.assert_array_equal(controller._workspace.ub_qd, np.minimum(expected_upper, speed_rad_s))
+    np.testing.assert_array_equal(controller._workspace.lb_qd, np.maximum(expected_lower, -speed_rad_s))
+    slow = replace(iiwa.IIWA14, joint_speed_limit_rad_s=iiwa.JOINT_SPEED_LIMIT_RAD_S / 4)
+    controller.bound_constraints = [JointSpeedLimit(slow)]                 # no position damper
+    controller._fill_bounds(inp)
+    np.testing.assert_array_equal(controller._workspace.ub_qd, slow.joint_speed_limit_rad_s * JointSpeedLimit().safety)
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_the_qp_parameter_picks_the_capsule_backend(backend: str) -> None:
+    """`qp.capsule_backend` reaches the simulation; result.json records who answered; a bad
+    name is an InputError naming the parameter."""
+    from armbug import InputError, run_trial, seed_scenario
+    from armbug.control import make_controller
+
+    result = run_trial(seed_scenario(0), controller="qp", controller_params={"capsule_backend": backend},
+                       max_time=0.5)
+    assert result.metrics["capsule_backend"] == backend and result.metrics["link_model"] == "capsules"
+    with pytest.raises(InputError, match="qp.capsule_backend"):
+        make_controller("qp", {"capsule_backend": "fcl"})

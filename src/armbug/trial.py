@@ -239,6 +239,8 @@ class _TrialLoop:
         self.capsules = (self.arm is not None and controller.needs_proximity
                          and controller.proximity_model() == "capsules")
         """The controller's proximities come from the capsule model; the record's from the mesh."""
+        if self.capsules and self.arm is not None:
+            self.arm.capsule_backend = controller.capsule_backend()
         self.slow_time_s = 0.0
         self.safe_stop_reason = ""
         self.actuator = VelocityActuator(sim)

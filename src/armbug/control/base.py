@@ -40,12 +40,12 @@ class ControlInput:
     d_min: float | None = None     # the EE clearance the task asks for [m]
     proximity_batch: ProximityArrays | None = None
     """The same pairs as `proximities`, as arrays (either may be given)."""
-    proximity_rows: list[PairRow] | None = None
-    """The same pairs as rows of floats (the fastest path: no arrays to build and unpack)."""
     ee_angular_jacobian: np.ndarray | None = None
     """(3, 7) angular Jacobian of the EE link: its columns are the joint axes in world."""
     ee_position_world: np.ndarray | None = None
     """(3,) the EE point [m]; with ee_angular_jacobian it gives any link point's Jacobian."""
+    proximity_rows: list[PairRow] | None = None
+    """The same pairs as rows of floats (the fastest path: no arrays to build and unpack)."""
 
     def proximity_arrays(self) -> ProximityArrays | None:
         """`proximity_rows`, `proximity_batch` or `proximities` as arrays; None when there are
@@ -123,6 +123,10 @@ class Controller(ABC):
         """Which link geometry the proximities should come from: "mesh" (PyBullet's link
         meshes) or "capsules" (the conservative capsule model: cheaper, never farther)."""
         return "mesh"
+
+    def capsule_backend(self) -> str:
+        """Who should compute the capsule model's distances (core.proximity.CAPSULE_BACKENDS)."""
+        return "auto"
 
     def proximity_radius_m(self) -> float:
         """Link-obstacle pairs nearer than this [m] must be in ControlInput.proximities."""

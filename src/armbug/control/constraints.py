@@ -198,24 +198,20 @@ class JointBox:
     [lower; upper] = clip(rate [low - q; high - q], [-speed; 0], [0; speed]) (2, n) [rad/s]."""
 
     def __init__(self, speed: JointSpeedLimit, position: JointPositionLimit) -> None:
+        self._position = position
         self._limits_rad = position.limits_rad                                     # (2, n)
-        self._gain_1_s = position.gain_1_s
         speed_rad_s = speed.limit_rad_s * speed.safety                              # (n,)
         zeros = np.zeros_like(speed_rad_s)
         self._clip_low = np.vstack([-speed_rad_s, zeros])                           # (2, n)
         self._clip_high = np.vstack([zeros, speed_rad_s])                           # (2, n)
         self._room = np.zeros_like(self._limits_rad)                               # (2, n) scratch
-        self._rate_dt_s = math.nan
-        self._rate_1_s = 0.0
 
     def fill(self, q_rad: np.ndarray, timestep_s: float, lower: np.ndarray, upper: np.ndarray) -> None:
-        """Write the intersected bounds at q [rad] into lower (n,), upper (n,) [rad/s]."""
-        if timestep_s != self._rate_dt_s:
-            self._rate_1_s = min(self._gain_1_s, 1.0 / timestep_s)
-            self._rate_dt_s = timestep_s
+        """Write the intersected bounds at q [rad] into lower (n,), upper (n,) [rad/s] (the
+        damper's gain read from the JointPositionLimit now)."""
         room = self._room
         np.subtract(self._limits_rad, q_rad, out=room)
-        room *= self._rate_1_s
+        room *= min(self._position.gain_1_s, 1.0 / timestep_s)
         np.maximum(room, self._clip_low, out=room)            # np.clip's wrapper costs ~2 us more
         np.minimum(room, self._clip_high, out=room)
         lower[:] = room[0]

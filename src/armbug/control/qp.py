@@ -30,6 +30,7 @@ import numpy as np
 
 from ..core.errors import InputError
 from ..core.iiwa import EE_LINK_REACH_CAPSULE_M, EE_LINK_REACH_MESH_M, IIWA14, RobotSpec
+from ..core.proximity import CAPSULE_BACKENDS
 from .base import ControlInput, Controller, ControlOutput
 from .constraints import (
     Constraint,
@@ -83,7 +84,8 @@ never more than the mesh's, and the query costs a fraction) or PyBullet's meshes
 
 @dataclass(frozen=True)
 class QpParams:
-    """The QP's distances [m], gains [m/s], weights and solver name (see the constants)."""
+    """The QP's distances [m], gains [m/s], weights, solver name, link model and who computes
+    the capsules' distances (see the constants; capsule_backend: core.proximity.CAPSULE_BACKENDS)."""
 
     arm_clearance: float = ARM_CLEARANCE_M
     ee_link_clearance: float = EE_LINK_CLEARANCE_AUTO
@@ -96,6 +98,7 @@ class QpParams:
     slack_max: float = SLACK_MAX_M_S
     solver: str = SOLVER
     link_model: str = LINK_MODEL
+    capsule_backend: str = "auto"
 
     def __post_init__(self) -> None:
         for name in ("arm_clearance", "influence_margin", "ee_influence",
@@ -113,6 +116,9 @@ class QpParams:
         if self.link_model not in LINK_MODELS:
             raise InputError("qp.link_model", f"unknown link model {self.link_model!r}; use one of "
                                               f"{list(LINK_MODELS)}")
+        if self.capsule_backend not in CAPSULE_BACKENDS:
+            raise InputError("qp.capsule_backend", f"unknown {self.capsule_backend!r}; use one of "
+                                                   f"{list(CAPSULE_BACKENDS)}")
         if self.influence_margin <= 0.0:
             raise InputError("qp.influence_margin", "must be > 0")
 
@@ -166,6 +172,9 @@ class QpController(Controller):
 
     def proximity_model(self) -> str:
         return self.params.link_model
+
+    def capsule_backend(self) -> str:
+        return self.params.capsule_backend
 
     def proximity_radius_m(self) -> float:
         p = self.params

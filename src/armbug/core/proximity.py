@@ -7,6 +7,10 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+CAPSULE_BACKENDS = ("auto", "pinocchio", "pybullet")
+"""Who computes the capsule link model's distances: Pinocchio + coal (one C++ call per step;
+"auto" picks it when the `dynamics` extra is installed) or a second PyBullet client."""
+
 
 @dataclass(frozen=True)
 class LinkProximity:

@@ -4,20 +4,22 @@ The same capsules as robots.link_capsules (one per link, fitted round the link's
 PyBullet's hull of it, in the link's URDF frame) become coal capsules attached to the iiwa's
 joints in a Pinocchio model of the same URDF; the obstacles become coal spheres and boxes
 fixed in the world. `pinocchio.computeDistances` then does the forward kinematics and every
-capsule-obstacle distance in C++ in one call (~3.5 us for 7 links x 2 obstacles, against ~30 us
-for the same query through a second PyBullet client); the answer is read from result objects
-kept from the first step. coal's capsule-sphere distance is analytic; capsule-box is GJK to
-its default tolerance (1e-6), and lands at or below PyBullet's capsule answer (PyBullet's GJK
-stops up to ~0.6 mm outside): it stays conservative against the meshes (tests check it at
-many random configurations).
+capsule-obstacle distance in C++ in one call (~3.5 us for 7 links x 2 obstacles); the answer is
+read from result objects kept from the first step. The whole query, rows included, costs
+about half of the same query through a second PyBullet client (measured ~9 against ~16 us
+with one obstacle, ~22 against ~43 us with three). coal's capsule-sphere distance is
+analytic; capsule-box is GJK to its default tolerance (1e-6), and lands at or below
+PyBullet's capsule answer (PyBullet's GJK stops up to ~0.7 mm outside): it stays
+conservative against the meshes (tests check it at many random configurations).
 
 Pinocchio and coal come with the `dynamics` extra (package `pin`; coal is Pinocchio's collision
-library from 3.4 on); without them the capsules are queried through PyBullet
-(`link_capsules.CapsuleArm`), the same model and arrays.
+library from 3.4 on, PINOCCHIO_WITH_COAL); without them, or with an older Pinocchio, the
+capsules are queried through PyBullet (`link_capsules.CapsuleArm`), the same model and arrays.
 """
 
 from __future__ import annotations
 
+import re
 from collections.abc import Sequence
 from typing import Any
 
@@ -30,16 +32,19 @@ from .link_capsules import Capsules, pair_table_arrays
 
 Z_AXIS = np.array([0.0, 0.0, 1.0])
 """coal's capsule axis in its own frame."""
+PINOCCHIO_WITH_COAL = (3, 4)
+"""The first Pinocchio release built on coal (before: hpp-fcl, whose shapes coal's are not)."""
 
 
 def pinocchio_available() -> bool:
-    """True when Pinocchio and coal import (the `dynamics` extra)."""
+    """True when Pinocchio >= PINOCCHIO_WITH_COAL and coal import (the `dynamics` extra)."""
     try:
         import coal  # noqa: F401
-        import pinocchio  # noqa: F401
+        import pinocchio
     except ImportError:
         return False
-    return True
+    version = tuple(int(part) for part in re.findall(r"\d+", str(pinocchio.__version__))[:2])
+    return version >= PINOCCHIO_WITH_COAL
 
 
 _model_cache: list[Any] = []
@@ -76,9 +81,10 @@ def obstacle_geometry(pin: Any, coal: Any, obstacle: Obstacle) -> tuple[Any, Any
 
 
 def obstacle_pose(pin: Any, obstacle: Obstacle) -> Any:
-    """The obstacle's world pose as an SE3 (its orientation quaternion is x, y, z, w)."""
+    """The obstacle's world pose as an SE3 (its orientation quaternion is x, y, z, w; normalised,
+    as PyBullet does with the body's)."""
     x, y, z, w = obstacle.orientation_xyzw.tolist()
-    rotation = pin.Quaternion(w, x, y, z).matrix()
+    rotation = pin.Quaternion(w, x, y, z).normalized().matrix()
     return pin.SE3(rotation, np.asarray(obstacle.center_world, dtype=float).copy())
 
 

@@ -15,7 +15,7 @@ import pybullet_data  # type: ignore[import-untyped, unused-ignore]
 from ..core import iiwa
 from ..core.errors import InputError
 from ..core.obstacles import Obstacle
-from ..core.proximity import LinkProximity
+from ..core.proximity import CAPSULE_BACKENDS, LinkProximity
 from ._pybullet import pb
 from .base import Simulation
 from .bodies import D_MIN_SPHERE_RGBA, create_obstacle_body
@@ -27,9 +27,6 @@ CLOSEST_POINTS_QUERY_M = 5.0
 """Search radius for getClosestPoints [m]: larger than the workspace, so every link answers."""
 ARM_REACH_M = 1.5
 """More than any point of the iiwa can be from its base [m] (0.36 + 0.42 + 0.40 + flange)."""
-CAPSULE_BACKENDS = ("auto", "pinocchio", "pybullet")
-"""Who answers the capsule model's distances: Pinocchio + coal (one C++ call per step; "auto"
-picks it when the `dynamics` extra is installed) or a second PyBullet client (always there)."""
 PROXIMITY_MOTION_MARGIN_M = 0.01
 """Query radius beyond last step's closest distance [m]: more than a pair separates in one
 1/240 s step (a few mm), so the repeat over the whole workspace is rare; small, because every
@@ -273,10 +270,13 @@ class ArmSimulation(Simulation):
         point on the capsule (3), point on the obstacle (3) [m]): the controller's fast path."""
         if self._capsules is None:
             if self.capsule_backend not in CAPSULE_BACKENDS:
-                raise InputError("capsule_backend", f"unknown {self.capsule_backend!r}; use one of "
-                                                    f"{list(CAPSULE_BACKENDS)}")
-            use_pinocchio = self.capsule_backend == "pinocchio" or (
-                self.capsule_backend == "auto" and pinocchio_available())
+                raise InputError("qp.capsule_backend", f"unknown {self.capsule_backend!r}; use one of "
+                                                       f"{list(CAPSULE_BACKENDS)}")
+            available = pinocchio_available()
+            if self.capsule_backend == "pinocchio" and not available:
+                raise InputError("qp.capsule_backend", "pinocchio needs the dynamics extra (pin >= 3.4): "
+                                                       "pip install 'armbug[dynamics]', or use auto or pybullet")
+            use_pinocchio = self.capsule_backend == "pinocchio" or (self.capsule_backend == "auto" and available)
             model = PinocchioCapsuleArm if use_pinocchio else CapsuleArm
             self.capsule_backend_used = "pinocchio" if use_pinocchio else "pybullet"
             self._capsules = model(self.obstacles, self.contact_distances_m, link_capsules(self._cid, self.robot_id))
