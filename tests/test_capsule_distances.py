@@ -11,9 +11,9 @@ from armbug.control import ControlInput
 from armbug.control.constraints import JointBox, JointPositionLimit, JointSpeedLimit, LinkClearance, RowBuffer
 from armbug.core import iiwa
 from armbug.core.obstacles import BoxObstacle, Obstacle, PointObstacle, SphereObstacle
+from armbug.core.proximity import pair_table_arrays
 from armbug.robots import ArmSimulation
 from armbug.robots.capsule_distances import pinocchio_available
-from armbug.robots.link_capsules import pair_table_arrays
 
 needs_pinocchio = pytest.mark.skipif(not pinocchio_available(), reason="needs the dynamics extra (pin >= 3.4)")
 BACKENDS = [pytest.param("pinocchio", marks=needs_pinocchio), "pybullet"]

@@ -9,7 +9,7 @@ from typing import ClassVar
 
 import numpy as np
 
-from ..core.proximity import LinkProximity
+from ..core.proximity import LinkProximity, pair_table_arrays
 
 ProximityArrays = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]
 """Link-obstacle closest pairs as arrays: link indices (m,) int (-1 the base), obstacle
@@ -51,11 +51,7 @@ class ControlInput:
         """`proximity_rows`, `proximity_batch` or `proximities` as arrays; None when there are
         no pairs."""
         if self.proximity_rows is not None:
-            if not self.proximity_rows:
-                return None
-            table = np.array(self.proximity_rows, dtype=float)                 # (m, 9)
-            index = table[:, :2].astype(np.intp)
-            return index[:, 0], index[:, 1], table[:, 2], table[:, 3:6], table[:, 6:9]
+            return pair_table_arrays(self.proximity_rows) if self.proximity_rows else None
         if self.proximity_batch is not None:
             return self.proximity_batch if self.proximity_batch[0].size else None
         if not self.proximities:

@@ -198,6 +198,8 @@ class JointBox:
     [lower; upper] = clip(rate [low - q; high - q], [-speed; 0], [0; speed]) (2, n) [rad/s]."""
 
     def __init__(self, speed: JointSpeedLimit, position: JointPositionLimit) -> None:
+        self.constraints: list[Constraint] = [speed, position]
+        """The pair it stands for (a controller uses it while its bounds are exactly these)."""
         self._position = position
         self._limits_rad = position.limits_rad                                     # (2, n)
         speed_rad_s = speed.limit_rad_s * speed.safety                              # (n,)

@@ -149,12 +149,10 @@ class QpController(Controller):
         self.clearance_constraints: list[Constraint] = [
             self._link_clearance,
             EeClearance(p.ee_influence, p.ee_hard_margin, p.approach_gain)]
-        speed, position = JointSpeedLimit(spec), JointPositionLimit(spec)
-        self.bound_constraints: list[Constraint] = [speed, position]
-        self._joint_box = JointBox(speed, position)
+        self._joint_box = JointBox(JointSpeedLimit(spec), JointPositionLimit(spec))
         """The default bound constraints' intersection in one pass (used while `bound_constraints`
         is still exactly them)."""
-        self._default_bounds = [speed, position]
+        self.bound_constraints: list[Constraint] = list(self._joint_box.constraints)
         n = spec.num_joints
         self._rows = RowBuffer(n)
         self._stack = CostAndRowStack(n)
@@ -206,7 +204,7 @@ class QpController(Controller):
         n = self.spec.num_joints
         ws = self._workspace
         lb, ub = ws.lb_qd, ws.ub_qd
-        if self.bound_constraints == self._default_bounds:
+        if self.bound_constraints == self._joint_box.constraints:
             self._joint_box.fill(inp.q_rad, inp.timestep_s, lb, ub)
         else:
             lb.fill(-np.inf)

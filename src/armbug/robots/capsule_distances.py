@@ -28,7 +28,7 @@ import numpy as np
 from ..core import iiwa
 from ..core.obstacles import BoxObstacle, Obstacle, SphereObstacle
 from .base import POINT_BODY_RADIUS_M
-from .link_capsules import Capsules, pair_table_arrays
+from .link_capsules import Capsules
 
 Z_AXIS = np.array([0.0, 0.0, 1.0])
 """coal's capsule axis in its own frame."""
@@ -133,16 +133,10 @@ class PinocchioCapsuleArm:
         self._q[:] = q_rad
         self._pin.computeDistances(self.model, self.data, self.geometry, self.geometry_data, self._q)
 
-    def proximity_arrays(self, q_rad: np.ndarray, within_m: float) -> tuple[np.ndarray, np.ndarray, np.ndarray,
-                                                                              np.ndarray, np.ndarray]:
-        """Every capsule's closest pair with every obstacle nearer than `within_m` [m] at q:
-        link indices (m,), obstacle indices (m,), surface distances (m,) [m] (coal's plus the
-        obstacle's contact offset), points on the capsules (m, 3) and on the obstacles (m, 3) [m]."""
-        return pair_table_arrays(self.proximity_rows(q_rad, within_m))
-
     def proximity_rows(self, q_rad: np.ndarray, within_m: float) -> list[tuple[float, ...]]:
-        """`proximity_arrays` as rows (link, obstacle, surface distance [m], point on the
-        capsule (3), point on the obstacle (3) [m])."""
+        """Every capsule's closest pair with every obstacle nearer than `within_m` [m] at q, as
+        rows (link, obstacle, surface distance [m] (coal's plus the obstacle's contact offset),
+        point on the capsule (3), point on the obstacle (3) [m])."""
         self.sync(q_rad)
         rows: list[tuple[float, ...]] = []
         for link, k, offset, result in self._pairs:

@@ -15,12 +15,12 @@ import pybullet_data  # type: ignore[import-untyped, unused-ignore]
 from ..core import iiwa
 from ..core.errors import InputError
 from ..core.obstacles import Obstacle
-from ..core.proximity import CAPSULE_BACKENDS, LinkProximity
+from ..core.proximity import CAPSULE_BACKENDS, LinkProximity, pair_table_arrays
 from ._pybullet import pb
 from .base import Simulation
 from .bodies import D_MIN_SPHERE_RGBA, create_obstacle_body
 from .capsule_distances import PinocchioCapsuleArm, pinocchio_available
-from .link_capsules import CapsuleArm, link_capsules, pair_table_arrays, split_pairs
+from .link_capsules import CapsuleArm, link_capsules
 
 GRAVITY_M_S2 = 9.81
 CLOSEST_POINTS_QUERY_M = 5.0
@@ -292,7 +292,7 @@ class ArmSimulation(Simulation):
         `within_m` if larger. Whatever moved, the answer is exact: if the closest pair is now
         nearer it is inside the radius, and a query that finds nothing is repeated over the
         whole workspace."""
-        return split_pairs(self.arm_proximity_rows(within_m), self.contact_distances_m)
+        return pair_table_arrays(self.arm_proximity_rows(within_m), self.contact_distances_m)
 
     def arm_proximity_rows(self, within_m: float = 0.0) -> list[tuple[float, ...]]:
         """`arm_proximity_arrays` before it becomes arrays: one row per pair, (link index,

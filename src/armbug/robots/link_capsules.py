@@ -182,30 +182,6 @@ def capsule_urdf_path(capsules: Capsules) -> str:
 
 
 _urdf_path_cache: list[str] = []
-PAIR_COLUMNS = 9
-"""A pair row: link, obstacle, surface distance [m], point on the link (3) and on the obstacle (3) [m]."""
-
-
-def pair_table_arrays(rows: list[tuple[float, ...]]) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray,
-                                                               np.ndarray]:
-    """Pair rows (link, obstacle, surface distance [m] with the contact offset already added,
-    point on link (3), point on obstacle (3) [m]) as the proximity arrays, from one (m, 9)
-    table: links (m,) int, obstacles (m,) int, distances (m,) [m] and the points (m, 3),
-    (m, 3) [m] are views of it (one conversion, no per-column copies of the floats)."""
-    table = np.array(rows, dtype=float).reshape(-1, PAIR_COLUMNS)               # (m, 9)
-    index = table[:, :2].astype(np.intp)                                        # (m, 2)
-    return index[:, 0], index[:, 1], table[:, 2], table[:, 3:6], table[:, 6:9]
-
-
-def split_pairs(rows: list[tuple[float, ...]], offsets_m: Sequence[float]) -> tuple[
-        np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """(link, obstacle, PyBullet distance, point on link (3), point on obstacle (3)) rows as
-    the proximity arrays: links (m,), obstacles (m,), surface distances (m,) [m] (PyBullet's
-    plus the obstacle's contact offset), points (m, 3), (m, 3) [m]."""
-    table = np.array(rows, dtype=float).reshape(-1, 9)                        # (m, 9)
-    obstacles = table[:, 1].astype(int)
-    distance = table[:, 2] + np.asarray(offsets_m, dtype=float)[obstacles]
-    return table[:, 0].astype(int), obstacles, distance, table[:, 3:6], table[:, 6:9]
 
 
 class CapsuleArm:
@@ -234,16 +210,10 @@ class CapsuleArm:
             pb.resetBasePositionAndOrientation(body, obstacle.center_world.tolist(),
                                                    obstacle.orientation_xyzw.tolist(), physicsClientId=self._cid)
 
-    def proximity_arrays(self, q_rad: np.ndarray, within_m: float) -> tuple[np.ndarray, np.ndarray, np.ndarray,
-                                                                              np.ndarray, np.ndarray]:
-        """Every capsule's closest pair with every obstacle nearer than `within_m` [m] at q:
-        link indices (m,), obstacle indices (m,), surface distances (m,) [m], points on the
-        capsules (m, 3) and on the obstacles (m, 3) [m] (as ArmSimulation.arm_proximity_arrays)."""
-        return pair_table_arrays(self.proximity_rows(q_rad, within_m))
-
     def proximity_rows(self, q_rad: np.ndarray, within_m: float) -> list[tuple[float, ...]]:
-        """`proximity_arrays` as rows (link, obstacle, surface distance [m], point on the
-        capsule (3), point on the obstacle (3) [m])."""
+        """Every capsule's closest pair with every obstacle nearer than `within_m` [m] at q, as
+        rows (link, obstacle, surface distance [m], point on the capsule (3), point on the
+        obstacle (3) [m])."""
         self.sync(q_rad)
         rows: list[tuple[float, ...]] = []
         cid, robot = self._cid, self.robot_id
