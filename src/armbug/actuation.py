@@ -27,6 +27,8 @@ class VelocityActuator:
     """The identity: the simulation takes the joint velocities [rad/s] itself."""
 
     saturated_steps: int | None = None
+    tracks_reference = False
+    """Whether it tracks a joint reference (`reference_ee_world` is a position, not NaN)."""
     """Torque-limited steps (None: the velocity motors have no datasheet limit here)."""
 
     def __init__(self, sim: Simulation) -> None:
@@ -56,6 +58,8 @@ class VelocityActuator:
 class TorqueActuator(VelocityActuator):
     """Velocity command -> joint reference -> computed torque -> TORQUE_CONTROL."""
 
+    tracks_reference = True
+
     def __init__(self, sim: Simulation, q_start_rad: FloatArray, gains: TorqueGains | None = None) -> None:
         from .robots.dynamics import ArmDynamics  # Pinocchio: the `dynamics` extra
 
@@ -82,7 +86,7 @@ class TorqueActuator(VelocityActuator):
         self.reference.advance()
 
     def applied_torque_n_m(self) -> FloatArray:
-        return np.copy(self._tau)
+        return self._tau.copy()
 
     def gravity_torque_n_m(self, q_rad: FloatArray) -> FloatArray:
         return self.dynamics.gravity_torque(q_rad)

@@ -242,28 +242,38 @@ class _TrialLoop:
         if self.capsules and self.arm is not None:
             self.arm.capsule_backend = controller.capsule_backend()
         self.slow_time_s = 0.0
+        self._target = scenario.target.tolist()
         self.safe_stop_reason = ""
         self.actuator = VelocityActuator(sim)
         """Turns the controller's joint velocities into the simulation's command (actuation)."""
 
     def run(self) -> tuple[str, Trajectory]:
         """Step until a stop; the status and the record."""
-        x_prev: np.ndarray | None = None
+        x_prev: list[float] | None = None
         status = "timeout"
         for i in range(self.max_steps):
-            x, ee_clearances, proximities, touching = self._measure(i)
-            stop = self._stop(x, x_prev, touching)
-            if stop is not None:
-                status = stop
+            x, x_floats, ee_clearances, proximities, touching = self._measure()
+            stop = self._stop(x_floats, x_prev, touching)
+            if stop is not None or i == self.max_steps - 1:
+                status = stop or status
+                self._carry_mode(self.rec.n - 1)
                 break
-            if i == self.max_steps - 1:
-                break
-            x_prev = x
+            x_prev = x_floats
             self._act(x, ee_clearances, proximities)
         return status, self.rec.finish()
 
-    def _measure(self, i: int) -> tuple[np.ndarray, list[tuple[float, FloatVec]], ProximityArrays | None, bool]:
-        """Record this step's state and clearances; whether any part of the robot touches."""
+    def _carry_mode(self, i_rec: int) -> None:
+        """Row i_rec's mode and tangent as the row before's (a row no plan wrote: the last one,
+        or one the supervisor drove)."""
+        if i_rec > 0:
+            self.rec.mode[i_rec] = self.rec.mode[i_rec - 1]
+            self.rec.tangent[i_rec] = self.rec.tangent[i_rec - 1]
+
+    def _measure(self) -> tuple[np.ndarray, list[float], list[tuple[float, FloatVec]], ProximityArrays | None,
+                                bool]:
+        """Record this step's state and clearances: x (array and floats), each obstacle's
+        distance and normal at x, the controller's link pairs (if it reads the mesh's), and
+        whether any part of the robot touches."""
         sim, rec = self.sim, self.rec
         x = sim.ee_position_world()
         x_floats = x.tolist()
@@ -279,7 +289,8 @@ class _TrialLoop:
             rec.q[i_rec] = sim.joint_positions_rad()
             rec.qd[i_rec] = sim.joint_velocities_rad_s()
             rec.tau_gravity[i_rec] = self.actuator.gravity_torque_n_m(rec.q[i_rec])
-            rec.x_ref[i_rec] = self.actuator.reference_ee_world()
+            if self.actuator.tracks_reference:
+                rec.x_ref[i_rec] = self.actuator.reference_ee_world()
             batch, touching = self._record_arm_clearances(i_rec)
         elif self.wheeled is not None:
             rec.pose[i_rec] = self.wheeled.base_pose()
@@ -287,18 +298,13 @@ class _TrialLoop:
             touching = bool(rec.d_body[i_rec] <= 0.0)
         else:
             touching = any(d <= c for d, c in zip(d_ee_each, sim.contact_distances_m))
-        if i > 0:
-            rec.mode[i_rec] = rec.mode[i_rec - 1]
-            rec.tangent[i_rec] = rec.tangent[i_rec - 1]
-        return x, ee_clearances, batch, touching
+        return x, x_floats, ee_clearances, batch, touching
 
     def _record_arm_clearances(self, i_rec: int) -> tuple[ProximityArrays | None, bool]:
         """Record row i_rec's arm clearances; the mesh pairs' arrays if the controller reads them; a touch."""
         contact = self.sim.contact_distances_m
         if self.arm is not None and (self.capsules or not self.controller.needs_proximity):
-            pairs = [(int(link), int(k), distance_m + contact[int(k)])   # PyBullet's + the contact offset
-                     for link, k, distance_m, *_ in self.arm.arm_proximity_rows(0.0)]
-            return None, self.rec.record_arm_pairs(i_rec, pairs, contact)
+            return None, self.rec.record_arm_pairs(i_rec, self.arm.arm_clearance_pairs(), contact)
         batch = self._proximities()
         batch_pairs = zip(batch[0].tolist(), batch[1].tolist(), batch[2].tolist())
         return batch, self.rec.record_arm_pairs(i_rec, batch_pairs, contact)
@@ -314,10 +320,9 @@ class _TrialLoop:
             raise RuntimeError("the simulation reported no link-obstacle pair")
         return found
 
-    def _stop(self, x: np.ndarray, x_prev: np.ndarray | None, touching: bool) -> str | None:
-        """The status that ends the trial at x, or None to go on."""
-        to_goal = x - self.scenario.target                         # |.| as np.linalg.norm: sqrt(v.v)
-        if math.sqrt(float(to_goal.dot(to_goal))) <= GOAL_TOLERANCE_M:
+    def _stop(self, x: list[float], x_prev: list[float] | None, touching: bool) -> str | None:
+        """The status that ends the trial at x [m] (floats), or None to go on."""
+        if math.dist(x, self._target) <= GOAL_TOLERANCE_M:
             return "reached"
         if touching:
             return "collision"
@@ -326,8 +331,7 @@ class _TrialLoop:
         if self.supervisor is not None:
             return self.supervisor.status
         if x_prev is not None:
-            moved = x - x_prev
-            slow = math.sqrt(float(moved.dot(moved))) < DEADLOCK_SPEED_M_S * self.dt
+            slow = math.dist(x, x_prev) < DEADLOCK_SPEED_M_S * self.dt
             self.slow_time_s = self.slow_time_s + self.dt if slow else 0.0
             if self.slow_time_s > self.config.deadlock_time:
                 return "deadlock"
@@ -396,6 +400,7 @@ class _TrialLoop:
         qd = self.supervisor.override(x, self.rec.q[i_rec])
         if qd is None and self.supervisor.status is None:
             return False
+        self._carry_mode(i_rec)
         if qd is None:
             qd = np.zeros(self.sim.num_joints)            # the trial ends at the next check
         v_world = self.sim.ee_jacobian_world() @ qd

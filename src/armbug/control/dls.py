@@ -123,27 +123,32 @@ class DlsController(Controller):
         """qd [rad/s] with the joints whose position damper binds clamped and the others
         re-solved for what remains of v, then speed-scaled. On floats: at n = 7 the loop's
         dozen numpy calls per round cost more than the arithmetic (this path runs whenever a
-        damper binds, a third of the potential field's steps)."""
+        damper binds, a third of the potential field's steps). The sums run over the locked
+        joints (residual) or the free ones (Gram matrix, re-solve) only: the array algorithm's
+        zeroed columns add exact zeros, so the result is the same."""
         low, high = self.position_limit.velocity_bound_lists(inp.q_rad, inp.timestep_s)
         jac_rows = inp.ee_jacobian.tolist()                        # 3 rows of n [m/rad]
         v = inp.v_des_world.tolist()
         q = qd.tolist()
-        n = len(q)
-        locked = [False] * n
-        for _ in range(n):
+        free = list(range(len(q)))
+        locked: list[int] = []
+        for _ in range(len(q)):
             # Position limits: clamp the joints whose damper binds and re-solve the others.
-            outside = [i for i in range(n) if not locked[i] and (q[i] < low[i] or q[i] > high[i])]
+            outside = [i for i in free if q[i] < low[i] or q[i] > high[i]]
             if not outside:
                 break
             for i in outside:
-                locked[i] = True
-            q_locked = [min(max(q[i], low[i]), high[i]) if locked[i] else 0.0 for i in range(n)]
-            residual = [vr - fv.dot(row, q_locked) for vr, row in zip(v, jac_rows)]
-            free = [[0.0 if locked[i] else row[i] for i in range(n)] for row in jac_rows]   # locked columns zeroed
-            f0, f1, f2 = free
-            gram = (fv.dot(f0, f0), fv.dot(f0, f1), fv.dot(f0, f2), fv.dot(f1, f1), fv.dot(f1, f2), fv.dot(f2, f2))
+                q[i] = min(max(q[i], low[i]), high[i])
+            locked = sorted(locked + outside)
+            free = [i for i in free if i not in outside]
+            residual = [vr - fv.dot([row[i] for i in locked], [q[i] for i in locked])
+                        for vr, row in zip(v, jac_rows)]
+            f0, f1, f2 = ([row[i] for i in free] for row in jac_rows)    # the free columns
+            gram = (fv.dot(f0, f0), fv.dot(f0, f1), fv.dot(f0, f2),
+                    fv.dot(f1, f1), fv.dot(f1, f2), fv.dot(f2, f2))
             y0, y1, y2 = _damped_coefficients(gram, residual, self.params)
-            q = [q_locked[i] + f0[i] * y0 + f1[i] * y1 + f2[i] * y2 for i in range(n)]
+            for i, a0, a1, a2 in zip(free, f0, f1, f2):
+                q[i] = a0 * y0 + a1 * y1 + a2 * y2
         clipped = np.array([min(max(qi, lo), hi) for qi, lo, hi in zip(q, low, high)])
         qd_out, scale = self.speed_limit.scale(clipped)
         return ControlOutput(qd_out, speed_scale=scale)

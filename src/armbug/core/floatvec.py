@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from operator import mul
 
 FloatVec = tuple[float, ...]
 """A 2- or 3-vector of Python floats."""
@@ -20,12 +21,13 @@ PARALLEL_EPS = 1e-9
 
 
 def dot(a: Sequence[float], b: Sequence[float]) -> float:
-    """a . b, summed in index order (unrolled for 3 and 2 components, any length else)."""
+    """a . b, summed in index order (unrolled for 3 and 2 components, any length else: the
+    products summed by `sum` from 0, in the same order, without a generator's per-item cost)."""
     if len(a) == 3:
         return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
     if len(a) == 2:
         return a[0] * b[0] + a[1] * b[1]
-    return sum(x * y for x, y in zip(a, b))
+    return sum(map(mul, a, b))
 
 
 def norm(a: Sequence[float]) -> float:

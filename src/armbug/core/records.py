@@ -106,16 +106,18 @@ class TrajectoryRecorder:
         `d_arm` the nearest, `closest_link` its link (the first of equals), `d_arm_obstacles` the
         nearest per obstacle (NaN-aware, as np.fmin); True if a pair is within its obstacle's
         contact distance `contact_m` [m]. Plain floats: the same comparisons as on arrays."""
-        nearest = self.d_arm_obstacles[i]                          # (K,), NaN until a pair is seen
+        nearest = self.d_arm_obstacles[i].tolist()                 # (K,), NaN until a pair is seen
         best, best_link, touching = math.inf, None, False
         for link, k, distance_m in pairs:
             if distance_m < best:
                 best, best_link = distance_m, link
             if not nearest[k] <= distance_m:
                 nearest[k] = distance_m
-            touching = touching or distance_m <= contact_m[k]
+            if distance_m <= contact_m[k]:
+                touching = True
         if best_link is None:
             raise RuntimeError("the simulation reported no link-obstacle pair")
+        self.d_arm_obstacles[i] = nearest
         self.d_arm[i], self.closest_link[i] = best, best_link
         return touching
 

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import os
 from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 import pybullet_data  # type: ignore[import-untyped, unused-ignore]
@@ -31,6 +32,13 @@ PROXIMITY_MOTION_MARGIN_M = 0.01
 """Query radius beyond last step's closest distance [m]: more than a pair separates in one
 1/240 s step (a few mm), so the repeat over the whole workspace is rare; small, because every
 link whose bounding box comes within the radius costs a mesh-distance query (~6 us each)."""
+
+
+def _rows_to_array(rows: Sequence[Sequence[float]]) -> np.ndarray:
+    """PyBullet's Jacobian, a tuple of 3 row tuples, as a (3, n) array: one flat conversion
+    (~0.6 us less than numpy's nested one at 3 x 7), the same numbers."""
+    r0, r1, r2 = rows
+    return np.array(tuple(r0) + tuple(r1) + tuple(r2), dtype=float).reshape(3, -1)
 
 
 class IdleWorlds:
@@ -160,7 +168,9 @@ class ArmSimulation(Simulation):
         self._q: np.ndarray = q.copy()
         self._qd: np.ndarray = qd.copy()
         self._tau_applied: np.ndarray = np.full(iiwa.NUM_JOINTS, np.nan)
-        self._ee_cache: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
+        self._ee_cache: tuple[np.ndarray, np.ndarray] | None = None
+        self._ee_angular_rows: Sequence[Sequence[float]] = ()
+        self._ee_axes_cache: np.ndarray | None = None
 
     # -- state ----------------------------------------------------------------------------
     def _read_joint_state(self) -> None:
@@ -173,7 +183,7 @@ class ArmSimulation(Simulation):
     def applied_torques_n_m(self) -> np.ndarray:
         """The joint torques (7,) [N m] the last step applied (PyBullet's applied motor torques;
         NaN before the first step and in the kinematic mode)."""
-        return np.copy(self._tau_applied)
+        return self._tau_applied.copy()
 
     def gravity_torques_n_m(self) -> np.ndarray:
         """g(q) (7,) [N m] at the current q, from PyBullet's inverse dynamics with zero velocity
@@ -186,34 +196,42 @@ class ArmSimulation(Simulation):
         return gravity
 
     def joint_positions_rad(self) -> np.ndarray:
-        return np.copy(self._q)
+        return self._q.copy()
 
     def joint_velocities_rad_s(self) -> np.ndarray:
-        return np.copy(self._qd)
+        return self._qd.copy()
 
-    def _ee_kinematics(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """EE position (3,) [m], linear (3, 7) and angular (3, 7) Jacobians at the current q,
-        cached until the next reset or step. The angular Jacobian's columns are the joint axes."""
+    def _ee_kinematics(self) -> tuple[np.ndarray, np.ndarray]:
+        """EE position (3,) [m] and linear Jacobian (3, 7) at the current q, cached until the
+        next reset or step (the angular Jacobian's rows are kept for `_ee_axes`)."""
         if self._ee_cache is None:
             state = pb.getLinkState(self.robot_id, iiwa.EE_LINK_INDEX, computeForwardKinematics=True,
                                     physicsClientId=self._cid)
-            linear, angular = pb.calculateJacobian(self.robot_id, iiwa.EE_LINK_INDEX, self._ee_point_in_link,
-                                                   self._q.tolist(), self._zeros, self._zeros,
-                                                   physicsClientId=self._cid)
-            self._ee_cache = (np.array(state[4], dtype=float), np.array(linear, dtype=float),
-                              np.array(angular, dtype=float))
+            linear, self._ee_angular_rows = pb.calculateJacobian(
+                self.robot_id, iiwa.EE_LINK_INDEX, self._ee_point_in_link, self._q.tolist(), self._zeros,
+                self._zeros, physicsClientId=self._cid)
+            self._ee_cache = (np.array(state[4], dtype=float), _rows_to_array(linear))
+            self._ee_axes_cache = None
         return self._ee_cache
 
+    def _ee_axes(self) -> np.ndarray:
+        """The EE's angular Jacobian (3, 7) at the current q, its columns the joint axes; made from
+        the rows `_ee_kinematics` kept only when asked (the DLS step never is)."""
+        self._ee_kinematics()
+        if self._ee_axes_cache is None:
+            self._ee_axes_cache = _rows_to_array(self._ee_angular_rows)
+        return self._ee_axes_cache
+
     def ee_position_world(self) -> np.ndarray:
-        return np.copy(self._ee_kinematics()[0])
+        return self._ee_kinematics()[0].copy()
 
     def ee_jacobian_world(self) -> np.ndarray:
-        return np.copy(self._ee_kinematics()[1])
+        return self._ee_kinematics()[1].copy()
 
     def ee_angular_jacobian_world(self) -> np.ndarray:
         """Angular Jacobian (3, 7) of the EE link at the current q: its columns are the joint
         axes in the world frame [rad/s per rad/s]."""
-        return np.copy(self._ee_kinematics()[2])
+        return self._ee_axes().copy()
 
     def point_jacobian_world(self, link_index: int, point_in_link: Sequence[float]) -> np.ndarray:
         """Linear Jacobian (3, 7) at the current q of a point fixed to a link, given in the link's
@@ -235,7 +253,7 @@ class ArmSimulation(Simulation):
         From the EE's Jacobians alone: joint j moves a point p at a_j x (p - o_j), and
         a_j x (p - o_j) = J_ee[:, j] + a_j x (p - x_ee), with a_j the angular Jacobian's
         column j; joints beyond the point's link do not move it."""
-        x_ee, jac_ee, axes = self._ee_kinematics()                          # (3,), (3, 7), (3, 7)
+        (x_ee, jac_ee), axes = self._ee_kinematics(), self._ee_axes()       # (3,), (3, 7), (3, 7)
         r = (points_world - x_ee)[:, :, None]                                # (m, 3, 1)
         a = axes[None]                                                       # (1, 3, 7)
         jac = jac_ee[None] + np.stack([a[:, 1] * r[:, 2] - a[:, 2] * r[:, 1],
@@ -297,9 +315,26 @@ class ArmSimulation(Simulation):
     def arm_proximity_rows(self, within_m: float = 0.0) -> list[tuple[float, ...]]:
         """`arm_proximity_arrays` before it becomes arrays: one row per pair, (link index,
         obstacle index, PyBullet's distance [m] (without the obstacle's contact offset), point on
-        the link (3) [m], point on the obstacle (3) [m]); for a caller that needs only a few
-        numbers of them (the trial's record)."""
+        the link (3) [m], point on the obstacle (3) [m])."""
         rows: list[tuple[float, ...]] = []
+        for k, found in enumerate(self._closest_points(within_m)):
+            rows.extend([(c[3], k, c[8], *c[5], *c[6]) for c in found])
+        return rows
+
+    def arm_clearance_pairs(self) -> list[tuple[int, int, float]]:
+        """The pairs `arm_proximity_rows(0.0)` finds as (link index, obstacle index, surface
+        distance [m], the obstacle's contact offset included), for a caller that needs only
+        the distances (the trial's record: at least each obstacle's nearest link)."""
+        pairs: list[tuple[int, int, float]] = []
+        for k, (found, offset) in enumerate(zip(self._closest_points(0.0), self.contact_distances_m)):
+            pairs.extend([(c[3], k, c[8] + offset) for c in found])
+        return pairs
+
+    def _closest_points(self, within_m: float) -> list[tuple[tuple[Any, ...], ...]]:
+        """PyBullet's closest points between the arm and each obstacle (one entry per obstacle,
+        in order): every link within the query radius, at least the nearest (see
+        `arm_proximity_arrays`); the radii are updated for the next step."""
+        found_each = []
         cid, robot = self._cid, self.robot_id
         for k, body in enumerate(self.obstacle_ids):
             radius = max(self._query_radius_m[k], within_m - self.contact_distances_m[k])
@@ -310,8 +345,8 @@ class ArmSimulation(Simulation):
                 found = pb.getClosestPoints(robot, body, self._beyond_radius_m(k), physicsClientId=cid)
             self._query_radius_m[k] = min([CLOSEST_POINTS_QUERY_M, *[c[8] for c in found]]) \
                 + PROXIMITY_MOTION_MARGIN_M
-            rows.extend([(c[3], k, c[8], *c[5], *c[6]) for c in found])
-        return rows
+            found_each.append(found)
+        return found_each
 
     def _beyond_radius_m(self, k: int) -> float:
         """A query radius [m] that reaches obstacle k wherever it is: its centre's distance from
