@@ -86,7 +86,8 @@ class TorqueActuator(VelocityActuator):
         self.reference.advance()
 
     def applied_torque_n_m(self) -> FloatArray:
-        return self._tau.copy()
+        copied: FloatArray = self._tau.copy()
+        return copied
 
     def gravity_torque_n_m(self, q_rad: FloatArray) -> FloatArray:
         return self.dynamics.gravity_torque(q_rad)

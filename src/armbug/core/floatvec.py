@@ -27,7 +27,8 @@ def dot(a: Sequence[float], b: Sequence[float]) -> float:
         return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
     if len(a) == 2:
         return a[0] * b[0] + a[1] * b[1]
-    return sum(map(mul, a, b))
+    total: float = sum(map(mul, a, b))
+    return total
 
 
 def norm(a: Sequence[float]) -> float:

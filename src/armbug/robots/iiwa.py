@@ -183,7 +183,8 @@ class ArmSimulation(Simulation):
     def applied_torques_n_m(self) -> np.ndarray:
         """The joint torques (7,) [N m] the last step applied (PyBullet's applied motor torques;
         NaN before the first step and in the kinematic mode)."""
-        return self._tau_applied.copy()
+        copied: np.ndarray = self._tau_applied.copy()
+        return copied
 
     def gravity_torques_n_m(self) -> np.ndarray:
         """g(q) (7,) [N m] at the current q, from PyBullet's inverse dynamics with zero velocity
@@ -196,10 +197,12 @@ class ArmSimulation(Simulation):
         return gravity
 
     def joint_positions_rad(self) -> np.ndarray:
-        return self._q.copy()
+        copied: np.ndarray = self._q.copy()
+        return copied
 
     def joint_velocities_rad_s(self) -> np.ndarray:
-        return self._qd.copy()
+        copied: np.ndarray = self._qd.copy()
+        return copied
 
     def _ee_kinematics(self) -> tuple[np.ndarray, np.ndarray]:
         """EE position (3,) [m] and linear Jacobian (3, 7) at the current q, cached until the
@@ -223,15 +226,18 @@ class ArmSimulation(Simulation):
         return self._ee_axes_cache
 
     def ee_position_world(self) -> np.ndarray:
-        return self._ee_kinematics()[0].copy()
+        copied: np.ndarray = self._ee_kinematics()[0].copy()
+        return copied
 
     def ee_jacobian_world(self) -> np.ndarray:
-        return self._ee_kinematics()[1].copy()
+        copied: np.ndarray = self._ee_kinematics()[1].copy()
+        return copied
 
     def ee_angular_jacobian_world(self) -> np.ndarray:
         """Angular Jacobian (3, 7) of the EE link at the current q: its columns are the joint
         axes in the world frame [rad/s per rad/s]."""
-        return self._ee_axes().copy()
+        copied: np.ndarray = self._ee_axes().copy()
+        return copied
 
     def point_jacobian_world(self, link_index: int, point_in_link: Sequence[float]) -> np.ndarray:
         """Linear Jacobian (3, 7) at the current q of a point fixed to a link, given in the link's
