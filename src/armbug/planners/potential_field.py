@@ -13,9 +13,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..core import floatvec as fv
 from ..core.errors import InputError
+from ..core.floatvec import FloatVec
 from ..core.obstacles import Obstacle
-from .base import Clearances, Mode, Planner, PlannerOutput, PlannerParams, attractive_velocity, cap_speed
+from .base import Clearances, Mode, Planner, PlannerOutput, PlannerParams, cap_speed_floats
 
 INFLUENCE_MARGIN_M = 0.15
 """Default influence distance rho_0 = d_min + this [m]."""
@@ -44,21 +46,25 @@ class PotentialFieldPlanner(Planner):
         if self.rho_0 <= d_min:
             raise InputError("potential-field.influence_distance", f"must exceed d_min = {d_min} m")
         self.eta = p.repulsive_gain or p.max_speed * d_min**2 / (1.0 / d_min - 1.0 / self.rho_0)
+        self._goal: FloatVec = tuple(self.goal_world.tolist())
 
-    def repulsive_velocity(self, x_world: np.ndarray, obstacles: Sequence[Obstacle]) -> np.ndarray:
-        """-grad U_rep summed over the obstacles [m/s]."""
-        v = np.zeros(x_world.shape[0])
-        for obstacle in obstacles:
-            rho, n = obstacle.distance_and_normal(x_world)
+    def _repulsive_floats(self, clearances: Clearances, dim: int) -> FloatVec:
+        """-grad U_rep [m/s] from each obstacle's distance [m] and unit normal, on floats."""
+        v: FloatVec = (0.0,) * dim
+        for rho, n in clearances:
             if rho < self.rho_0:
                 rho = max(rho, MIN_RHO_M)
-                v += self.eta * (1.0 / rho - 1.0 / self.rho_0) / (rho * rho) * n
+                v = fv.combine(1.0, v, self.eta * (1.0 / rho - 1.0 / self.rho_0) / (rho * rho), n)
         return v
 
     def plan(self, x_world: np.ndarray, obstacles: Sequence[Obstacle],
              clearances: Clearances | None = None) -> PlannerOutput:
-        """Attractive plus repulsive velocity [m/s] (its own numpy distances: `clearances` unused)."""
-        v = attractive_velocity(x_world, self.goal_world, self.params) + self.repulsive_velocity(x_world, obstacles)
-        return PlannerOutput(cap_speed(v, self.params.max_speed), Mode.GO_TO_GOAL)
-
-
+        """Attractive plus repulsive velocity [m/s], capped; on floats, from each obstacle's
+        distance and normal at x (computed here unless given)."""
+        x = x_world.tolist()
+        if clearances is None:
+            clearances = [obstacle.distance_and_normal_floats(x) for obstacle in obstacles]
+        p = self.params
+        attractive = cap_speed_floats(fv.scale(p.attractive_gain, fv.sub(self._goal, x)), p.max_speed)
+        v = fv.add(attractive, self._repulsive_floats(clearances, len(x)))
+        return PlannerOutput(np.array(cap_speed_floats(v, p.max_speed)), Mode.GO_TO_GOAL)
