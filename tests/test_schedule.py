@@ -61,3 +61,18 @@ def test_bench_rows_and_store_keep_the_spec_order(tmp_path):
         store.close()
     assert [r["key"] for r in stored] == [s.key for s in specs]
     assert [r["time"] for r in stored] == [float(s.seed) for s in specs]
+
+
+def test_sweep_hands_out_the_longest_trials_first(tmp_path):
+    """A sweep's order of execution is the schedule's (one worker: exactly it), its store keyed
+    by trial as before."""
+    from armbug.experiments.store import ResultsStore
+    from armbug.experiments.sweep import run_sweep
+
+    specs = _specs()
+    with ResultsStore(tmp_path / "sweep.sqlite") as store:
+        run_sweep(specs, store, workers=1, trial_fn=_pid_trial, progress=False)
+        stored = list(store.rows())
+    ran = [r["key"] for r in sorted(stored, key=lambda r: r["started_ns"])]
+    assert ran == [s.key for s in schedule.longest_first(specs)]
+    assert sorted(ran) == sorted(s.key for s in specs)

@@ -73,7 +73,8 @@ def run_sweep(specs: list[TrialSpec], store: ResultsStore, workers: int | None =
               save_trajectories: bool = False, trial_fn: TrialFunction = run_armbug_trial,
               progress: bool = True, retry_errors: bool = True) -> SweepSummary:
     """Run every spec not yet in `store` (`retry_errors`: and those stored as `error`, e.g. by an
-    environment fault since fixed); results are written as they arrive. `timeout_s` [s]."""
+    environment fault since fixed); results are written as they arrive (the longest expected
+    trials are handed out first: experiments.schedule). `timeout_s` [s]."""
     start = time.perf_counter()
     finished = store.finished_keys(retry_errors=retry_errors)
     todo = [s for s in specs if s.key not in finished]
@@ -85,7 +86,7 @@ def run_sweep(specs: list[TrialSpec], store: ResultsStore, workers: int | None =
     try:
         if todo:
             execute_specs(todo, sink, count, scheduler, timeout_s,
-                          store.trajectory_dir if save_trajectories else None, trial_fn)
+                          store.trajectory_dir if save_trajectories else None, trial_fn, longest_first=True)
     finally:
         bar.close()
     return SweepSummary(total=len(specs), skipped=len(specs) - len(todo), ran=len(todo), errors=sink.errors,
