@@ -141,6 +141,24 @@ def test_a_trial_that_raises_is_an_error_and_the_sweep_goes_on(tmp_path):
     assert summary.errors == len(errors) == len([s for s in specs if s.seed == 2])
 
 
+def test_a_failing_result_sink_stops_the_run_instead_of_rerunning_the_trial():
+    """The sink's own failure (e.g. the store's disk is full) is raised, once; the trial is not
+    re-run as if its worker had been lost."""
+    from armbug.experiments.executor import execute_specs
+
+    specs = _specs()[:4]
+    calls = []
+
+    def full_disk(spec, row, attempts):
+        calls.append((spec.key, attempts))
+        raise OSError("No space left on device")
+
+    with pytest.raises(OSError, match="No space left"):
+        execute_specs(specs, full_disk, 1, trial_fn=fake_trial)
+    assert calls and all(attempts == 1 for _, attempts in calls)
+    assert len({key for key, _ in calls}) == len(calls)          # no trial handed over twice
+
+
 @pytest.mark.slow
 def test_a_killed_worker_loses_only_its_own_trial(tmp_path):
     specs = _specs()

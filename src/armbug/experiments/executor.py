@@ -275,14 +275,17 @@ class _Run:
         for future in done:
             spec, attempt = self.pending.pop(future)
             try:
-                self.sink(spec, future.result(), attempt)
+                result = future.result()
             except BrokenProcessPool:
                 suspects.append((spec, attempt))
+                continue
             except Exception as exc:  # noqa: BLE001 - e.g. Dask's KilledWorker
                 if attempt < MAX_ATTEMPTS:
                     self.queue.appendleft((spec, attempt + 1))
                 else:
                     self.died(spec, attempt, f"{type(exc).__name__}: {exc}")
+                continue
+            self.sink(spec, result, attempt)      # the sink's own failure (e.g. the store's) is not the worker's
         return suspects
 
     def recover(self, suspects: list[tuple[TrialSpec, int]]) -> None:
