@@ -27,9 +27,9 @@ class VelocityActuator:
     """The identity: the simulation takes the joint velocities [rad/s] itself."""
 
     saturated_steps: int | None = None
+    """Torque-limited steps (None: the velocity motors have no datasheet limit here)."""
     tracks_reference = False
     """Whether it tracks a joint reference (`reference_ee_world` is a position, not NaN)."""
-    """Torque-limited steps (None: the velocity motors have no datasheet limit here)."""
 
     def __init__(self, sim: Simulation) -> None:
         self.arm = sim if isinstance(sim, ArmSimulation) else None
