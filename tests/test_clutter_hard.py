@@ -6,6 +6,8 @@ from __future__ import annotations
 import numpy as np
 import pybullet as pb
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from armbug.core import iiwa
 from armbug.core.clutter_hard import HARD_ARM_CLEARANCE_M, HARD_D_MIN_M, clutter_hard_parts
@@ -60,3 +62,21 @@ def test_witness_keeps_the_whole_arm_clear_in_pybullet(seed: int) -> None:
                 assert min(o.surface_distance_m(x) for o in obstacles) >= HARD_D_MIN_M
     finally:
         sim.close()
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.integers(0, 2**32 - 1))
+def test_free_radius_from_the_kd_tree_is_the_brute_force_minimum(seed: int) -> None:
+    """The KD-tree pruned free radius equals the minimum over every witness point, exactly,
+    for centres near the witness (where the pruning matters) and far from it."""
+    from armbug.core import clutter_hard as ch
+
+    rng = np.random.default_rng(seed)
+    q_s, q_t = (np.clip(iiwa.HOME_Q_RAD + rng.uniform(-ch.HOME_SPAN_RAD, ch.HOME_SPAN_RAD), iiwa.JOINT_LOWER_RAD,
+                        iiwa.JOINT_UPPER_RAD) for _ in range(2))
+    sweep = ch._sweep_points(ch._witness(q_s, 0.5 * (q_s + q_t), q_t)[:40])
+    near_arm = sweep.points[rng.integers(len(sweep.points))] + rng.normal(0.0, 0.1, 3)
+    for center in (near_arm, rng.uniform(-1.0, 1.0, 3)):
+        brute = min(float(np.min(np.linalg.norm(sweep.points - center, axis=1) - sweep.need)),
+                    float(np.min(np.linalg.norm(sweep.ee - center, axis=1))) - HARD_D_MIN_M - ch.WITNESS_MARGIN_M)
+        assert ch._free_radius_m(center, sweep, HARD_D_MIN_M) == brute

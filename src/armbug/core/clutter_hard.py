@@ -1,6 +1,6 @@
 """The `clutter-hard` suite: 4-8 obstacles where the whole arm passes, solvable by construction.
 
-Construction (pure numpy, no simulation):
+Construction (numpy, and scipy's KD-tree for the nearest witness points; no simulation):
 1. Two configurations q_s, q_t are drawn round the home posture; their end-effector points
    (core.iiwa's forward kinematics) are start and target, in a wide part of the workspace.
 2. The witness: the joint-space motion q_s -> q_v -> q_t (q_v a random via configuration), sampled so densely that no
@@ -20,6 +20,8 @@ from those with RRT-Connect.) At least one obstacle blocks the straight line.
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -75,6 +77,12 @@ MAX_WITNESS_SAMPLES = 300
 MAX_DRAWS = 2000
 """Start/target draws per scenario, and obstacle candidates per draw."""
 MAX_OBSTACLE_DRAWS = 60
+KD_NEAREST = 8
+"""Nearest witness points whose least term bounds the ball the KD-tree is asked for."""
+KD_RADIUS_SLACK = 1.0 + 1e-9
+KD_RADIUS_SLACK_M = 1e-9
+"""The KD-tree's ball query is widened by this (relative, and [m]) so that its own rounding
+cannot drop a point at the radius: the exact terms decide."""
 
 
 def _segment(q_a: NDArray[np.float64], q_b: NDArray[np.float64]) -> list[NDArray[np.float64]]:
@@ -90,10 +98,27 @@ def _witness(q_s: NDArray[np.float64], q_v: NDArray[np.float64], q_t: NDArray[np
     return _segment(q_s, q_v) + _segment(q_v, q_t)[1:]
 
 
-def _sweep_points(witness: list[NDArray[np.float64]]) -> tuple[NDArray[np.float64], NDArray[np.float64],
-                                                                 NDArray[np.float64]]:
-    """Capsule-axis points (N, 3) [m] of every witness sample with each one's required surface
-    distance (N,) [m], and the EE points (S, 3) [m]."""
+@dataclass(frozen=True)
+class WitnessSweep:
+    """The witness's capsule-axis points (N, 3) [m] with each one's required surface distance
+    (N,) [m], its EE points (S, 3) [m], and a KD-tree of the axis points (scipy's cKDTree)."""
+
+    points: NDArray[np.float64]
+    need: NDArray[np.float64]
+    ee: NDArray[np.float64]
+    tree: Any
+
+    @property
+    def need_max_m(self) -> float:
+        """The largest required distance [m]."""
+        return float(np.max(self.need))
+
+
+def _sweep_points(witness: list[NDArray[np.float64]]) -> WitnessSweep:
+    """Capsule-axis points of every witness sample with each one's required surface distance,
+    and the EE points."""
+    from scipy.spatial import cKDTree
+
     t = np.linspace(0.0, 1.0, AXIS_SAMPLES)
     points, need, ee = [], [], []
     for q in witness:
@@ -102,7 +127,8 @@ def _sweep_points(witness: list[NDArray[np.float64]]) -> tuple[NDArray[np.float6
             spacing = float(np.linalg.norm(b - a)) / (AXIS_SAMPLES - 1)
             need.append(np.full(AXIS_SAMPLES, radius + HARD_ARM_CLEARANCE_M + WITNESS_MARGIN_M + 0.5 * spacing))
         ee.append(iiwa.link_frames_world(q)[iiwa.EE_LINK_INDEX][1])
-    return np.vstack(points), np.concatenate(need), np.array(ee)
+    stacked = np.vstack(points)
+    return WitnessSweep(stacked, np.concatenate(need), np.array(ee), cKDTree(stacked))
 
 
 def surface_distances_m(obstacle: Obstacle, points: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -119,19 +145,25 @@ def surface_distances_m(obstacle: Obstacle, points: NDArray[np.float64]) -> NDAr
     return dist
 
 
-def _clear_of_witness(obstacle: Obstacle, sweep: tuple[NDArray[np.float64], NDArray[np.float64],
-                                                       NDArray[np.float64]], d_min: float) -> bool:
-    points, need, ee = sweep
-    return bool(np.all(surface_distances_m(obstacle, points) >= need)
-                and np.all(surface_distances_m(obstacle, ee) >= d_min + WITNESS_MARGIN_M))
+def _clear_of_witness(obstacle: Obstacle, sweep: WitnessSweep, d_min: float) -> bool:
+    return bool(np.all(surface_distances_m(obstacle, sweep.points) >= sweep.need)
+                and np.all(surface_distances_m(obstacle, sweep.ee) >= d_min + WITNESS_MARGIN_M))
 
 
-def _free_radius_m(point: NDArray[np.float64], sweep: tuple[NDArray[np.float64], NDArray[np.float64],
-                  NDArray[np.float64]], d_min: float) -> float:
-    """The largest ball round `point` [m] that keeps the witness's clearances [m]."""
-    points, need, ee = sweep
-    arm = float(np.min(np.linalg.norm(points - point, axis=1) - need))
-    return min(arm, float(np.min(np.linalg.norm(ee - point, axis=1))) - d_min - WITNESS_MARGIN_M)
+def _free_radius_m(point: NDArray[np.float64], sweep: WitnessSweep, d_min: float) -> float:
+    """The largest ball round `point` [m] that keeps the witness's clearances [m]: the least
+    |p_i - point| - need_i over the axis points, and the EE points' distance less d_min.
+
+    The least term is found among the points the KD-tree returns within f + need_max of
+    `point` (f: the least term of the KD_NEAREST nearest points, which lie within that ball
+    too): a point farther away has a larger term than f. Each term is computed as over all
+    the points, so the answer is the same number."""
+    _, nearest = sweep.tree.query(point, k=KD_NEAREST)
+    f_ub = float(np.min(np.linalg.norm(sweep.points[nearest] - point, axis=1) - sweep.need[nearest]))
+    near = np.asarray(sweep.tree.query_ball_point(point, (f_ub + sweep.need_max_m) * KD_RADIUS_SLACK
+                                                  + KD_RADIUS_SLACK_M, return_sorted=False), dtype=np.intp)
+    arm = float(np.min(np.linalg.norm(sweep.points[near] - point, axis=1) - sweep.need[near]))
+    return min(arm, float(np.min(np.linalg.norm(sweep.ee - point, axis=1))) - d_min - WITNESS_MARGIN_M)
 
 
 def _ends(rng: np.random.Generator) -> tuple[NDArray[np.float64], NDArray[np.float64]] | None:
@@ -148,8 +180,7 @@ def _ends(rng: np.random.Generator) -> tuple[NDArray[np.float64], NDArray[np.flo
 
 
 def _candidate(rng: np.random.Generator, kind: str, start: NDArray[np.float64], target: NDArray[np.float64],
-               witness: list[NDArray[np.float64]], sweep: tuple[NDArray[np.float64], NDArray[np.float64],
-                                                                NDArray[np.float64]], d_min: float) -> Obstacle:
+               witness: list[NDArray[np.float64]], sweep: WitnessSweep, d_min: float) -> Obstacle:
     """One obstacle of `kind`: straddle, post, side or slot (see the module docstring)."""
     if kind == "straddle":                 # on the line, as large as the witness allows (its ball is clear)
         fractions = rng.uniform(0.25, 0.75, size=STRADDLE_TRIES)
