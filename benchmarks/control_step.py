@@ -2,7 +2,7 @@
 the physics step excluded) and trials per second on the seed suite.
 
     python benchmarks/control_step.py [--controller dls|qp] [--suite seed|clutter]
-                                      [--steps 20000] [--trials 60] [--json]
+                                      [--steps 20000] [--trials 60] [--rounds 3] [--json]
 
 The step is timed along real trajectories (boundary-following, dynamic sim), exactly as the
 trial loop runs it: `distances` is the EE point's distance and normal to every obstacle (which
@@ -11,9 +11,9 @@ link model (default: the conservative capsules, robots/capsule_distances.py: Pin
 the record's mesh distances are not part of the step); `planner` is the plan from them;
 `controller` includes building its input.
 Each part is timed with time.perf_counter_ns and the median reported [us]. --json prints one
-JSON object: step_us, parts, cores, trials_per_s ({"1": ..., "<cores>": ...}), trials_cpu_s
-(the workers' CPU seconds in those trials, same keys), loadavg_1min (before the trials), and
-the setup.
+JSON object: step_us, parts, cores, trials_per_s ({"1": ..., "<cores>": ...}, medians over
+the rounds), trials_cpu_s (the workers' CPU seconds in those trials, same keys, medians),
+trials_per_s_rounds (every round's rates), loadavg_1min (before the trials), and the setup.
 
 trials_per_s: seed-suite trials (seeds 0..N-1, boundary-following, dynamic sim, the chosen
 controller, the bench's other defaults) per second of wall time on a process pool of 1 and of
@@ -22,7 +22,10 @@ starts (a sweep starts its pool once; what is timed is the steady state, not pro
 or imports); the clock runs from handing out the first trial to the last result. Each trial
 goes through the sweep's worker entry point (experiments.executor.execute_payload: compact
 payload in, compact result row out, no trajectory written). The ratio of the two rates is
-the scaling; on a shared machine, run it when nothing else runs (it counts wall time).
+the scaling; on a shared machine, run it when nothing else runs (it counts wall time). The
+1-worker and all-core runs alternate for --rounds rounds and each rate is the median of its
+rounds, so a drift of the machine's speed during the run (this VM's moves by 10-20 % within
+minutes) does not fall on one side of the ratio only.
 """
 
 from __future__ import annotations
@@ -50,6 +53,8 @@ from armbug.robots.ik import raise_arm_clearance, solve_position_ik
 DEFAULT_TRIALS = 60
 """Timed trials per worker count: ~6 s of work on one core, so the end-of-run tail (on average
 half a trial idle on one worker) is ~2 % of the 2-worker time."""
+DEFAULT_ROUNDS = 3
+"""Alternated rounds of the trials-per-second runs (each rate: the median of its rounds)."""
 STEPS_PER_SCENARIO = 720
 """~3 s simulated: about one trial's worth per scenario."""
 
@@ -172,20 +177,26 @@ def _run_payload(payload: dict[str, Any]) -> tuple[str, float]:
     return status, time.process_time() - cpu_start
 
 
-def measure(controller: str, suite: str, steps: int, trials: int) -> dict[str, Any]:
+def measure(controller: str, suite: str, steps: int, trials: int, rounds: int = 1) -> dict[str, Any]:
     """Everything the script reports, as one JSON-ready dict (times in us)."""
     cores = os.cpu_count() or 1
     raw = time_control_step(steps, controller, suite)
     step = [a + b + c for a, b, c in zip(raw["planner"], raw["distances"], raw["controller"])]
     parts = {name: statistics.median(v) / 1000.0 for name, v in raw.items()}
     load_before = os.getloadavg()[0] if hasattr(os, "getloadavg") else None
-    timed = {str(w): timed_trials(trials, w, controller) for w in sorted({1, cores})}
-    rates = {w: rate for w, (rate, _) in timed.items()}
+    counts = [str(w) for w in sorted({1, cores})]
+    runs: dict[str, list[tuple[float, float]]] = {w: [] for w in counts}
+    for _ in range(rounds):                          # 1 worker, all cores, 1 worker, ...
+        for w in counts:
+            runs[w].append(timed_trials(trials, int(w), controller))
+    rates = {w: statistics.median(rate for rate, _ in runs[w]) for w in counts}
+    timed = {w: (rates[w], statistics.median(cpu for _, cpu in runs[w])) for w in counts}
     return {"controller": controller, "suite": suite, "planner_name": "boundary-following",
             "sim": "dynamic", "steps": steps, "step_us": statistics.median(step) / 1000.0,
             "step_mean_us": statistics.fmean(step) / 1000.0, "parts": parts, "cores": cores,
             "usable_cores": len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else cores,
-            "trials": trials, "trials_per_s": rates,
+            "trials": trials, "rounds": rounds, "trials_per_s": rates,
+            "trials_per_s_rounds": {w: [rate for rate, _ in runs[w]] for w in counts},
             "trials_cpu_s": {w: cpu for w, (_, cpu) in timed.items()},
             "loadavg_1min": load_before}
 
@@ -197,9 +208,11 @@ def main() -> None:
     parser.add_argument("--steps", type=int, default=20000)
     parser.add_argument("--trials", type=int, default=DEFAULT_TRIALS,
                         help=f"timed seed-suite trials per worker count (default {DEFAULT_TRIALS})")
+    parser.add_argument("--rounds", type=int, default=DEFAULT_ROUNDS,
+                        help=f"alternated rounds of the 1-worker and all-core runs (default {DEFAULT_ROUNDS})")
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     args = parser.parse_args()
-    result = measure(args.controller, args.suite, args.steps, args.trials)
+    result = measure(args.controller, args.suite, args.steps, args.trials, args.rounds)
     if args.json:
         print(json.dumps(result))
         return
@@ -212,7 +225,7 @@ def main() -> None:
     for workers, rate in result["trials_per_s"].items():
         cpu = result["trials_cpu_s"][workers]
         print(f"seed-suite trials per second ({args.controller}), {workers} worker(s): {rate:.2f} "
-              f"({cpu:.1f} s of worker CPU for {result['trials']} trials)")
+              f"(median of {result['rounds']} rounds; {cpu:.1f} s of worker CPU for {result['trials']} trials)")
 
 
 if __name__ == "__main__":
