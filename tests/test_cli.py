@@ -197,6 +197,31 @@ def test_bench_unknown_planner_is_bad_input(tmp_path, capsys):
     assert not out_dir.exists()
 
 
+def test_bench_params_go_to_every_planner_that_has_them(tmp_path, capsys):
+    """--param max_speed reaches all three planners (a fair comparison), --tangent only
+    boundary-following; the trials show it (point sim: time scales with the speed)."""
+    out_dir = tmp_path / "bench"
+    code = run_cli(["bench", "--trials", 1, "--wide", 0, "--workers", 1, "--sim", "point", "--tangent", "goal",
+                    "--param", "max_speed=0.25", "--out", out_dir])
+    assert code == 0
+    meta = json.loads((out_dir / "summary.json").read_text())["meta"]
+    assert meta["planner_params"] == {"go-to-goal": {"max_speed": 0.25}, "potential-field": {"max_speed": 0.25},
+                                      "boundary-following": {"max_speed": 0.25, "tangent": "goal"}}
+    with (out_dir / "results.csv").open(newline="") as fh:
+        rows = {r["planner"]: r for r in csv.DictReader(fh)}
+    for row in rows.values():                      # no planner went faster than the cap [m/s]
+        assert float(row["path_length"]) / float(row["time"]) <= 0.25 + 1e-9
+
+
+def test_bench_param_no_planner_has_is_bad_input(tmp_path, capsys):
+    out_dir = tmp_path / "bench"
+    assert run_cli(["bench", "--planners", "go-to-goal,potential-field", "--sim", "point", "--param", "fat_guard=0.02",
+                    "--out", out_dir]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "fat_guard" in err[0] and "--param" in err[0]
+    assert not out_dir.exists()
+
+
 @pytest.mark.slow
 def test_viz_debug_module_imports(tmp_path, capsys):
     """`run --gui` imports armbug.viz.debug and drives its drawer every step: the trial is the same

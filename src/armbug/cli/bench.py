@@ -47,18 +47,35 @@ def _planners(text: str) -> list[str]:
     return planners
 
 
+def _params_by_planner(planners: list[str], params: dict[str, Any]) -> dict[str, dict[str, Any]]:
+    """Each planner parameter (--param, --tangent) for every benched planner that has one of
+    that name (max_speed: all of them; fat_guard: boundary-following's kind), checked; a name
+    none of them has is bad input."""
+    from dataclasses import fields
+
+    from ..planners import planner_class
+
+    by_planner: dict[str, dict[str, Any]] = {}
+    for name, value in params.items():
+        owners = [p for p in planners if name in {f.name for f in fields(planner_class(p).Params)}]
+        if not owners:
+            raise InputError("--param", f"{name!r} is a parameter of none of the planners {', '.join(planners)}")
+        for planner in owners:
+            by_planner.setdefault(planner, {})[name] = value
+    for planner, values in by_planner.items():
+        planner_class(planner).make_params(values)
+    return by_planner
+
+
 def cmd_bench(args: argparse.Namespace) -> int:
     """Run the bench, print its table; with --out, write its files."""
     from ..experiments.bench import bench_specs, run_bench, summarize, table_rows, write_outputs
     from ..experiments.executor import effective_workers
     from ..experiments.summary import BENCH_HEADER, print_table
-    from ..planners import planner_class
 
     planners = _planners(args.planners)
     config = config_from_args(args)
-    params_by_planner = {"boundary-following": dict(config.planner_params)} if config.planner_params else {}
-    for name, values in params_by_planner.items():
-        planner_class(name).make_params(values)
+    params_by_planner = _params_by_planner(planners, config.planner_params)
     counts = {args.suite: args.trials} if args.suite else {"seed": args.trials, "wide": args.wide}
     specs = bench_specs(planners, counts, config, params_by_planner)
     if not specs:
