@@ -36,6 +36,20 @@ OVERHEAD_CALLS = 200_000
 """Calls of a wrapped no-op to measure one timer's own cost."""
 
 
+def _timed(name: str, fn: Callable[..., Any], ns: dict[str, int], calls: dict[str, int]) -> Callable[..., Any]:
+    """fn, adding each call's duration [ns] to ns[name] and counting it in calls[name]."""
+    clock = time.perf_counter_ns
+
+    def timed(*args: Any, **kwargs: Any) -> Any:
+        start = clock()
+        try:
+            return fn(*args, **kwargs)
+        finally:
+            ns[name] += clock() - start
+            calls[name] += 1
+    return timed
+
+
 class PybulletTimers:
     """Wraps every public pybullet function in a perf_counter_ns timer; `restore` undoes it."""
 
@@ -48,19 +62,7 @@ class PybulletTimers:
             if name.startswith("_") or not callable(original) or isinstance(original, type):
                 continue
             self._saved[name] = original
-            setattr(pb, name, self._wrap(name, original))
-
-    def _wrap(self, name: str, fn: Callable[..., Any]) -> Callable[..., Any]:
-        ns, calls, clock = self.ns, self.calls, time.perf_counter_ns
-
-        def timed(*args: Any, **kwargs: Any) -> Any:
-            start = clock()
-            try:
-                return fn(*args, **kwargs)
-            finally:
-                ns[name] += clock() - start
-                calls[name] += 1
-        return timed
+            setattr(pb, name, _timed(name, original, self.ns, self.calls))
 
     def restore(self) -> None:
         for name, fn in self._saved.items():
@@ -70,13 +72,13 @@ class PybulletTimers:
 def timer_overhead_ns() -> tuple[float, float]:
     """One timed call's own cost [ns] (median of 5 runs on a no-op): (what the timer adds to
     the caller's time, what it adds to the time it measures inside)."""
-    timers = PybulletTimers.__new__(PybulletTimers)
-    timers.ns, timers.calls = defaultdict(int), defaultdict(int)
-    noop = timers._wrap("noop", lambda *a, **k: None)
+    ns: dict[str, int] = defaultdict(int)
+    calls: dict[str, int] = defaultdict(int)
     bare: Callable[..., None] = lambda *a, **k: None   # noqa: E731 - the same call without the timer
+    noop = _timed("noop", bare, ns, calls)
     added, inside = [], []
     for _ in range(5):
-        timers.ns["noop"] = 0
+        ns["noop"] = 0
         start = time.perf_counter_ns()
         for _ in range(OVERHEAD_CALLS):
             noop(1, physicsClientId=0)
@@ -85,7 +87,7 @@ def timer_overhead_ns() -> tuple[float, float]:
         for _ in range(OVERHEAD_CALLS):
             bare(1, physicsClientId=0)
         added.append((wrapped - (time.perf_counter_ns() - start)) / OVERHEAD_CALLS)
-        inside.append(timers.ns["noop"] / OVERHEAD_CALLS)
+        inside.append(ns["noop"] / OVERHEAD_CALLS)
     return max(0.0, statistics.median(added)), statistics.median(inside)
 
 

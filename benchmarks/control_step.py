@@ -138,11 +138,6 @@ def _warm_worker(controller: str) -> None:
                     TRIAL_TIMEOUT_S, None)
 
 
-def trials_per_second(trials: int, workers: int, controller: str) -> float:
-    """`timed_trials`' trials per second of wall time."""
-    return timed_trials(trials, workers, controller)[0]
-
-
 def timed_trials(trials: int, workers: int, controller: str) -> tuple[float, float]:
     """Seed-suite trials (seeds 0..trials-1) per second of wall time on a pool of `workers` processes.
 

@@ -101,17 +101,14 @@ def _witness(q_s: NDArray[np.float64], q_v: NDArray[np.float64], q_t: NDArray[np
 @dataclass(frozen=True)
 class WitnessSweep:
     """The witness's capsule-axis points (N, 3) [m] with each one's required surface distance
-    (N,) [m], its EE points (S, 3) [m], and a KD-tree of the axis points (scipy's cKDTree)."""
+    (N,) [m] and the largest of those [m], its EE points (S, 3) [m], and a KD-tree of the axis
+    points (scipy's cKDTree)."""
 
     points: NDArray[np.float64]
     need: NDArray[np.float64]
+    need_max_m: float
     ee: NDArray[np.float64]
     tree: Any
-
-    @property
-    def need_max_m(self) -> float:
-        """The largest required distance [m]."""
-        return float(np.max(self.need))
 
 
 def _sweep_points(witness: list[NDArray[np.float64]]) -> WitnessSweep:
@@ -127,8 +124,8 @@ def _sweep_points(witness: list[NDArray[np.float64]]) -> WitnessSweep:
             spacing = float(np.linalg.norm(b - a)) / (AXIS_SAMPLES - 1)
             need.append(np.full(AXIS_SAMPLES, radius + HARD_ARM_CLEARANCE_M + WITNESS_MARGIN_M + 0.5 * spacing))
         ee.append(iiwa.link_frames_world(q)[iiwa.EE_LINK_INDEX][1])
-    stacked = np.vstack(points)
-    return WitnessSweep(stacked, np.concatenate(need), np.array(ee), cKDTree(stacked))
+    stacked, need_m = np.vstack(points), np.concatenate(need)
+    return WitnessSweep(stacked, need_m, float(np.max(need_m)), np.array(ee), cKDTree(stacked))
 
 
 def surface_distances_m(obstacle: Obstacle, points: NDArray[np.float64]) -> NDArray[np.float64]:
