@@ -310,3 +310,22 @@ def test_report_replay_needs_saved_trajectories(tmp_path, capsys):
     with ResultsStore(store2) as s:
         [row] = list(s.rows())
         assert s.trajectory_path(row["key"]).is_file()
+
+
+def resolving_trial(spec):
+    """Stand-in that reports the robot it resolved (as a real trial's result.json does); seed 2 raises."""
+    if spec.seed == 2:
+        raise RuntimeError("planner exploded")
+    return "reached", {"time": 1.0, "robot": {"name": "point", "urdf": None, "ee_link": None, "dof": 0}}, None
+
+
+def test_an_errored_trial_groups_with_its_configuration_and_the_resolved_robot_is_shown(tmp_path):
+    specs = [s for s in _specs() if s.config.robot == "auto"]
+    with ResultsStore(tmp_path / "s.sqlite") as store:
+        run_sweep(specs, store, workers=1, trial_fn=resolving_trial, progress=False)
+        rows = list(store.rows())
+    assert {r["robot"] for r in rows} == {"auto"}              # the stored configuration is kept
+    assert {r.get("robot_name") for r in rows if r["status"] != "error"} == {"point"}
+    groups = group_rows(rows)
+    assert len(groups) == 4                                   # 2 planners x 2 noise levels: no error group
+    assert all(g["robot"] == "point" and g["n"] == 4 and g["error"] == 1 for g in groups)

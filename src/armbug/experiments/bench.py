@@ -20,7 +20,7 @@ from ..core.validate import commit_files
 from .executor import DEFAULT_TRIAL_TIMEOUT_S, TrialFunction, execute_specs, run_armbug_trial
 from .progress import TrialProgress
 from .store import CONFIG_COLUMNS, ResultsStore, spec_columns, write_csv_file
-from .summary import BENCH_HEADER, bench_cells, flat_robot, group_rows, markdown
+from .summary import BENCH_HEADER, bench_cells, group_rows, markdown, with_metrics
 
 METRIC_COLUMNS = ("time", "path_length", "shortest_path", "path_ratio", "time_ratio", "min_clearance_ee",
                   "min_clearance_arm", "mode_switches", "max_joint_speed_ratio", "min_joint_limit_margin",
@@ -31,9 +31,9 @@ EFFORT_COLUMNS = ("effort_torque", "effort_dynamic", "energy", "effort_accel", "
 SUPERVISION_COLUMNS = ("straight_ratio", "ee_link_clearance", "fallback_count", "fallback_time", "planning_time")
 """Issue 13's columns: path over the straight line, the EE link's clearance [m], and the
 arm-aware supervisor's fallbacks (count, tracked time [s], planning wall time [s])."""
-ARM_COLUMNS = ("robot_urdf", "robot_dof", "min_self_clearance", "final_orientation_error_deg")
-"""Issue 23's columns: the arm's URDF and joint count (result.json's robot object, flattened; the `robot`
-column is its name), its non-adjacent links'
+ARM_COLUMNS = ("robot_name", "robot_urdf", "robot_dof", "min_self_clearance", "final_orientation_error_deg")
+"""Issue 23's columns: the robot that ran, its URDF and joint count (result.json's robot object,
+flattened; the `robot` column is the configured one, e.g. auto), its non-adjacent links'
 closest approach [m] and a pose target's final error [deg]."""
 CSV_COLUMNS: tuple[str, ...] = (
     "planner", "controller", "sim", "suite", "seed", "status", *METRIC_COLUMNS, *EFFORT_COLUMNS,
@@ -64,8 +64,7 @@ def bench_specs(planners: Iterable[str], trials_per_suite: dict[str, int], confi
 
 def result_row(spec: TrialSpec, result: dict[str, Any]) -> dict[str, Any]:
     """One results.csv / summary row: the spec's columns, the status, every metric, wall time [s]."""
-    row: dict[str, Any] = {"key": spec.key, **spec_columns(spec), "status": result["status"]}
-    row.update(flat_robot(result["metrics"]))
+    row = with_metrics({"key": spec.key, **spec_columns(spec), "status": result["status"]}, result["metrics"])
     row["wall_time"] = result["wall_time"]
     row["error"] = result["error"]
     return row

@@ -33,7 +33,7 @@ from .store_file import (
     inspect_for_writing,
     read_header,
 )
-from .summary import flat_robot
+from .summary import with_metrics
 
 SQL_TYPES = {"str": "TEXT", "float": "REAL", "int": "INTEGER"}
 CONFIG_COLUMNS: tuple[str, ...] = (*SCENARIO_OPTIONS, *(name for name, _ in scalar_options()))
@@ -257,8 +257,7 @@ class ResultsStore:
             cursor = self._db.execute(f"SELECT {select}, metrics FROM trials ORDER BY rowid")
             for values in cursor:
                 row = dict(zip(BASE_COLUMNS, values[:-1]))
-                row.update(self._metrics(row["key"], values[-1]))
-                yield row
+                yield with_metrics(row, self._metrics(row["key"], values[-1]))
         except sqlite3.DatabaseError as exc:
             raise InputError(self.field, f"{self.path} cannot be read: {exc}") from None
 
@@ -269,7 +268,7 @@ class ResultsStore:
             metrics = None
         if not isinstance(metrics, dict):
             raise InputError(self.field, f"{self.path}: the metrics of trial {str(key)[:12]} are not a JSON object")
-        return flat_robot(metrics)
+        return metrics
 
     def count(self) -> int:
         """The number of stored trials."""

@@ -124,29 +124,52 @@ def effort_cells(groups: list[dict[str, Any]]) -> list[tuple[str, ...]]:
 
 
 def flat_robot(metrics: dict[str, Any]) -> dict[str, Any]:
-    """The metrics with result.json's `robot` object as flat columns: `robot` its name (as the
-    column was before the arms became data), `robot_urdf`, `robot_ee_link`, `robot_dof`."""
+    """The metrics with result.json's `robot` object as flat columns: `robot_name` (the robot that
+    ran, e.g. "iiwa" for a configured "auto"), `robot_urdf`, `robot_ee_link`, `robot_dof`."""
     robot = metrics.get("robot")
-    if not isinstance(robot, dict):
-        return metrics
-    out = dict(metrics)
-    out["robot"] = robot.get("name")
-    for part in ("urdf", "ee_link", "dof"):
-        out[f"robot_{part}"] = robot.get(part)
+    out = {k: v for k, v in metrics.items() if k != "robot"}
+    if isinstance(robot, dict):
+        out["robot_name"] = robot.get("name")
+        for part in ("urdf", "ee_link", "dof"):
+            out[f"robot_{part}"] = robot.get(part)
+    elif isinstance(robot, str):
+        out["robot_name"] = robot
     return out
+
+
+def with_metrics(row: dict[str, Any], metrics: dict[str, Any]) -> dict[str, Any]:
+    """A trial's configuration `row` with its metrics (flat_robot) added; no metric overwrites a
+    column the row already has, so a trial that errored (no metrics) groups with its configuration."""
+    out = dict(row)
+    for name, value in flat_robot(metrics).items():
+        out.setdefault(name, value)
+    return out
+
+
+def _named_robot(row: dict[str, Any]) -> dict[str, Any]:
+    """A row whose `robot` is result.json's object (rows built from a result's metrics): its name
+    in `robot`, the rest as flat_robot's columns."""
+    if not isinstance(row.get("robot"), dict):
+        return row
+    flat = flat_robot(row)
+    flat["robot"] = flat["robot_name"]
+    return flat
 
 
 def group_rows(rows: Iterable[dict[str, Any]]) -> list[dict[str, Any]]:
     """One summary per configuration (GROUP_BY), in first-seen order; `params` becomes its label."""
     groups: dict[tuple[Any, ...], list[dict[str, Any]]] = {}
     for raw in rows:
-        row = flat_robot(raw)
+        row = _named_robot(raw)
         groups.setdefault(tuple(row.get(k) for k in GROUP_BY), []).append(row)
     out = []
     for key, members in groups.items():
         entry = dict(zip(GROUP_BY, key))
         entry["param_label"] = param_label(entry)
         entry["params"] = params_label(entry)
+        ran = {m["robot_name"] for m in members if m.get("robot_name")}
+        if len(ran) == 1:
+            entry["robot"] = ran.pop()  # the robot that ran ("auto" resolved), as tables show it
         entry.update(summarize_group(members))
         out.append(entry)
     return out
