@@ -43,6 +43,7 @@ from .constraints import (
     RowBuffer,
     SelfClearance,
 )
+from .evasion import EvadingQp
 from .solvers import QpWorkspace, make_qp_solver
 
 ARM_CLEARANCE_M = 0.1
@@ -72,8 +73,13 @@ START_CLEARANCE_MARGIN_M = 0.01
 OUTRUN_REASON = "outrun: a moving obstacle closes in on a link faster than the joint speed limits let it get away"
 """The safe stop's reason when it is an outrun (`outrun_rows`)."""
 EVADE_SLACK_MAX_M_S = 1.0
-"""sigma_max [m/s] of an evading step (a moving obstacle made the step infeasible, no outrun)."""
-EVADE_REASON = "evade: a moving obstacle made the clearance rows infeasible; the least violation instead"
+"""The moving obstacles' rows' sigma_max [m/s] in an evading step (a moving obstacle made the step
+infeasible, no outrun; control.evasion): the static rows keep SLACK_MAX_M_S."""
+EVADE_REASON = ("evade: a moving obstacle made the clearance rows infeasible; the least violation of its "
+                "rows instead (static rows kept)")
+PINCH_REASON = ("outrun (pinch): a moving obstacle closes in on a link that the static obstacles and the joint "
+                "speed limits leave no way out fast enough")
+"""The protective stop's reason when the evading step shows a pinch (`QpController._pinched`)."""
 OUTRUN_NEAR_M = 0.03
 """An outrun ends the trial (`stopped_safe`) only within this much [m] beyond the pair's d_s:
 farther out an obstacle that closes in fast is still likely to pass by (it moves on; the
@@ -210,6 +216,7 @@ class QpController(Controller):
         self._rows = RowBuffer(n, link_joint_count=spec.link_joint_count)
         self._stack = CostAndRowStack(n)
         self._workspace = QpWorkspace(n + 1)
+        self._evading = EvadingQp(n, self._solver, p.slack_weight)
         self._p_mat = np.zeros((n + 1, n + 1))                     # (n + 1, n + 1)
         self._p_mat[n, n] = p.slack_weight
         self._q_vec = np.zeros(n + 1)                              # (n + 1,)
@@ -334,23 +341,44 @@ class QpController(Controller):
     def _infeasible(self, m: int, reason: str) -> ControlOutput:
         """The step's m rows admit no joint velocity within the slack. An outrun (`outrun_rows`,
         near the link) is a protective stop; with a moving obstacle in the rows otherwise, the arm
-        evades: the same QP with the slack allowed up to EVADE_SLACK_MAX_M_S (the least violation
-        the weights find: holding still would let the obstacle come on); else a safe stop."""
+        evades (control.evasion): the moving obstacles' rows may give way by up to
+        EVADE_SLACK_MAX_M_S (the least violation the weights find: holding still would let the
+        obstacle come on), the static ones keep sigma_max -- unless that is a pinch (`_pinched`):
+        a protective stop too. If the evading step is infeasible as well, a safe stop."""
         n, rows, ws = self.spec.num_joints, self._rows, self._workspace
         v_obs = np.concatenate((rows.v_obs[:rows.count], rows.point_v_obs))
         views = ws.views(m)
-        near_m_s = self.params.approach_gain * OUTRUN_NEAR_M / self.params.influence_margin
-        outrun = bool(np.any(outrun_rows(views.g, views.h, v_obs, ws.lb_qd, ws.ub_qd, self.params.slack_max,
-                                         near_m_s)))
-        if not outrun and np.any(v_obs != 0.0):
-            ws.ub[n] = EVADE_SLACK_MAX_M_S
-            z, _ = self._solver.solve(self._p_mat, self._q_vec, ws, m)
-            ws.ub[n] = self.params.slack_max
-            if z is not None:
+        p = self.params
+        near_m_s = p.approach_gain * OUTRUN_NEAR_M / p.influence_margin
+        outrun = bool(np.any(outrun_rows(views.g, views.h, v_obs, ws.lb_qd, ws.ub_qd, p.slack_max, near_m_s)))
+        moving = v_obs != 0.0
+        if not outrun and np.any(moving):
+            qd, slack = self._evading.solve(self._p_qd, self._q_qd, views.g, views.h, moving, ws.lb_qd, ws.ub_qd,
+                                            p.slack_max, EVADE_SLACK_MAX_M_S)
+            if qd is not None and slack > p.slack_max and self._pinched(views.g, views.h, v_obs, qd, near_m_s):
+                self.counters.safe_stops += 1
+                return ControlOutput(np.zeros(n), safe_stop=True, reason=PINCH_REASON, outrun=True)
+            if qd is not None:
                 self.counters.evasions += 1
-                return ControlOutput(z[:n], slack=float(z[n]), reason=EVADE_REASON)
+                return ControlOutput(qd, slack=slack, reason=EVADE_REASON)
         self.counters.safe_stops += 1
         return ControlOutput(np.zeros(n), safe_stop=True, reason=OUTRUN_REASON if outrun else reason, outrun=outrun)
+
+    def _pinched(self, g: np.ndarray, h_m_s: np.ndarray, v_obs_m_s: np.ndarray, qd_rad_s: np.ndarray,
+                 near_m_s: float) -> bool:
+        """Whether the evading step qd (n,) [rad/s] is a pinch: it leaves a near pair (damper term
+        below near_m_s [m/s]) of an obstacle closing in (n^T v_obs > 0) violated by more than
+        sigma_max -- the static rows (within sigma_max) and the joint box leave the link no way
+        out fast enough -- while the same rows with every obstacle held still are feasible (not a
+        wedge). Rows g (m, n), h (m,) [m/s], v_obs (m,) [m/s] as in `outrun_rows`."""
+        p, ws = self.params, self._workspace
+        static = h_m_s + v_obs_m_s
+        behind = (v_obs_m_s > 0.0) & (static < near_m_s) & (g @ qd_rad_s > h_m_s + p.slack_max)
+        if not np.any(behind):
+            return False
+        still, _ = self._evading.solve(self._p_qd, self._q_qd, g, static, np.zeros(h_m_s.size, dtype=bool),
+                                       ws.lb_qd, ws.ub_qd, p.slack_max, p.slack_max)
+        return still is not None
 
 
 def outrun_rows(g: np.ndarray, h_m_s: np.ndarray, v_obs_m_s: np.ndarray, lower_rad_s: np.ndarray,

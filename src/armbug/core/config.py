@@ -49,7 +49,8 @@ STATUSES = ("reached", "timeout", "deadlock", "collision", "loop", "no_path", "s
 `no_path`: a supervised planner's joint-space planner found no path within its time cap;
 `stopped_safe`: a protective stop -- the controller held the arm still (qd = 0) because a moving
 obstacle closed in on a link faster than any joint velocity within the speed limits could get it
-away (control.qp.outrun_rows), before anything touched; the trial ends there."""
+away (control.qp.outrun_rows), or pressed it towards static obstacles that leave it no way out
+fast enough (a pinch: QpController._pinched), before anything touched; the trial ends there."""
 MAX_NOISE_M = 0.1
 """Sensing noise above 10 cm [m] is half the seed's d_min: no planner is meant to work there."""
 MAX_SIM_TIME_S = 3600.0

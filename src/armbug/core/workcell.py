@@ -18,7 +18,7 @@ WORKCELL_STREAM]), the moving obstacles:
   arm), or a second sphere `sweep`ing across the line at another fraction of the way,
   SECOND_BEHIND_M behind the task plane, at EXTRA_SPEED_M_S.
 
-Speeds are drawn from SPEED_M_S (0.1-0.6 m/s, the crosser at least CROSSER_MIN_SPEED_M_S). A
+Speeds are drawn from SPEED_M_S (0.1-0.5 m/s, the crosser at least CROSSER_MIN_SPEED_M_S). A
 draw is kept when every moving obstacle's swept segment keeps MOVING_GAP_M from every static
 obstacle's bounding ball (nothing moves through a shelf), its whole motion keeps d_min +
 END_MARGIN_M from the target (the goal is never blocked for good), and it starts d_min +
@@ -57,7 +57,11 @@ REACH_HOLD_S = 0.3
 PATH_START_S = 1e-3
 """A waiting path's second waypoint comes this long [s] after the first (times strictly increase)."""
 CROSSER_RADIUS_M = (0.05, 0.12)
-SPEED_M_S = (0.1, 0.6)
+ESCAPE_BOUND_M_S = 0.5
+"""The suite's speed bound [m/s]: no moving obstacle is faster. It is below the end effector's
+worst-direction escape speed within the joint speed limits at every seed's start and target
+configuration (0.529 m/s over seeds 0-49: `python benchmarks/workcell_bounds.py --seeds 50`)."""
+SPEED_M_S = (0.1, ESCAPE_BOUND_M_S)
 """Every moving obstacle's top speed is drawn from this range [m/s]."""
 CROSSER_MIN_SPEED_M_S = 0.2
 """The crosser's speed is at least this [m/s] (slower ones would cross long after the arm)."""

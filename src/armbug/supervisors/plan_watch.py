@@ -12,7 +12,7 @@ from __future__ import annotations
 
 WATCH_HORIZON_S = 1.5
 """How far ahead [s] a tracked plan is checked: more than an obstacle at the suite's top speed
-(0.6 m/s) needs to cross the arm's clearance zone (2 x 5 cm + a 12 cm ball)."""
+(0.5 m/s, core.workcell.ESCAPE_BOUND_M_S) needs to cross the arm's clearance zone (2 x 5 cm + a 12 cm ball)."""
 WATCH_PERIOD_S = 0.05
 """The plan is checked again every this long [s] while it is tracked."""
 
