@@ -57,10 +57,21 @@ def test_help_prints_integers_as_integers(command):
 
 
 def test_param_help_names_every_planner_parameter():
-    text = " ".join(_help("run").split()).replace("- ", "-")   # argparse breaks lines at hyphens
+    text = " ".join(_help("run").split())
     for planner in PLANNER_NAMES:
         for f in fields(planner_class(planner).Params):
             assert f"{f.name}=" in text, (planner, f.name)
+
+
+@pytest.mark.parametrize("command", ["run", "bench", "sweep", "report", "video", "plot", "scenario", "export"])
+def test_help_fits_80_columns_and_never_breaks_a_name(command, monkeypatch):
+    monkeypatch.setenv("COLUMNS", "80")
+    text = _help(command)
+    assert max(len(line) for line in text.splitlines()) <= 80, [ln for ln in text.splitlines() if len(ln) > 80]
+    assert not re.search(r"[a-z]-\n\s+[a-z]", text), "a name is broken at its hyphen"
+    if command == "run":                                          # a long choice list: every name, whole
+        for name in PLANNER_NAMES:
+            assert re.search(rf"(?<![\w-]){re.escape(name)}(?![\w-])", text), name
 
 
 def test_top_level_help_is_not_about_the_iiwa_alone():

@@ -15,6 +15,7 @@ from .common import (
     add_config_options,
     add_full,
     add_quiet,
+    choices_metavar,
     config_from_args,
     remove_stale_plots,
     stop_on_signals,
@@ -34,7 +35,7 @@ def register(sub: Any) -> None:
     add_command_option(bench, "trials", 50)
     add_command_option(bench, "wide", 10)
     suites = list(SCENARIO_OPTIONS["suite"].choices)
-    bench.add_argument("--suite", choices=suites, default=None, metavar="{" + ",".join(suites) + "}",
+    bench.add_argument("--suite", choices=suites, default=None, metavar=choices_metavar("suite", suites),
                        help=f"instead of seed + wide: --trials trials of this suite (one of {', '.join(suites)}; "
                             "default: seed + wide)")
     add_command_option(bench, "workers", None, "all cores")

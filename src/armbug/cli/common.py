@@ -6,6 +6,7 @@ from __future__ import annotations
 import argparse
 import importlib
 import signal
+import textwrap
 from collections.abc import Callable, Collection, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
@@ -71,8 +72,30 @@ def stop_on_signals() -> Iterator[None]:
                 signal.signal(sig, old)
 
 
+MAX_CHOICES_METAVAR = 24
+"""A flag's choices are printed as its {a,b,...} metavar up to this many characters; longer lists
+are named by the flag (e.g. SUITE), and the help lists them, so no usage line runs off the terminal."""
+
+
+def choices_metavar(name: str, choices: Collection[str]) -> str:
+    """`{a,b,c}` for a short list of choices, else the option's name in capitals."""
+    braced = "{" + ",".join(choices) + "}"
+    return braced if len(braced) <= MAX_CHOICES_METAVAR else name.upper().replace("-", "_")
+
+
+class TokenFormatter(argparse.HelpFormatter):
+    """argparse's help, wrapped at spaces only: a name such as boundary-following never breaks."""
+
+    def _split_lines(self, text: str, width: int) -> list[str]:
+        return textwrap.wrap(" ".join(text.split()), width, break_on_hyphens=False, break_long_words=False)
+
+
 class Parser(argparse.ArgumentParser):
-    """argparse with one-line errors and exit code 2."""
+    """argparse with one-line errors, exit code 2 and help wrapped at spaces (TokenFormatter)."""
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        kwargs.setdefault("formatter_class", TokenFormatter)
+        super().__init__(*args, **kwargs)
 
     def error(self, message: str) -> NoReturn:
         """Print one line and exit with EXIT_BAD_INPUT."""
@@ -104,7 +127,7 @@ def add_option(p: argparse.ArgumentParser, name: str, opt: Option, default: Any,
                               "type": _converter(name, opt)}
     if opt.choices:
         kwargs["choices"] = list(opt.choices)
-        kwargs["metavar"] = "{" + ",".join(opt.choices) + "}"
+        kwargs["metavar"] = choices_metavar(name, opt.choices)
     elif opt.metavar:
         kwargs["metavar"] = opt.metavar
     p.add_argument(flag_of(name, opt), **kwargs)

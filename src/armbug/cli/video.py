@@ -12,6 +12,7 @@ from .common import (
     add_config_options,
     add_quiet,
     add_scenario_options,
+    choices_metavar,
     config_from_args,
     scenario_from_args,
     stop_on_signals,
@@ -32,7 +33,7 @@ def register(sub: Any) -> None:
     add_command_option(video, "fps", 30.0)
     add_command_option(video, "width", 640)
     add_command_option(video, "height", 480)
-    video.add_argument("--camera", choices=list(CAMERAS), default="side", metavar="{" + ",".join(CAMERAS) + "}",
+    video.add_argument("--camera", choices=list(CAMERAS), default="side", metavar=choices_metavar("camera", CAMERAS),
                        help=f"camera preset (one of {', '.join(CAMERAS)}; default side)")
     add_command_option(video, "hold", 0.0)
     add_quiet(video)
