@@ -15,8 +15,9 @@ The two alternate scenario by scenario, so that a drift of the machine's speed f
 Each step is timed with time.perf_counter_ns; medians [us]. `parts` times the Avoider's
 pieces in a second, instrumented pass (its own medians; they sum to a little less than the
 step): `kinematics` (Pinocchio: joint placements, EE Jacobian, every capsule-obstacle
-distance), `planner`, `controller` (input built, QP or DLS solved). --json prints one
-object: step_us, mink_step_us, ratio, parts, steps, cores, loadavg_1min, and the setup.
+distance), `planner`, `controller` (input built, QP or DLS solved) and, for the QP,
+`qp_solve` (its daqp call alone, part of `controller`). --json prints one object: step_us,
+mink_step_us, ratio, parts, steps, cores, loadavg_1min, and the setup.
 """
 
 from __future__ import annotations
@@ -83,6 +84,9 @@ def instrument(parts: dict[str, list[int]]) -> Callable[[Avoider], None]:
         av.arm.update = timed("kinematics", av.arm.update)  # type: ignore[method-assign]
         av._planner.plan = timed("planner", av._planner.plan)
         av.controller.compute = timed("controller", av.controller.compute)  # type: ignore[method-assign]
+        solver = getattr(av.controller, "_solver", None)
+        if solver is not None:                     # the QP: its daqp call alone, inside `controller`
+            solver.solve = timed("qp_solve", solver.solve)
     return wrap
 
 
@@ -171,7 +175,7 @@ def run(controller: str, suite: str, steps: int) -> dict[str, Any]:
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else None
     ours: list[int] = []
     peer: list[int] = []
-    parts: dict[str, list[int]] = {"kinematics": [], "planner": [], "controller": []}
+    parts: dict[str, list[int]] = {"kinematics": [], "planner": [], "controller": [], "qp_solve": []}
     seed = 0
     while len(ours) < steps or len(peer) < steps:
         scenario = make_scenario(suite, seed)
@@ -186,7 +190,7 @@ def run(controller: str, suite: str, steps: int) -> dict[str, Any]:
     step_us = statistics.median(ours) / 1000.0
     mink_us = statistics.median(peer) / 1000.0
     return {"step_us": step_us, "mink_step_us": mink_us, "ratio": step_us / mink_us,
-            "parts": {k: statistics.median(v) / 1000.0 for k, v in parts.items()},
+            "parts": {k: statistics.median(v) / 1000.0 for k, v in parts.items() if v},
             "steps": len(ours), "mink_steps": len(peer), "scenarios": seed,
             "controller": controller, "suite": suite, "planner": "boundary-following",
             "cores": os.cpu_count() or 1, "loadavg_1min": load}

@@ -221,3 +221,59 @@ def test_bad_step_input_raises_input_error() -> None:
     with pytest.raises(InputError) as err:
         av.reset([0.0, 0.0], [], np.zeros(7))
     assert err.value.field == "target"
+
+
+def test_q_outside_the_joint_limits_raises_input_error_naming_the_joint() -> None:
+    """A q beyond a joint's limit by more than the round-off tolerance is bad input, in reset and
+    in step; the field names the joint's index and the message its name and limits. Within the
+    tolerance it is accepted, and the command only moves that joint back inside."""
+    from armbug.avoider.avoider import JOINT_LIMIT_TOLERANCE_RAD
+
+    av = Avoider()
+    names = av.robot.spec.joint_names
+    q = iiwa.HOME_Q_RAD.copy()
+    av.reset([-0.5, 0.3, 0.4], [], q)
+    for j, beyond in ((3, iiwa.JOINT_UPPER_RAD[3] + 0.1), (0, iiwa.JOINT_LOWER_RAD[0] - 1e-5)):
+        bad = q.copy()
+        bad[j] = beyond
+        for call in (av.step, lambda q_bad: av.reset([-0.5, 0.3, 0.4], [], q_bad)):
+            with pytest.raises(InputError) as err:
+                call(bad)
+            assert err.value.field == f"q[{j}]" and names[j] in str(err.value) and "limits" in str(err.value)
+    edge = q.copy()
+    edge[5] = iiwa.JOINT_UPPER_RAD[5] + 0.5 * JOINT_LIMIT_TOLERANCE_RAD
+    av.reset([-0.5, 0.3, 0.4], [], edge)
+    out = av.step(edge)
+    assert out.status is None and out.qd[5] <= 0.0
+
+
+def test_observe_then_step_computes_the_kinematics_once() -> None:
+    """`observe(q)` then `step(q)` at the same q runs Pinocchio's kinematics once; moving the
+    obstacles (or q) makes the next call recompute, and its clearances are the moved ones'."""
+    scenario = make_scenario("clutter", 2)
+    av = Avoider(d_min=scenario.d_min)
+    q = iiwa.HOME_Q_RAD.copy()
+    av.reset(scenario.target, scenario.obstacles, q)
+    calls = []
+    pin = av.arm._pin
+
+    class Counting:
+        def __getattr__(self, name: str) -> object:
+            if name == "computeJointJacobians":
+                calls.append(name)
+            return getattr(pin, name)
+
+    av.arm._pin = Counting()
+    x, ee_clearance, arm_clearance = av.observe(q)
+    out = av.step(q)
+    assert len(calls) == 1
+    np.testing.assert_array_equal(out.x, x)
+    assert (out.ee_clearance, out.arm_clearance) == (ee_clearance, arm_clearance)
+    moved = [o.clone() for o in scenario.obstacles]
+    for o in moved:
+        o.center_world = o.center_world + np.array([0.0, 0.0, 0.05])
+    _, _, arm_moved = av.observe(q, moved)
+    assert len(calls) == 2 and arm_moved != arm_clearance
+    fresh = Avoider(d_min=scenario.d_min)
+    fresh.reset(scenario.target, moved, q)
+    assert fresh.observe(q)[2] == arm_moved

@@ -98,5 +98,7 @@ def test_gym_moving_suite_obstacles_move() -> None:
     x_world = obs["ee_position"]
     nearest = min(expected, key=lambda o: o.surface_distance_m(x_world))
     np.testing.assert_allclose(obs["to_obstacle"], nearest.closest_point_world(x_world) - x_world, atol=1e-9)
-    for env_obstacle, want in zip(env.avoider.obstacles, (o.at_time(t_s - env.dt) for o in scenario.obstacles)):
-        np.testing.assert_allclose(env_obstacle.center_world, want.center_world, atol=1e-9)  # the QP's, at t
+    # The Avoider holds the last observation's obstacles (at t): the next command's (the env observes
+    # after each move, and the command of step k reuses the observation of step k - 1).
+    for env_obstacle, want in zip(env.avoider.obstacles, expected):
+        np.testing.assert_allclose(env_obstacle.center_world, want.center_world, atol=1e-9)

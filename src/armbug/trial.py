@@ -19,14 +19,13 @@ from typing import Any, Protocol
 import numpy as np
 
 from .actuation import VelocityActuator, make_actuator
-from .avoider import arm_command
+from .avoider import StopRules, arm_command, plan_step
 from .control import ControlInput, Controller, ControlOutput, make_controller
 from .control.base import ProximityArrays
 from .control.diff_drive import DiffDriveController
 from .core import husky, iiwa
 from .core.config import (
     AUTO_MAX_TIME_S,
-    DEADLOCK_SPEED_M_S,
     DEADLOCK_TIME_S,
     GOAL_TOLERANCE_M,
     STATUSES,
@@ -312,8 +311,8 @@ class _TrialLoop:
         """The controller's proximities come from the capsule model; the record's from the mesh."""
         if self.capsules and self.arm is not None:
             self.arm.capsule_backend = controller.capsule_backend()
-        self.slow_time_s = 0.0
-        self._target = scenario.target.tolist()
+        self.stop_rules = StopRules(scenario.target.tolist(), self.dt, config.deadlock_time)
+        """The stopping rules (the Avoider's: avoider.rules)."""
         self.safe_stop_reason = ""
         self.outrun = False
         """The controller held the arm still for an outrun (ends the trial as stopped_safe)."""
@@ -322,17 +321,16 @@ class _TrialLoop:
 
     def run(self) -> tuple[str, Trajectory]:
         """Step until a stop; the status and the record."""
-        x_prev: list[float] | None = None
         status = "timeout"
         for i in range(self.max_steps):
             x, x_floats, ee_clearances, proximities, touching = self._measure()
-            stop = self._stop(x_floats, x_prev, touching)
+            stop = self.stop_rules.check(x_floats, self.planner, self.outrun, touching, self._orientation_reached,
+                                         self.supervisor)
             if stop is not None or i == self.max_steps - 1:
                 status = stop or status
                 self._carry_mode(self.rec.n - 1)
                 self._notify_last(x)
                 break
-            x_prev = x_floats
             self._act(x, ee_clearances, proximities)
         return status, self.rec.finish()
 
@@ -401,26 +399,6 @@ class _TrialLoop:
             raise RuntimeError("the simulation reported no link-obstacle pair")
         return found
 
-    def _stop(self, x: list[float], x_prev: list[float] | None, touching: bool) -> str | None:
-        """The status that ends the trial at x [m] (floats), or None to go on."""
-        at_goal = math.dist(x, self._target) <= GOAL_TOLERANCE_M
-        if at_goal and self._orientation_reached():
-            return "reached"
-        if touching:
-            return "collision"
-        if self.planner.gave_up is not None:
-            return self.planner.gave_up
-        if self.outrun:
-            return "stopped_safe"
-        if self.supervisor is not None:
-            return self.supervisor.status
-        if x_prev is not None:
-            slow = math.dist(x, x_prev) < DEADLOCK_SPEED_M_S * self.dt and not at_goal   # at the goal: turning
-            self.slow_time_s = self.slow_time_s + self.dt if slow else 0.0
-            if self.slow_time_s > self.config.deadlock_time:
-                return "deadlock"
-        return None
-
     def _orientation_reached(self) -> bool:
         """No target orientation, or the EE within ORIENTATION_TOLERANCE_DEG of it."""
         if self.orientation_target is None or self.arm is None:
@@ -429,17 +407,10 @@ class _TrialLoop:
             <= ORIENTATION_TOLERANCE_DEG
 
     def _sense_and_plan(self, x: np.ndarray, ee_clearances: list[tuple[float, FloatVec]]) -> PlannerOutput:
-        obstacles: list[Obstacle] = self.sim.obstacles
-        if self.sensor is None:
-            if self.supervisor is not None:
-                self.supervisor.observe(obstacles)
-            return self.planner.plan(x, obstacles, ee_clearances)     # the record's, computed once
-        x_sensed, sensed = self.sensor.sense(x, obstacles)
-        if self.supervisor is not None:
-            self.supervisor.observe(sensed)
-        out = self.planner.plan(x_sensed, sensed)
-        self.sensor.predict(out.v_des_world)
-        return out
+        """The Avoider's plan step (avoider.plan_step) on the simulation's obstacles, the EE
+        clearances the record computed once, this trial's sensor and supervisor."""
+        return plan_step(self.planner, x, self.sim.obstacles, ee_clearances, self.sensor,
+                         self.supervisor.observe if self.supervisor is not None else None)
 
     def _act(self, x: np.ndarray, ee_clearances: list[tuple[float, FloatVec]],
              proximities: ProximityArrays | None) -> None:

@@ -10,5 +10,7 @@ from __future__ import annotations
 from .avoider import Avoider, AvoiderOutput
 from .command import arm_command
 from .robot_model import ROBOT_NAMES, RobotModel, robot_model
+from .rules import StopRules, plan_step
 
-__all__ = ["ROBOT_NAMES", "Avoider", "AvoiderOutput", "RobotModel", "arm_command", "robot_model"]
+__all__ = ["ROBOT_NAMES", "Avoider", "AvoiderOutput", "RobotModel", "StopRules", "arm_command", "plan_step",
+           "robot_model"]

@@ -70,6 +70,8 @@ class PinocchioArm:
         self._shape_keys: list[tuple[Any, ...]] = []
         self._pairs: list[tuple[int, int, float, Any]] = []
         self._q = np.zeros(self.num_joints)
+        self._q_floats: list[float] | None = None
+        """The q [rad] of the last `update` while it still holds (None: the obstacles moved since)."""
         self._jac_6: FloatArray = np.zeros((6, self.num_joints))
         self._nearest_m: float | None = None
         self.set_obstacles([])
@@ -80,6 +82,7 @@ class PinocchioArm:
         new poses only move it (the cheap path a moving workcell takes every step)."""
         keys = [_shape_key(o) for o in obstacles]
         self.obstacles = list(obstacles)
+        self._q_floats = None
         if keys != self._shape_keys:
             self._build_geometry()
             self._shape_keys = keys
@@ -111,7 +114,12 @@ class PinocchioArm:
 
     # -- one control step -------------------------------------------------------------------
     def update(self, q_rad: FloatArray) -> None:
-        """Kinematics, the EE Jacobian and every capsule-obstacle distance at q [rad] (n,)."""
+        """Kinematics, the EE Jacobian and every capsule-obstacle distance at q [rad] (n,) (nothing
+        to do when q and the obstacles are those of the last call)."""
+        q_floats = q_rad.tolist()
+        if q_floats == self._q_floats:
+            return
+        self._q_floats = q_floats
         pin, model, data = self._pin, self.model, self.data
         self._q[:] = q_rad
         self._nearest_m = None
@@ -130,6 +138,11 @@ class PinocchioArm:
         """Linear Jacobian (3, n) [m/rad] of the EE point, world frame (a view, valid until
         the next `update`)."""
         return self._jac_6[:3]
+
+    def ee_jacobian_6_world(self) -> FloatArray:
+        """[linear; angular] Jacobian (6, n) of the EE, world-aligned (a view, valid until the next
+        `update`)."""
+        return self._jac_6
 
     def ee_angular_jacobian_world(self) -> FloatArray:
         """Angular Jacobian (3, n) of the EE link: its columns the joint axes in world (a view)."""

@@ -9,7 +9,8 @@ it: kinematics, Jacobians and link distances come from Pinocchio + coal (`arm_mo
         if out.status: break
         q = q + out.qd * av.dt       # or send out.qd to the robot / another simulator
 
-The stopping rules are the trial's: "reached" within GOAL_TOLERANCE_M of the target;
+The plan step and the stopping rules are the trial's own code (`rules`): "reached" within
+GOAL_TOLERANCE_M of the target;
 "deadlock" when the EE moved slower than DEADLOCK_SPEED_M_S for more than DEADLOCK_TIME_S;
 "stalled" when the planner gives up (the trial's status "loop": boundary-following came
 back round to its hit point); "stopped_safe" (the trial's too) once the QP has held the arm
@@ -28,7 +29,7 @@ import numpy as np
 import numpy.typing as npt
 
 from ..control import make_controller
-from ..core.config import DEADLOCK_SPEED_M_S, DEADLOCK_TIME_S, GOAL_TOLERANCE_M, SUPERVISED_PLANNERS
+from ..core.config import GOAL_TOLERANCE_M, SUPERVISED_PLANNERS
 from ..core.errors import InputError
 from ..core.obstacles import Obstacle
 from ..core.robot_spec import RobotSpec
@@ -36,11 +37,16 @@ from ..planners import MODE_NAMES, make_planner, planner_class
 from .arm_model import PinocchioArm
 from .command import arm_command
 from .robot_model import robot_model
+from .rules import StopRules, plan_step
 
 FloatArray = npt.NDArray[np.float64]
 
 CONTROL_PERIOD_S = 1.0 / 240.0
 """The default control period [s]: the trial's (PyBullet's) timestep."""
+JOINT_LIMIT_TOLERANCE_RAD = 1e-6
+"""A q given to `reset` or `step` may lie outside the arm's joint limits by this much [rad]
+(round-off, a sensor's last bit: the position dampers bring such a joint back inside); farther
+out is bad input (InputError naming the joint)."""
 PLANNER_GAVE_UP_STATUS = "stalled"
 """The Avoider's status when the planner gives up (the trial records the planner's reason)."""
 
@@ -140,14 +146,18 @@ class Avoider:
         self._radius_m = self.controller.proximity_radius_m()
         self._needs_proximity = self.controller.needs_proximity
         self._zeros = np.zeros(self.num_joints)
+        spec = self.robot.spec
+        self._q_low = (spec.joint_lower_rad - JOINT_LIMIT_TOLERANCE_RAD).tolist()      # [rad]
+        self._q_high = (spec.joint_upper_rad + JOINT_LIMIT_TOLERANCE_RAD).tolist()
+        self._static_obstacles = True
+        """No obstacle has a velocity: the controller is given none (they would all be zero)."""
         self._target: list[float] = []
         self._planner: Any = None
         self.obstacles: list[Obstacle] = []
         self.status: str | None = None
         self.steps = 0
         """Calls of `step` since the last reset."""
-        self._x_prev: list[float] | None = None
-        self._slow_time_s = 0.0
+        self._rules = StopRules((), self.dt, gave_up_status=PLANNER_GAVE_UP_STATUS)
         self._last_outrun = False
         self._outrun = False
         """The QP held the arm still for an outrun (a moving obstacle faster than the arm can
@@ -161,33 +171,57 @@ class Avoider:
         re-seeds the planner, so that the same reset gives the same run."""
         target_world = _finite_vector(target, "target", 3, "m")
         self._check_q(q)
-        self.obstacles = _obstacles(obstacles)
-        self.arm.set_obstacles(self.obstacles)
+        self._set_obstacles(obstacles)
         self._planner = make_planner(self.planner_name, target_world, self.d_min, self.planner_params,
                                      robot_base_world=np.zeros(3))
         planner_rng = np.random.default_rng(np.random.SeedSequence(self.seed if seed is None else seed).spawn(3)[0])
         self._planner.reset(planner_rng)
         self._target = target_world.tolist()
-        self.status, self.steps, self._x_prev, self._slow_time_s = None, 0, None, 0.0
+        self.status, self.steps = None, 0
+        self._rules = StopRules(self._target, self.dt, gave_up_status=PLANNER_GAVE_UP_STATUS)
         self._outrun = False
         self._mode = MODE_NAMES[0]
 
     def _check_q(self, q: Any) -> FloatArray:
-        return _finite_vector(q, "q", self.num_joints, "rad")
+        """q [rad] as a float array (n,), or InputError: wrong length, not finite, or a joint
+        outside its limits by more than JOINT_LIMIT_TOLERANCE_RAD (the field names the joint)."""
+        q_rad = _finite_vector(q, "q", self.num_joints, "rad")
+        names = self.robot.spec.joint_names or tuple(f"joint {j}" for j in range(self.num_joints))
+        for j, (v, low, high) in enumerate(zip(q_rad.tolist(), self._q_low, self._q_high)):
+            if not low <= v <= high:
+                lower, upper = float(self.robot.spec.joint_lower_rad[j]), float(self.robot.spec.joint_upper_rad[j])
+                raise InputError(f"q[{j}]", f"{names[j]} at {v!r} rad is outside its limits [{lower!r}, {upper!r}] "
+                                            f"rad (tolerance {JOINT_LIMIT_TOLERANCE_RAD} rad)")
+        return q_rad
+
+    def _fast_q(self, q: Any) -> FloatArray:
+        """`_check_q` without its copy for a float64 array (n,) that is within the limits (the
+        comparisons are False for nan, so a non-finite q takes the checked path)."""
+        if isinstance(q, np.ndarray) and q.dtype == np.float64 and q.shape == (self.num_joints,):
+            for v, low, high in zip(q.tolist(), self._q_low, self._q_high):
+                if not low <= v <= high:
+                    return self._check_q(q)
+            return q
+        return self._check_q(q)
+
+    def _set_obstacles(self, obstacles: Sequence[Obstacle]) -> None:
+        """Copies of the obstacles from now on (InputError when one is not a 3-D shape)."""
+        self.obstacles = _obstacles(obstacles)
+        self.arm.set_obstacles(self.obstacles)
+        self._static_obstacles = not any(o.velocity_world.any() for o in self.obstacles)
 
     # -- one control period -----------------------------------------------------------------
     def step(self, q: Any, obstacles: Sequence[Obstacle] | None = None) -> AvoiderOutput:
         """The joint velocity command [rad/s] for the arm at q [rad] (n,), and what the stack
         sees. `obstacles`, when given, replace the previous ones (new poses, velocities [m/s]
         in `velocity_world`: the QP's clearance rows take the obstacles' approach into account)."""
-        q_rad, x, ee_clearances, ee_clearance = self._measure(q, obstacles)
-        x_floats = x.tolist()
-        status = self.status or self._stop(x_floats)
+        q_rad, x, x_floats, ee_clearances, ee_clearance = self._measure(q, obstacles)
+        self.steps += 1
+        status = self.status or self._rules.check(x_floats, self._planner, self._outrun)
         if status is not None:
             self.status = status
             return self._stopped(x, ee_clearance)
-        self._x_prev = x_floats
-        plan = self._planner.plan(x, self.obstacles, ee_clearances)
+        plan = plan_step(self._planner, x, self.obstacles, ee_clearances)
         self._mode = MODE_NAMES[int(plan.mode)]
         out = self._control(q_rad, x, plan.v_des_world, ee_clearances, ee_clearance)
         self._outrun = self._outrun or self._last_outrun
@@ -197,33 +231,40 @@ class Avoider:
         """The controller alone, for a caller that is its own planner: the joint velocities
         [rad/s] that track the EE velocity v_des [m/s] (3,) at q [rad] within the joint limits
         (and, with the QP, the link and EE clearances). Its status is "reached" or None."""
-        q_rad, x, ee_clearances, ee_clearance = self._measure(q, obstacles)
+        q_rad, x, x_floats, ee_clearances, ee_clearance = self._measure(q, obstacles)
+        self.steps += 1
         v_world = _finite_vector(v_des, "v_des", 3, "m/s")
-        if math.dist(x.tolist(), self._target) <= GOAL_TOLERANCE_M:
+        if math.dist(x_floats, self._target) <= GOAL_TOLERANCE_M:
             return self._stopped(x, ee_clearance, "reached")
         return self._control(q_rad, x, v_world, ee_clearances, ee_clearance)
 
-    def _measure(self, q: Any, obstacles: Sequence[Obstacle] | None) -> tuple[FloatArray, FloatArray, list[
-            tuple[float, Any]], float]:
-        """q checked, the obstacles replaced, the arm updated: q, x [m], each obstacle's EE
-        distance [m] and normal, the smallest of those distances [m]."""
+    def observe(self, q: Any, obstacles: Sequence[Obstacle] | None = None) -> tuple[FloatArray, float, float]:
+        """What the stack sees at q [rad] (n,), without a command: the EE position x [m] (3,),
+        the EE point's and the links' (capsules') smallest obstacle clearances [m]. `obstacles`,
+        when given, replace the previous ones. A `step` or `track` at the same q and obstacles
+        reuses this call's kinematics (a loop that observes after moving pays for them once)."""
+        _, x, _, _, ee_clearance = self._measure(q, obstacles)
+        return x, ee_clearance, self.arm.arm_clearance_m()
+
+    def _measure(self, q: Any, obstacles: Sequence[Obstacle] | None) -> tuple[
+            FloatArray, FloatArray, list[float], list[tuple[float, Any]], float]:
+        """q checked, the obstacles replaced, the arm updated: q, x [m] (an array and its floats),
+        each obstacle's EE distance [m] and normal, the smallest of those distances [m]."""
         if self._planner is None:
             raise InputError("reset", "call reset(target, obstacles, q) before step")
-        q_rad = q if isinstance(q, np.ndarray) and q.shape == (self.num_joints,) and q.dtype == np.float64 \
-            and bool(np.isfinite(q).all()) else self._check_q(q)
+        q_rad = self._fast_q(q)
         if obstacles is not None:
-            self.obstacles = _obstacles(obstacles)
-            self.arm.set_obstacles(self.obstacles)
+            self._set_obstacles(obstacles)
         self.arm.update(q_rad)
         x = self.arm.ee_position_world()
         x_floats = x.tolist()
         ee_clearances = [o.distance_and_normal_floats(x_floats) for o in self.obstacles]
-        self.steps += 1
-        return q_rad, x, ee_clearances, min((d for d, _ in ee_clearances), default=math.inf)
+        return q_rad, x, x_floats, ee_clearances, min([d for d, _ in ee_clearances], default=math.inf)
 
     def _velocities(self) -> list[FloatArray]:
-        """The obstacles' velocities [m/s] (3,) each, world frame."""
-        return [o.velocity_world for o in self.obstacles]
+        """The obstacles' velocities [m/s] (3,) each, world frame (none when all are still: the
+        clearance rows' obstacle terms are then 0 either way)."""
+        return [] if self._static_obstacles else [o.velocity_world for o in self.obstacles]
 
     def _stopped(self, x: FloatArray, ee_clearance: float, status: str | None = None) -> AvoiderOutput:
         return AvoiderOutput(self._zeros.copy(), self._mode, status or self.status, ee_clearance,
@@ -237,25 +278,11 @@ class Avoider:
         control = arm_command(self.controller, q_rad, arm.ee_jacobian_world(), v_des, self.dt, self._velocities,
                               ee_clearances, self.d_min, arm.point_jacobians_at_world,
                               arm.ee_angular_jacobian_world() if needs else None, x,
-                              arm.proximity_rows(self._radius_m) if needs else None)
+                              arm.proximity_rows(self._radius_m) if needs else None,
+                              ee_jacobian_6=arm.ee_jacobian_6_world())
         self._last_outrun = control.outrun
         return AvoiderOutput(control.qd_rad_s, self._mode, None, ee_clearance, arm.arm_clearance_m(), x, v_des,
                              control.safe_stop, control.reason)
-
-    def _stop(self, x: list[float]) -> str | None:
-        """The trial's stopping rules at x [m] (floats): reached, the planner's giving up, deadlock."""
-        if math.dist(x, self._target) <= GOAL_TOLERANCE_M:
-            return "reached"
-        if self._planner.gave_up is not None:
-            return PLANNER_GAVE_UP_STATUS
-        if self._outrun:
-            return "stopped_safe"
-        if self._x_prev is not None:
-            slow = math.dist(x, self._x_prev) < DEADLOCK_SPEED_M_S * self.dt
-            self._slow_time_s = self._slow_time_s + self.dt if slow else 0.0
-            if self._slow_time_s > DEADLOCK_TIME_S:
-                return "deadlock"
-        return None
 
     # -- configurations and torques ---------------------------------------------------------
     def solve_ik(self, position: Any, clear: bool = True) -> FloatArray:

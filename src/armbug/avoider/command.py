@@ -29,7 +29,8 @@ def arm_command(controller: Controller, q_rad: FloatArray, ee_jacobian: FloatArr
                 ee_position_world: FloatArray | None = None, proximity_rows: list[PairRow] | None = None,
                 proximity_batch: ProximityArrays | None = None,
                 qd_ref_rad_s: FloatArray | None = None, orientation_error_world: FloatArray | None = None,
-                self_rows: list[tuple[float, ...]] | None = None) -> ControlOutput:
+                self_rows: list[tuple[float, ...]] | None = None,
+                ee_jacobian_6: FloatArray | None = None) -> ControlOutput:
     """The controller's joint velocities [rad/s] for the desired EE velocity v_des [m/s] at q
     [rad]: J (3, n) the EE's linear Jacobian; a controller that needs the obstacles also gets
     the link-obstacle pairs (rows or arrays, world frame [m]), the point Jacobians, the
@@ -37,7 +38,8 @@ def arm_command(controller: Controller, q_rad: FloatArray, ee_jacobian: FloatArr
     and normals to each obstacle, d_min [m] and, when given, the EE's angular Jacobian (3, n)
     and position [m]; `qd_ref_rad_s` (n,) a joint-velocity reference [rad/s] (a supervisor's
     tracked plan) for a controller that tracks joint references; `orientation_error_world` (3,)
-    [rad] a pose target's error and `self_rows` the near non-adjacent link pairs (ControlInput)."""
+    [rad] a pose target's error and `self_rows` the near non-adjacent link pairs (ControlInput);
+    `ee_jacobian_6` (6, n) the linear and angular Jacobians stacked, when the caller has them so."""
     inp = ControlInput(q_rad, ee_jacobian, v_des_world, timestep_s)
     inp.qd_ref_rad_s = qd_ref_rad_s
     if controller.needs_proximity:
@@ -50,6 +52,7 @@ def arm_command(controller: Controller, q_rad: FloatArray, ee_jacobian: FloatArr
         if ee_angular_jacobian is not None:
             inp.ee_angular_jacobian = ee_angular_jacobian
             inp.ee_position_world = ee_position_world
+            inp.ee_jacobian_6 = ee_jacobian_6
         inp.orientation_error_world = orientation_error_world
         inp.self_rows = self_rows
     return controller.compute(inp)

@@ -52,6 +52,9 @@ class ControlInput:
     orientation_error_world: np.ndarray | None = None
     """(3,) rotation vector [rad] from the EE's orientation to the target's (world frame; None:
     the orientation is free). A controller that supports pose targets turns it into a secondary task."""
+    ee_jacobian_6: np.ndarray | None = None
+    """(6, 7) [ee_jacobian; ee_angular_jacobian] in one C-contiguous array, when the caller has
+    them so (a controller then needs no copy to stack them)."""
     self_rows: list[tuple[float, ...]] | None = None
     """Non-adjacent link pairs nearer than the controller's `self_radius_m`: (link a, link b,
     distance [m], point on a (3), point on b (3) [m]), world frame."""

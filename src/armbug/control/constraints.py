@@ -21,6 +21,8 @@ from .limits import POSITION_DAMPER_GAIN_1_S, POSITION_MARGIN_RAD, SPEED_LIMIT_S
 
 INITIAL_ROWS = 32
 """Rows preallocated by a RowBuffer; it doubles when a step needs more."""
+MASK_CACHE_SIZE = 256
+"""At most this many link sequences' masks are kept by a RowBuffer (then it starts afresh)."""
 ZERO_VELOCITY = (0.0, 0.0, 0.0)
 """An obstacle's velocity [m/s] when none is given."""
 TOUCH_EPS_M = 1e-9
@@ -32,11 +34,11 @@ class RowBuffer:
     h (capacity,) [m/s]; `count` rows are in use this step.
 
     Point rows -n^T J_p qd <= h (n a unit normal (3,), J_p (3, n) the linear Jacobian of a point
-    p on a link) are queued as Python floats in `point_terms` and `point_h` (`add_point_row`):
-    n^T J_p = [n, (p - x_ee) x n]^T [J_ee; A], masked to the joints that move p's link (see
-    LinkClearance), with J_ee, A the EE's linear and angular Jacobians (`set_ee_jacobians`).
-    `rows` writes them with one product; the QP controller instead reads the queue into its own
-    cost-and-rows product (qp.CostAndRowStack), the same arithmetic."""
+    p on a link) are queued as Python floats in `point_terms`, `point_links` and `point_h`
+    (`add_point_row`): n^T J_p = [n, (p - x_ee) x n]^T [J_ee; A], masked to the joints that move
+    p's link (see LinkClearance), with J_ee, A the EE's linear and angular Jacobians
+    (`set_ee_jacobians`). `rows` writes them with one product; the QP controller instead reads
+    the queue into its own cost-and-rows product (qp.CostAndRowStack), the same arithmetic."""
 
     def __init__(self, num_joints: int, capacity: int = INITIAL_ROWS,
                  link_joint_count: tuple[int, ...] | None = None) -> None:
@@ -44,14 +46,17 @@ class RowBuffer:
         self.h = np.zeros(capacity)
         self.count = 0
         counts = tuple(range(1, num_joints + 1)) if link_joint_count is None else link_joint_count
-        # minus_moves[l][j] = -1.0 if joint j moves link l, else 0.0; [-1] is the fixed base.
-        self.minus_moves: tuple[tuple[float, ...], ...] = (
-            *(tuple(-1.0 if j < count else 0.0 for j in range(num_joints)) for count in counts),
-            (0.0,) * num_joints)
+        # minus_moves[l, j] = -1.0 if joint j moves link l, else 0.0; [-1] is the fixed base.
+        self.minus_moves = np.array([[-1.0 if j < count else 0.0 for j in range(num_joints)] for count in counts]
+                                    + [[0.0] * num_joints])           # (links + 1, n)
+        self._masks: dict[tuple[int, ...], np.ndarray] = {}
+        """point_masks by the rows' links (a step's links are mostly the last step's)."""
         self._jac_6 = np.zeros((6, num_joints))                 # [J_ee; A] of the queued rows
         self._ee_jacobians: tuple[np.ndarray, np.ndarray] | None = None
-        self.point_terms: list[tuple[float, ...]] = []
-        """Queued rows: n (3) [1], (p - x_ee) x n (3) [m], minus_moves[link] (n) [1]."""
+        self.point_terms: list[float] = []
+        """Queued rows, 6 floats each, flat: n (3) [1], (p - x_ee) x n (3) [m]."""
+        self.point_links: list[int] = []
+        """Each queued row's link (-1 the base): its joint mask is minus_moves[link]."""
         self.point_h: list[float] = []
         """Their right-hand sides [m/s]."""
         self.v_obs = np.zeros(capacity)
@@ -64,6 +69,7 @@ class RowBuffer:
         """Start a new step with no rows."""
         self.count = 0
         self.point_terms.clear()
+        self.point_links.clear()
         self.point_h.clear()
         self.point_v_obs.clear()
 
@@ -87,22 +93,36 @@ class RowBuffer:
     def add_point_row(self, terms: tuple[float, ...], link: int, h_m_s: float, v_obs_m_s: float = 0.0) -> None:
         """Queue the row -[n, (p - x_ee) x n]^T [J_ee; A] (masked to `link`'s joints) qd <= h
         [m/s]; `terms` is (n, (p - x_ee) x n) (6,); v_obs the obstacle's n^T v [m/s] in h."""
-        self.point_terms.append(terms + self.minus_moves[link])
+        self.point_terms.extend(terms)
+        self.point_links.append(link)
         self.point_h.append(h_m_s)
         self.point_v_obs.append(v_obs_m_s)
+
+    def point_masks(self) -> np.ndarray:
+        """The queued rows' joint masks (k, n): -1 where the joint moves the row's point, else 0
+        (read-only: kept for the next step with the same links)."""
+        key = tuple(self.point_links)
+        found = self._masks.get(key)
+        if found is None:
+            if len(self._masks) >= MASK_CACHE_SIZE:
+                self._masks.clear()
+            found = self._masks[key] = self.minus_moves[self.point_links]
+            found.flags.writeable = False
+        return found
 
     def _flush_point_rows(self) -> None:
         """Write the queued point rows with J_6 = [J_ee; A] (6, n): one product, one mask."""
         if self._ee_jacobians is None:
             raise ValueError("point rows queued without set_ee_jacobians")
         np.concatenate(self._ee_jacobians, out=self._jac_6)
-        table = np.array(self.point_terms)                                       # (m, 6 + n)
+        table = np.array(self.point_terms).reshape(-1, 6)                        # (m, 6)
         g, h = self.take(table.shape[0])
-        np.matmul(table[:, :6], self._jac_6, out=g)                              # (m, n) n^T J_p
-        g *= table[:, 6:]                                                         # mask, negate
+        np.matmul(table, self._jac_6, out=g)                                     # (m, n) n^T J_p
+        g *= self.point_masks()                                                  # mask, negate
         h[:] = self.point_h
         self.v_obs[self.count - table.shape[0]:self.count] = self.point_v_obs
         self.point_terms.clear()
+        self.point_links.clear()
         self.point_h.clear()
         self.point_v_obs.clear()
 
@@ -222,6 +242,14 @@ class JointBox:
         self._clip_high = np.vstack([zeros, speed_rad_s])                           # (2, n)
         self._room = np.zeros_like(self._limits_rad)                               # (2, n) scratch
 
+    def fill_bounds(self, q_rad: np.ndarray, timestep_s: float, bounds: np.ndarray) -> None:
+        """Write the intersected bounds at q [rad] into bounds (2, n) = [lower; upper] [rad/s] in
+        place (the same arithmetic as `fill`, four operations on one array)."""
+        np.subtract(self._limits_rad, q_rad, out=bounds)
+        np.multiply(bounds, min(self._position.gain_1_s, 1.0 / timestep_s), out=bounds)
+        np.maximum(bounds, self._clip_low, out=bounds)
+        np.minimum(bounds, self._clip_high, out=bounds)
+
     def fill(self, q_rad: np.ndarray, timestep_s: float, lower: np.ndarray, upper: np.ndarray) -> None:
         """Write the intersected bounds at q [rad] into lower (n,), upper (n,) [rad/s] (the
         damper's gain read from the JointPositionLimit now)."""
@@ -277,7 +305,7 @@ class LinkClearance(Constraint):
         x0, x1, x2 = x_ee
         gain = self.approach_gain_m_s / self.influence_margin_m
         ee_links, margin = self.ee_links, self.influence_margin_m
-        terms, h_rows, v_rows, masks = rows.point_terms, rows.point_h, rows.point_v_obs, rows.minus_moves
+        terms, links, h_rows, v_rows = rows.point_terms, rows.point_links, rows.point_h, rows.point_v_obs
         for link_index, obstacle_index, d, p0, p1, p2, o0, o1, o2 in pairs:
             link = int(link_index)
             d_s = self.ee_link_clearance_m if link in ee_links else self.arm_clearance_m
@@ -290,7 +318,8 @@ class LinkClearance(Constraint):
             n0, n1, n2 = n0 / length, n1 / length, n2 / length
             r0, r1, r2 = p0 - x0, p1 - x1, p2 - x2
             v0, v1, v2 = velocities[int(obstacle_index)] if velocities else ZERO_VELOCITY
-            terms.append((n0, n1, n2, r1 * n2 - r2 * n1, r2 * n0 - r0 * n2, r0 * n1 - r1 * n0) + masks[link])
+            terms.extend((n0, n1, n2, r1 * n2 - r2 * n1, r2 * n0 - r0 * n2, r0 * n1 - r1 * n0))
+            links.append(link)
             closing = n0 * v0 + n1 * v1 + n2 * v2
             h_rows.append(gain * (d - d_s) - closing)
             v_rows.append(closing)

@@ -212,7 +212,7 @@ class QpController(Controller):
         """The default bound constraints' intersection in one pass (used while `bound_constraints`
         is still exactly them)."""
         self.bound_constraints: list[Constraint] = list(self._joint_box.constraints)
-        n = spec.num_joints
+        self._n = n = spec.num_joints
         self._rows = RowBuffer(n, link_joint_count=spec.link_joint_count)
         self._stack = CostAndRowStack(n)
         self._workspace = QpWorkspace(n + 1)
@@ -264,11 +264,11 @@ class QpController(Controller):
     def _fill_bounds(self, inp: ControlInput) -> None:
         """Intersect every constraint's bounds into the workspace's lb[:n], ub[:n] [rad/s]; the
         slack's are 0 and sigma_max."""
-        n = self.spec.num_joints
+        n = self._n
         ws = self._workspace
         lb, ub = ws.lb_qd, ws.ub_qd
         if self.bound_constraints == self._joint_box.constraints:
-            self._joint_box.fill(inp.q_rad, inp.timestep_s, lb, ub)
+            self._joint_box.fill_bounds(inp.q_rad, inp.timestep_s, ws.bounds_qd)
         else:
             lb.fill(-np.inf)
             ub.fill(np.inf)
@@ -279,12 +279,12 @@ class QpController(Controller):
     def _fill_cost_and_rows(self, inp: ControlInput) -> int:
         """P = J^T J + lambda I, q = -J^T v_des and every clearance row (the rows written into
         `_rows`, then the queued point rows) into the workspace; returns the row count."""
-        n, rows, ws = self.spec.num_joints, self._rows, self._workspace
-        generic, points = rows.count, len(rows.point_terms)
+        n, rows, ws = self._n, self._rows, self._workspace
+        generic, points = rows.count, len(rows.point_links)
         m = generic + points
         ws.reserve(m)
         product = self._stack.product(inp.ee_jacobian, inp.ee_angular_jacobian, inp.v_des_world,
-                                      rows.point_terms)
+                                      rows.point_terms, inp.ee_jacobian_6)
         np.add(product[:n], self._regularisation, out=self._p_qd)
         self._q_qd[:] = product[n]
         if inp.qd_ref_rad_s is not None:                 # 1/2 w |qd - qd_ref|^2
@@ -297,7 +297,7 @@ class QpController(Controller):
         if generic:
             g[:generic], h[:generic] = rows.g[:generic], rows.h[:generic]
         if points:
-            np.multiply(product[n + 1:], self._stack.masks(points), out=g[generic:])
+            np.multiply(product[n + 1:], rows.point_masks(), out=g[generic:])
             h[generic:] = rows.point_h
         return m
 
@@ -318,7 +318,7 @@ class QpController(Controller):
     def compute(self, inp: ControlInput) -> ControlOutput:
         """Gather every constraint's rows and bounds into the preallocated workspace; one solve.
         qd [rad/s], or a safe stop (qd = 0) with the reason when the QP is infeasible."""
-        n = self.spec.num_joints
+        n = self._n
         if inp.d_min is not None and inp.d_min != self._ee_d_min_m:
             self._ee_d_min_m = inp.d_min
             found = self.ee_link_clearance_m(inp.d_min)
@@ -401,34 +401,39 @@ class CostAndRowStack:
     """One matrix product gives the QP's cost and its point rows: with J_6 = [J_ee; A] (6, n)
     (A the EE's angular Jacobian) and the stack S = [[J_ee^T, 0] (n, 6); [-v_des^T, 0] (1, 6);
     the point rows' (n_k, (p_k - x_ee) x n_k) (k, 6)], S J_6 = [J^T J; -(J^T v_des)^T; n_k^T J_p,k]
-    (the zero columns drop A). Its columns 6: hold each point row's joint mask."""
+    (the zero columns drop A). The point rows' joint masks are applied by the caller."""
 
     def __init__(self, num_joints: int, capacity: int = INITIAL_STACK_ROWS) -> None:
         self._n = num_joints
-        self._stack = np.zeros((num_joints + 1 + capacity, 6 + num_joints))
+        self._allocate(capacity)
         self._jac_6 = np.zeros((6, num_joints))
         self._no_angular = np.zeros((3, num_joints))
 
+    def _allocate(self, capacity: int) -> None:
+        n = self._n
+        self._stack = np.zeros((n + 1 + capacity, 6))
+        self._flat = self._stack.reshape(-1)                      # a view: the point rows' floats go here
+        self._jac_t = self._stack[:n, :3]                         # J_ee^T's place (n, 3)
+        self._minus_v = self._stack[n, :3]                        # -v_des's place (3,)
+
     def product(self, jac: np.ndarray, angular: np.ndarray | None, v_des_m_s: np.ndarray,
-                terms: list[tuple[float, ...]]) -> np.ndarray:
+                terms: list[float], jac_6: np.ndarray | None = None) -> np.ndarray:
         """S J_6 (n + 1 + k, n) for J_ee (3, n), A (3, n) (None: no point rows), v_des (3,)
-        [m/s] and the k point rows' terms (RowBuffer.point_terms)."""
-        n, k = self._n, len(terms)
+        [m/s] and the k point rows' terms, 6 floats each, flat (RowBuffer.point_terms); jac_6,
+        when given, is [J_ee; A] (6, n) already stacked (no copy)."""
+        n, k = self._n, len(terms) // 6
         if k and angular is None:
             raise ValueError("point rows need the EE's angular Jacobian")
         if n + 1 + k > self._stack.shape[0]:
-            grown = np.zeros((n + 1 + max(k, 2 * (self._stack.shape[0] - n - 1)), 6 + n))
-            grown[:n + 1] = self._stack[:n + 1]
-            self._stack = grown
-        stack = self._stack
-        stack[:n, :3] = jac.T
-        np.negative(v_des_m_s, out=stack[n, :3])
+            old = self._stack[:n + 1].copy()
+            self._allocate(max(k, 2 * (self._stack.shape[0] - n - 1)))
+            self._stack[:n + 1] = old
+        self._jac_t[:] = jac.T
+        np.negative(v_des_m_s, out=self._minus_v)
         if k:
-            stack[n + 1:n + 1 + k] = terms
-        np.concatenate((jac, self._no_angular if angular is None else angular), out=self._jac_6)
-        out: np.ndarray = stack[:n + 1 + k, :6] @ self._jac_6
+            self._flat[6 * (n + 1):6 * (n + 1 + k)] = terms
+        if jac_6 is None:
+            jac_6 = self._jac_6
+            np.concatenate((jac, self._no_angular if angular is None else angular), out=jac_6)
+        out: np.ndarray = self._stack[:n + 1 + k] @ jac_6
         return out
-
-    def masks(self, k: int) -> np.ndarray:
-        """The last product's k point rows' masks (k, n): -1 where the joint moves the point."""
-        return self._stack[self._n + 1:self._n + 1 + k, 6:]

@@ -27,7 +27,8 @@ class QpWorkspace:
     """daqp's arrays for num_vars = n + 1 variables (qd, then sigma) and up to `capacity` rows:
     a (capacity, n + 1) = [G, -1]; upper (n + 1 + capacity,) = [ub, h]; lower = [lb, -inf].
     The views `lb`, `ub` (n + 1,) (`lb_qd`, `ub_qd` (n,) without the slack's), `g(m)` (m, n)
-    and `h(m)` (m,) are where the caller writes."""
+    and `h(m)` (m,) are where the caller writes. lower and upper are the two rows of one
+    array, so that `bounds_qd` (2, n) = [lb_qd; ub_qd] is filled by one operation."""
 
     def __init__(self, num_vars: int, capacity: int = INITIAL_ROWS) -> None:
         self.num_vars = num_vars
@@ -37,11 +38,14 @@ class QpWorkspace:
         n = self.num_vars
         self.a = np.zeros((capacity, n))
         self.a[:, n - 1] = -1.0                                    # the slack column
-        self.upper = np.zeros(n + capacity)
-        self.lower = np.full(n + capacity, -INFINITE_BOUND)
+        self._bounds = np.zeros((2, n + capacity))                 # [lower; upper], each contiguous
+        self.lower, self.upper = self._bounds[0], self._bounds[1]
+        self.lower.fill(-INFINITE_BOUND)
         self.sense = np.zeros(n + capacity, dtype=np.intc)
         self.lb, self.ub = self.lower[:n], self.upper[:n]
         self.lb_qd, self.ub_qd = self.lower[:n - 1], self.upper[:n - 1]     # without the slack's
+        self.bounds_qd = self._bounds[:, :n - 1]
+        """[lb_qd; ub_qd] (2, n) [rad/s] (a view)."""
         self._views: dict[int, WorkspaceViews] = {}
 
     def reserve(self, m: int) -> None:
@@ -106,7 +110,7 @@ class DaqpSolver(QpSolver):
             z, _, exitflag, _ = self._daqp.solve(p_mat, q_vec, views.a, views.upper, views.lower, views.sense)
         except Exception as exc:  # noqa: BLE001 - a solver failure is a safe stop, not a crash
             return None, f"QP solver error: {type(exc).__name__}: {exc}"
-        if exitflag <= 0 or not math.isfinite(float(z @ z)):
+        if exitflag <= 0 or not math.isfinite(sum(z.tolist())):     # any inf or nan: not finite
             return None, INFEASIBLE
         return z, ""
 

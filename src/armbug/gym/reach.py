@@ -119,17 +119,15 @@ class ReachEnv(gymnasium.Env[dict[str, FloatArray], FloatArray]):
         self._qd = np.zeros(av.num_joints)
         self._target = np.asarray(scenario.target, dtype=float)
         self._steps = 0
-        av.arm.update(self._q)
-        self._x = av.arm.ee_position_world()
-        ee_clearance = min((o.surface_distance_m(self._x) for o in self._world), default=math.inf)
-        return self._observation(), self._info(None, ee_clearance, av.arm.arm_clearance_m(), False)
+        self._x, ee_clearance, arm_clearance = av.observe(self._q)
+        return self._observation(), self._info(None, ee_clearance, arm_clearance, False)
 
     def step(self, action: Any) -> tuple[dict[str, FloatArray], float, bool, bool, dict[str, Any]]:
         """Command the arm for one period; the observation after it, the reward, terminated, truncated, info."""
         av = self.avoider
         a = np.clip(self._action(action), self.action_space.low, self.action_space.high)  # type: ignore[attr-defined]
         v_des = a if self.action == "ee_velocity" else av.arm.ee_jacobian_world() @ a
-        out = av.track(self._q, v_des, self._world if self._moving else None)
+        out = av.track(self._q, v_des)              # the kinematics of the last observation, reused
         self._qd = np.clip(out.qd, -iiwa.JOINT_SPEED_LIMIT_RAD_S, iiwa.JOINT_SPEED_LIMIT_RAD_S)
         self._q = np.clip(self._q + self._qd * self.dt, iiwa.JOINT_LOWER_RAD, iiwa.JOINT_UPPER_RAD)
         self._steps += 1
@@ -137,11 +135,7 @@ class ReachEnv(gymnasium.Env[dict[str, FloatArray], FloatArray]):
         if self._moving:                            # the world one period on: the obstacles at t + dt
             for obstacle in self._world:
                 obstacle.advance(self.dt)
-            av.arm.set_obstacles(self._world)
-        av.arm.update(self._q)
-        self._x = av.arm.ee_position_world()
-        ee_clearance = min((o.surface_distance_m(self._x) for o in self._world), default=math.inf)
-        arm_clearance = av.arm.arm_clearance_m()
+        self._x, ee_clearance, arm_clearance = av.observe(self._q, self._world if self._moving else None)
         distance = float(np.linalg.norm(self._x - self._target))
         status = None
         if distance <= GOAL_TOLERANCE_M:
