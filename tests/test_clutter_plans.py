@@ -19,11 +19,13 @@ from armbug.core.scenario import Scenario, make_scenario
 from armbug.robots import ArmSimulation
 from armbug.robots.dynamics import urdf_file_path
 from armbug.robots.hull_distances import HULL_EXCESS_M, HullArm
+from armbug.robots.hull_margins import HullMargins
 from armbug.supervisors import arm_aware
 from armbug.supervisors.clearance import ArmClearanceChecker
+from armbug.supervisors.ee_line import candidate_polylines, follow_polyline
 from armbug.supervisors.ompl_fallback import plan_joint_path
 from armbug.supervisors.plan_tracking import PlanTracker, PlanValidity, predicted
-from armbug.supervisors.smoothing import round_corners
+from armbug.supervisors.smoothing import ee_length_m, random_ee_shortcut, round_corners
 from armbug.supervisors.time_law import LIMIT_FRACTION, time_plan
 from armbug.trial import run_trial
 
@@ -69,6 +71,82 @@ def test_link_hulls_agree_with_pybullet_meshes_within_the_stated_excess() -> Non
     finally:
         sim.close()
     assert seen > 30
+
+
+def test_margin_levels_agree_with_hull_distances_and_the_ee_point_distance() -> None:
+    """One collision call per level answers what the hull distances and the EE point's exact
+    surface distance answer, also within a few mm of the margins (random configurations and
+    configurations pushed towards the obstacles)."""
+    scenario = make_scenario("clutter-hard", 22)
+    urdf = urdf_file_path()
+    hulls, margins = HullArm(scenario.obstacles, urdf), HullMargins(scenario.obstacles, urdf)
+    need = np.full(margins.num_links, 0.055)
+    need[-1] = 0.049
+    point_m = scenario.d_min - 0.003
+    level = margins.level(need, point_m)
+    rng = np.random.default_rng(7)
+    near = 0
+    for q in rng.uniform(iiwa.JOINT_LOWER_RAD, iiwa.JOINT_UPPER_RAD, size=(400, 7)):
+        hulls.place(q)
+        d = hulls.link_distances(0.2)
+        x = hulls.ee_position_world()
+        point = min(o.surface_distance_m(x) for o in scenario.obstacles)
+        expected = bool(np.all(d >= need) and point >= point_m)
+        near += int(np.any(np.abs(d - need) < 0.005))
+        assert margins.clear(level, q) == expected
+    assert near > 10
+
+
+def test_ee_line_follows_the_straight_line_and_stops_at_an_invalid_state() -> None:
+    """Free space: the path's EE is on the straight line (within the step's chord error) and at the
+    goal; a validity that refuses states past the line's middle ends the candidate."""
+    hulls = HullArm([], urdf_file_path())
+    q0 = np.array([0.3, 0.5, -0.2, -1.2, 0.3, 0.8, 0.1])
+    x0, _ = hulls.ee_point_and_jacobian(q0)
+    goal = x0 + np.array([0.0, -0.35, 0.1])
+    lower, upper = iiwa.JOINT_LOWER_RAD, iiwa.JOINT_UPPER_RAD
+    path = follow_polyline(q0, np.array([x0, goal]), q0, lambda q: True, hulls.ee_point_and_jacobian, 0.05,
+                           lower, upper)
+    assert path is not None
+    x = np.array([hulls.ee_point_and_jacobian(q)[0] for q in path])
+    axis = (goal - x0) / np.linalg.norm(goal - x0)
+    off_line = np.linalg.norm((x - x0) - ((x - x0) @ axis)[:, None] * axis, axis=1)
+    assert np.max(off_line) < 0.005 and np.linalg.norm(x[-1] - goal) <= 0.002
+    assert np.all(np.max(np.abs(np.diff(path, axis=0)), axis=1) < 0.2)
+
+    def before_middle(q: np.ndarray) -> bool:
+        return float((hulls.ee_point_and_jacobian(q)[0] - x0) @ axis) < 0.5 * float(np.linalg.norm(goal - x0))
+    assert follow_polyline(q0, np.array([x0, goal]), q0, before_middle, hulls.ee_point_and_jacobian, 0.05,
+                           lower, upper) is None
+    ball = SphereObstacle(0.5 * (x0 + goal), radius_m=0.05)
+    lines = candidate_polylines(x0, goal, [ball], 0.1)
+    assert lines and all(len(line) == 3 for line in lines)          # the straight line is blocked
+    assert all(ball.segment_clearance_m(a, b) >= 0.1 for line in lines for a, b in zip(line[:-1], line[1:]))
+
+
+def test_random_shortcut_never_lengthens_the_ee_path_and_repeats_with_the_seed() -> None:
+    """A detour through a far joint configuration: the shortcut's EE path is shorter, its every
+    new segment valid, and the same generator seed gives the same path."""
+    hulls = HullArm([], urdf_file_path())
+
+    def ee(q: np.ndarray) -> np.ndarray:
+        hulls.place(q)
+        return hulls.ee_position_world()
+    a = np.array([0.3, 0.5, -0.2, -1.2, 0.3, 0.8, 0.1])
+    vertices = np.array([a, a + np.array([1.2, 0.4, -0.5, 0.6, 0.2, -0.4, 0.0]),
+                         a + np.array([0.3, -0.2, 0.1, 0.2, 0.0, 0.0, 0.0])])
+    checked: list[np.ndarray] = []
+
+    def valid(q: np.ndarray) -> bool:
+        checked.append(q)
+        return True
+    runs = [random_ee_shortcut(vertices, valid, ee, 0.05, np.random.default_rng(3), 40, lambda: False)
+            for _ in range(2)]
+    np.testing.assert_array_equal(runs[0], runs[1])
+    assert ee_length_m(runs[0], ee) < 0.9 * ee_length_m(vertices, ee)
+    np.testing.assert_array_equal(runs[0][0], vertices[0])
+    np.testing.assert_array_equal(runs[0][-1], vertices[-1])
+    assert checked
 
 
 def _random_corner_path(rng: np.random.Generator) -> np.ndarray:

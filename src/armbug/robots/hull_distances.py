@@ -96,6 +96,14 @@ class HullArm:
         out: np.ndarray = self.data.oMi[self.ee_joint].translation.copy()
         return out
 
+    def ee_point_and_jacobian(self, q_rad: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """At q [rad] (n,): the EE point [m] (3,) and its linear Jacobian (3, n) [m/rad] in the
+        world frame (the hulls placed at q too)."""
+        pin = self._pin
+        pin.computeJointJacobians(self.model, self.data, np.asarray(q_rad, dtype=float))
+        jac: np.ndarray = pin.getJointJacobian(self.model, self.data, self.ee_joint, pin.LOCAL_WORLD_ALIGNED)[:3]
+        return self.ee_position_world(), jac
+
     def link_distances(self, within_m: float) -> np.ndarray:
         """Per link (num_links,), the smallest hull distance [m] to any obstacle surface after
         `place`; inf where every obstacle's bounding sphere is `within_m` [m] or farther."""

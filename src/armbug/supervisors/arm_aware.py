@@ -17,8 +17,11 @@ REACTIVE -- for `arm-aware` as soon as the arm is past the wedge (hand-back: the
 HANDBACK_PROGRESS_M nearer the goal than where it stalled, the straight line to the goal keeps
 d_min + HANDBACK_LINE_MARGIN_M, and every link keeps HANDBACK_ARM_MARGIN_M beyond its
 clearance), at most MAX_HANDBACKS times per trial (then plans are tracked to their end).
-Issue 24: states are checked on the links' convex hulls first (supervisors/clearance.py); a plan's
-vertices are shortened for the EE's path and its corners rounded (supervisors/smoothing.py),
+Issue 24: states are checked on the links' convex hulls first (supervisors/clearance.py); an
+attempt first tries to move the EE straight to the goal or through one via point by
+differential IK (supervisors/ee_line.py, `arm-aware` only); a joint-space plan's vertices are
+shortened for the EE's path (greedy vertex removal, then SHORTCUT_ATTEMPTS random shortcuts
+seeded from the trial) and its corners rounded (supervisors/smoothing.py),
 timed by TOPP-RA within the joint speed and acceleration limits and the EE speed cap
 (supervisors/time_law.py), and tracked as the joint-velocity reference of the trial's QP
 (supervisors/plan_tracking.py; `override` returns the reference, the QP keeps every link
@@ -49,10 +52,11 @@ from ..core.obstacles import Obstacle
 from ..planners import Mode, Planner
 from ..robots.ik import clear_ik_near, position_ik_near
 from .clearance import ArmClearanceChecker
-from .ompl_fallback import STATE_RESOLUTION, JointPlan, plan_joint_path, relaxed_validity
+from .ee_line import candidate_polylines, follow_polyline
+from .ompl_fallback import STATE_RESOLUTION, JointPlan, densify, plan_joint_path, relaxed_validity
 from .plan_tracking import ObstaclesAt, PlanTracker, PlanValidity
 from .plan_watch import WATCH_HORIZON_S, WatchClock
-from .smoothing import ee_shortcut, round_corners
+from .smoothing import ee_shortcut, random_ee_shortcut, round_corners
 from .time_law import TimedPlan, time_plan
 from .tracking import StallDetector
 
@@ -92,11 +96,18 @@ RANDOM_GOALS = 4
 """... and up to this many more, once per trial, from random seeds (other branches) ..."""
 RANDOM_GOAL_TRIES = 12
 """... of at most this many random IK seeds."""
+TASK_STAGE_CHECKS = 400
+"""Validity checks of an attempt's task-space stage: the EE straight to the goal, or through one
+via point beside the line (supervisors/ee_line.py), from the arm's configuration."""
 OWN_STAGE_CHECKS = 2000
 """Validity checks of an attempt's stage 0: from the arm's configuration alone (no retrace) to the
 clear target configuration or the target's IK on the arm's own branch (the shortest joint path)."""
 FIRST_STAGE_CHECKS = 6000
 """Validity checks of an attempt's first stage (the clear target configuration the only goal)."""
+SHORTCUT_ATTEMPTS = 150
+"""Random shortcut attempts (EE path as the cost) on a joint-space plan after the greedy pass ..."""
+SHORTCUT_CHECKS = 600
+"""... within this many validity checks."""
 GOAL_EXTRA_CLEARANCE_M = 0.015
 """Those goals are moved in the null space to keep this much [m] beyond the arm clearance."""
 GOAL_DISTINCT_RAD = 0.1
@@ -328,10 +339,17 @@ class ArmAwareSupervisor:
         vertices = plan.vertices_rad if plan.vertices_rad is not None else plan.path_rad
         assert vertices is not None
         plan.vertices_rad = vertices
+        if plan.task_space:
+            return densify(vertices)
         valid = self._valid(plan, q_rad)
         spec = self.checker.sim.spec
         resolution = STATE_RESOLUTION * float(np.linalg.norm(spec.joint_upper_rad - spec.joint_lower_rad))
-        plan.vertices_rad = ee_shortcut(vertices, valid, self._ee_position, resolution)
+        shortened = ee_shortcut(vertices, valid, self._ee_position, resolution)
+        first = self.checker.counters.checks
+        rng = np.random.default_rng(self._seed if self._seed is not None else 0)
+        plan.vertices_rad = random_ee_shortcut(
+            shortened, valid, self._ee_position, resolution, rng, SHORTCUT_ATTEMPTS,
+            lambda: self.checker.counters.checks - first >= SHORTCUT_CHECKS)
         return round_corners(plan.vertices_rad, valid)
 
     def _time(self, path_rad: np.ndarray) -> TimedPlan:
@@ -347,7 +365,9 @@ class ArmAwareSupervisor:
         return hulls.ee_position_world()
 
     def _plan(self, q_rad: np.ndarray, backoff_rad: list[np.ndarray]) -> JointPlan:
-        """One planning attempt in up to three stages, within the attempt's time cap in all:
+        """One planning attempt in up to four stages, within the attempt's time cap in all:
+        -. (`arm-aware` only) the EE from where it is straight to the goal, or through one via
+           point beside the line (`_task_plan`), in TASK_STAGE_CHECKS checks;
         0. from q [rad] alone (no retrace) to the target's clear IK solution seeded from q (the
            arm's own branch, near in joint space), in OWN_STAGE_CHECKS checks;
         1. from q or the backoff configurations to the clear target configuration, in
@@ -355,6 +375,9 @@ class ArmAwareSupervisor:
         2. -- that branch may not connect -- to it or further IK solutions of the target
            (seeded from the arm's own configurations and from random ones)."""
         started = time.perf_counter()
+        task = self._task_plan(q_rad) if self.planner.name == "arm-aware" else None
+        if task is not None:                             # the EE straight, or through one via point
+            return task
         seed = None if self._seed is None else self._seed + self.counters.planning_attempts
         own = self._own_goal(q_rad)                      # the target on the arm's own IK branch
         plan = plan_joint_path(self.checker, q_rad, self.q_target_rad, self.time_cap_s, seed=seed, backoff_rad=(),
@@ -382,6 +405,28 @@ class ArmAwareSupervisor:
         second.checks += plan.checks
         second.capped = second.capped or capped or pool_capped
         return second
+
+    def _task_plan(self, q_rad: np.ndarray) -> JointPlan | None:
+        """The EE from where it is straight to the goal, or through one via point (shortest first,
+        supervisors/ee_line.py), within TASK_STAGE_CHECKS checks; None when no candidate holds."""
+        checker, started = self.checker, time.perf_counter()
+        first = checker.counters.checks
+        checker.relax_for(q_rad)
+        valid = relaxed_validity(checker, [q_rad, self.q_target_rad])
+        spec = checker.sim.spec
+        lower, upper = spec.joint_lower_rad, spec.joint_upper_rad
+        resolution = STATE_RESOLUTION * float(np.linalg.norm(upper - lower))
+        hulls = checker.hulls
+        for polyline in candidate_polylines(self._ee_position(q_rad), self.planner.goal_world, checker.obstacles,
+                                            checker.d_min_m):
+            if checker.counters.checks - first >= TASK_STAGE_CHECKS:
+                break
+            path = follow_polyline(q_rad, polyline, self.q_target_rad, valid, hulls.ee_point_and_jacobian,
+                                   resolution, lower, upper)
+            if path is not None:
+                return JointPlan(densify(path), time.perf_counter() - started, 0, checker.counters.checks - first,
+                                 vertices_rad=path, task_space=True)
+        return None
 
     def _left_s(self, started_s: float) -> float:
         """What is left [s] of the attempt's time cap, started at perf_counter() = started_s [s]."""

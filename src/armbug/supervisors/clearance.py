@@ -3,13 +3,15 @@
 A configuration q is valid when it is inside the joint limits, the EE point keeps d_min
 (less the QP's hard margin) from every obstacle surface, every link keeps `arm_clearance`
 and the EE link keeps `ee_link_clearance` (all [m], mesh distances). The links' convex hulls
-(robots/hull_distances.py: Pinocchio + coal, no PyBullet) are within HULL_EXCESS_M above
-PyBullet's mesh distance, so a hull answer that far beyond the clearance proves the mesh clear
-and one below it proves it not; only configurations whose hulls land in that 1.5 mm band pay
-for PyBullet's mesh query. The checker owns its own kinematic ArmSimulation (its own PyBullet
-client) for those: checking never moves the trial's arm. Obstacles are taken as
-they are when the checker is built; `sync(obstacles)` takes them where they are now (a plan is
-for the scene now: the moving suite's obstacles have moved since t = 0).
+(Pinocchio + coal, no PyBullet) are within HULL_EXCESS_M above PyBullet's mesh distance, so a
+hull answer that far beyond the clearance proves the mesh clear and one below it proves it not;
+only configurations whose hulls land in that 1.5 mm band pay for PyBullet's mesh query. The hull
+answers are two margin levels of robots/hull_margins.py (one C++ collision call each: the
+clearance plus HULL_EXCESS_M, then the clearance itself, the EE point in the same call). The
+checker owns its own kinematic ArmSimulation (its own PyBullet client) for the mesh queries:
+checking never moves the trial's arm. Obstacles are taken as they are when the checker is
+built; `sync(obstacles)` takes them where they are now (a plan is for the scene now: the moving
+suite's obstacles have moved since t = 0).
 """
 
 from __future__ import annotations
@@ -23,6 +25,7 @@ from ..core.obstacles import Obstacle
 from ..core.robot_spec import RobotSpec
 from ..robots import ArmSimulation
 from ..robots.hull_distances import HULL_EXCESS_M, HullArm
+from ..robots.hull_margins import HullMargins
 from ..robots.urdf_files import loadable_urdf
 
 CHECK_INFLATION_M = 0.005
@@ -70,19 +73,25 @@ class ArmClearanceChecker:
         self.counters = CheckCounters()
         self._lower = self.sim.spec.joint_lower_rad
         self._upper = self.sim.spec.joint_upper_rad
-        self._bounds()
+        self.margins = HullMargins(self.obstacles, loadable_urdf(self.sim.spec))
+        for _ in range(4):                   # (strict, relaxed) x (clearance + HULL_EXCESS_M, clearance)
+            self.margins.level(np.zeros(self.margins.num_links), 0.0)
+        self._set_levels(relaxed=False)
+        self._set_levels(relaxed=True)
 
-    def _ee_point_clear(self, x: np.ndarray, margin_m: float) -> bool:
-        """The EE point x [m] keeps d_min less margin [m]: obstacles whose bounding sphere is that
-        far are skipped without the exact distance (a vectorised first pass)."""
-        need = self.d_min_m - margin_m
-        far = np.linalg.norm(self._centers - x, axis=1) - self._radii >= need
-        return all(self.obstacles[k].surface_distance_m(x) >= need for k in np.flatnonzero(~far))
+    def _needs(self, relaxed: bool) -> tuple[float, float]:
+        """The arm's and the EE link's clearance [m] a state must keep (`relaxed`: near a plan's ends)."""
+        shift = self.relaxed_shift_m if relaxed else self.inflation_m
+        return self.arm_clearance_m + shift, max(self.ee_link_clearance_m + shift, 0.0)
 
-    def _bounds(self) -> None:
-        """The obstacles' centres (m, 3) [m] and bounding radii (m,) [m] for the first pass."""
-        self._centers = np.array([o.center_world for o in self.obstacles]).reshape(-1, 3)
-        self._radii = np.array([o.bounding_radius_m for o in self.obstacles])
+    def _set_levels(self, relaxed: bool) -> None:
+        """The margin levels of `valid` (levels 0, 1 strict; 2, 3 relaxed)."""
+        arm_m, ee_m = self._needs(relaxed)
+        need = np.where(self._is_ee_link, ee_m, arm_m)                       # (L,) [m]
+        point_m = self.d_min_m - (RELAXED_EE_POINT_M if relaxed else EE_POINT_MARGIN_M)
+        first = 2 if relaxed else 0
+        self.margins.set_level(first, need + HULL_EXCESS_M, point_m)
+        self.margins.set_level(first + 1, need, point_m)
 
     def _links_clear(self, links: np.ndarray, distance: np.ndarray, arm_m: float, ee_m: float) -> bool:
         keep = links >= 0
@@ -93,6 +102,7 @@ class ArmClearanceChecker:
         """Set the relaxed zone's depth so that q [rad] (where the arm is) passes it."""
         margin = self.margin_m(q_rad, RELAXED_BELOW_M)
         self.relaxed_shift_m = min(-RELAXED_BELOW_M, margin - RELAXED_EXTRA_M)
+        self._set_levels(relaxed=True)
 
     def valid(self, q_rad: np.ndarray, relaxed: bool = False) -> bool:
         """Whether q [rad] (n,) keeps every clearance plus the inflation (`relaxed`: less
@@ -101,23 +111,16 @@ class ArmClearanceChecker:
         self.counters.checks += 1
         if np.any(q_rad < self._lower) or np.any(q_rad > self._upper):
             return False
-        hulls = self.hulls
-        hulls.place(q_rad)
-        if not self._ee_point_clear(hulls.ee_position_world(), RELAXED_EE_POINT_M if relaxed else EE_POINT_MARGIN_M):
-            return False
-        shift = self.relaxed_shift_m if relaxed else self.inflation_m
-        arm_m, ee_m = self.arm_clearance_m + shift, max(self.ee_link_clearance_m + shift, 0.0)
-        within = max(arm_m, ee_m)
-        need = np.where(self._is_ee_link, ee_m, arm_m)                       # (L,) [m]
         self.counters.hull_checks += 1
-        distance_m = hulls.link_distances(within + HULL_EXCESS_M)
-        if np.all(distance_m >= need + HULL_EXCESS_M):
+        first = 2 if relaxed else 0
+        if self.margins.clear(first, q_rad):
             return True
-        if np.any(distance_m < need):
+        if not self.margins.clear(first + 1, q_rad):
             return False
         self.counters.mesh_checks += 1
+        arm_m, ee_m = self._needs(relaxed)
         self.sim.reset(q_rad)
-        links, _, distance, _, _ = self.sim.arm_proximity_arrays(within)
+        links, _, distance, _, _ = self.sim.arm_proximity_arrays(max(arm_m, ee_m))
         return self._links_clear(links, distance, arm_m, ee_m)
 
     def valid_now(self, q_rad: np.ndarray, obstacles: Sequence[Obstacle]) -> bool:
@@ -158,7 +161,7 @@ class ArmClearanceChecker:
         self.obstacles = [o.clone() for o in obstacles]
         self.sim = ArmSimulation(self.obstacles, "kinematic")
         self.hulls.set_obstacles(self.obstacles)
-        self._bounds()
+        self.margins.set_obstacles(self.obstacles)
 
     def close(self) -> None:
         """Disconnect the checker's PyBullet client."""

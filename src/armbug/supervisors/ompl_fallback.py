@@ -58,6 +58,9 @@ class JointPlan:
     """The wall-time safety cap, not the check budget, ended planning or simplification."""
     vertices_rad: np.ndarray | None = None
     """The simplified path's vertices (m, 7) [rad] (path_rad is them densified)."""
+    task_space: bool = False
+    """The path moves the EE along a straight line or a via point (supervisors/ee_line.py): not
+    shortened or rounded further."""
 
 
 def _ompl() -> tuple[object, object, object]:
@@ -68,7 +71,7 @@ def _ompl() -> tuple[object, object, object]:
     return ob, og, ou
 
 
-def _densify(states: np.ndarray) -> np.ndarray:
+def densify(states: np.ndarray) -> np.ndarray:
     """Waypoints (k, 7) with no joint moving more than WAYPOINT_STEP_RAD between neighbours."""
     out = [states[0]]
     for a, b in zip(states[:-1], states[1:]):
@@ -185,4 +188,4 @@ def plan_joint_path(checker: ArmClearanceChecker, q_from_rad: np.ndarray, q_to_r
     setup.getPathSimplifier().simplify(path, ob.PlannerTerminationCondition(budget.spent))  # type: ignore[attr-defined]
     states = np.array([[path.getState(i)[j] for j in range(n)] for i in range(path.getStateCount())])
     first = int(np.argmin([float(np.max(np.abs(states[0] - q))) for q in starts]))
-    return JointPlan(_densify(states), time.perf_counter() - started, first, budget.used, budget.capped, states)
+    return JointPlan(densify(states), time.perf_counter() - started, first, budget.used, budget.capped, states)

@@ -3,7 +3,9 @@
 After OMPL's simplification a plan is a polyline in joint space with a few vertices.
 `ee_shortcut` removes vertices whose removal shortens the EE's path (EE path length: FK at
 EE_SAMPLE_RAD steps), when the straight joint segment that replaces them is valid (the same
-checker and resolution as the planner's). `round_corners` replaces each interior vertex by a
+checker and resolution as the planner's). `random_ee_shortcut` then joins random pairs of
+points of the polyline by straight joint segments when that shortens the EE's path between them
+and the segment is valid (a seeded generator, a check budget). `round_corners` replaces each interior vertex by a
 quadratic Bézier arc from CORNER_RAD before it to CORNER_RAD after it (bounded curvature: the
 time law does not stop at a corner), checks the arc's states, and halves the rounding
 (CORNER_HALVINGS times) where an arc is not valid -- at the last halving the corner stays sharp.
@@ -25,6 +27,8 @@ CORNER_FRACTION = 0.4
 """... at most this fraction of each adjacent segment."""
 CORNER_HALVINGS = 3
 """Halvings of the rounding when an arc is not valid; then the corner stays sharp."""
+SHORTCUT_GAIN = 0.02
+"""A random shortcut is taken when it shortens the EE path between its ends by this fraction."""
 WAYPOINT_STEP_RAD = 0.01
 """The returned path moves no joint more than this [rad] between waypoints."""
 
@@ -69,6 +73,63 @@ def ee_shortcut(vertices: np.ndarray, valid: Valid, ee_position: EePosition, res
         out.append(vertices[nxt])
         i = nxt
     return np.array(out)
+
+
+def _knots(vertices: np.ndarray, step_rad: float) -> tuple[np.ndarray, np.ndarray]:
+    """Samples (k, n) of the polyline no more than step_rad apart (largest joint), and each one's
+    polyline parameter (k,): the vertex index plus the fraction of the segment it starts."""
+    samples, params = [], []
+    for i, (a, b) in enumerate(zip(vertices[:-1], vertices[1:])):
+        segment = _segment(a, b, step_rad)[:-1]
+        samples.append(segment)
+        params.append(i + np.linspace(0.0, 1.0, len(segment) + 1)[:-1])
+    samples.append(vertices[-1:])
+    params.append(np.array([len(vertices) - 1.0]))
+    return np.vstack(samples), np.concatenate(params)
+
+
+def _at(vertices: np.ndarray, s: float) -> np.ndarray:
+    """The polyline's point at parameter s (vertex index plus fraction)."""
+    i = min(int(s), len(vertices) - 2)
+    out: np.ndarray = vertices[i] + (s - i) * (vertices[i + 1] - vertices[i])
+    return out
+
+
+def random_ee_shortcut(vertices: np.ndarray, valid: Valid, ee_position: EePosition, resolution_rad: float,
+                       rng: np.random.Generator, attempts: int, check_budget: Callable[[], bool]) -> np.ndarray:
+    """Random shortcuts (k, n) -> (k', n) with the EE path as the cost: `attempts` times, two
+    random points of the polyline (by its parameter) are joined by a straight joint segment
+    when that shortens the EE's path between them by SHORTCUT_GAIN and every state of it is
+    valid; stops early when `check_budget()` says the checks are spent. Deterministic for the
+    generator's state."""
+    path = np.array(vertices, dtype=float)
+    params, cumulative = _ee_arc(path, ee_position)
+    for _ in range(attempts):
+        if len(path) < 2 or check_budget():
+            break
+        s_a, s_b = np.sort(rng.uniform(0.0, len(path) - 1.0, size=2))
+        if int(s_a) == int(s_b) and int(s_b) < len(path) - 1:
+            continue                                         # one straight segment already
+        a, b = _at(path, float(s_a)), _at(path, float(s_b))
+        along_m = float(np.interp(s_b, params, cumulative) - np.interp(s_a, params, cumulative))
+        if ee_length_m(np.array([a, b]), ee_position) > (1.0 - SHORTCUT_GAIN) * along_m:
+            continue
+        if not motion_valid(a, b, valid, resolution_rad) or not valid(a) or not valid(b):
+            continue
+        i, j = int(s_a), int(s_b)
+        path = np.vstack([path[:i + 1], a[None], b[None], path[j + 1:]])
+        keep = np.ones(len(path), dtype=bool)                # no repeated knots
+        keep[1:] = np.any(np.abs(np.diff(path, axis=0)) > 1e-12, axis=1)
+        path = path[keep]
+        params, cumulative = _ee_arc(path, ee_position)
+    return path
+
+
+def _ee_arc(path: np.ndarray, ee_position: EePosition) -> tuple[np.ndarray, np.ndarray]:
+    """The polyline's sample parameters (k,) and the EE's arc length [m] (k,) at each."""
+    samples, params = _knots(path, EE_SAMPLE_RAD)
+    x = np.array([ee_position(q) for q in samples])
+    return params, np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(x, axis=0), axis=1))])
 
 
 def _arc(a: np.ndarray, v: np.ndarray, b: np.ndarray) -> np.ndarray:
