@@ -1,6 +1,8 @@
 """Issue 25's unseen maps: boundary following on 2-D maps no suite draws and nobody tuned on --
-fields (separate discs and yawed boxes), walls, U-traps (a U whose mouth lips close: the goal is
-unreachable), L-corners and twin discs -- each trajectory checked against the map itself.
+fields (separate discs and yawed boxes), dense fields (up to 18 drawn within 2 m of the line, as
+many as fit 2 d_min + 5 cm apart: 6-9), walls,
+U-traps (a U whose mouth lips close: the goal is unreachable), L-corners and twin discs -- each
+trajectory checked against the map itself.
 
 For every trial: the status (reached; `loop` where the map is a trap: the visibility graph finds
 no path), the controlled point's clearance from the obstacles' own distances at every recorded
@@ -8,6 +10,10 @@ point, the Husky's footprint at every 10th recorded pose (core.planar, exact for
 and the path length over the visibility graph's shortest path (core.yardstick).
 
     python benchmarks/plane_unseen.py --seeds 10 --sim point      # or kinematic, dynamic
+    python benchmarks/plane_unseen.py --replay OUT                 # a bench --out's 2-D trajectories
+
+`--replay OUT` makes the same checks on the trajectories a `armbug bench --suite <2-D suite>
+--out OUT` saved (every trial of its results.sqlite, rebuilt from its suite and seed).
 """
 
 from __future__ import annotations
@@ -21,14 +27,49 @@ import numpy as np
 from armbug.core.husky import HALF_LENGTH_M, HALF_WIDTH_M
 from armbug.core.obstacles import BoxObstacle, Obstacle, SphereObstacle
 from armbug.core.planar import footprint_box, footprint_clearance_m
-from armbug.core.scenario import Scenario
+from armbug.core.planar_map import obstacle_gap_m
+from armbug.core.records import Trajectory
+from armbug.core.scenario import Scenario, make_scenario
 from armbug.core.scenario_2d import concave_shape, field_2d_scenario
 from armbug.core.yardstick import visibility_shortest_path_m
+from armbug.experiments.store import ResultsStore
 from armbug.trial import run_trial
 
 SEED_OFFSET = 100_000
 """Seeds far from every suite's first ones (the suites' tables use 0-49)."""
-KINDS = ("field", "wall", "u-trap", "l-corner", "twin-discs")
+KINDS = ("field", "dense-field", "wall", "u-trap", "l-corner", "twin-discs")
+DENSE_COUNT = (12, 18)
+"""A dense field's obstacles ..."""
+DENSE_HALF_WIDTH_M = 2.0
+"""... whose centres lie within this [m] of the line (field-2d: 1.5 m + 0.4 m per obstacle) ..."""
+DENSE_GAP_M = 0.05
+"""... their d_min regions this far apart [m] at least (disjoint convex regions: solvable) ..."""
+END_CLEARANCE_M = 0.3
+"""... and start and target this far [m] outside every region."""
+DENSE_DRAWS = 4000
+"""Candidate obstacles drawn for one dense field."""
+
+
+def _dense_field(rng: np.random.Generator, seed: int) -> Scenario:
+    """12-18 separate discs and yawed boxes near the line of an 8-12 m task (d_min 0.6-0.9 m)."""
+    d_min = float(rng.uniform(0.6, 0.9))
+    start, target, heading = _ends(rng, float(rng.uniform(8.0, 12.0)))
+    side = np.array([-math.sin(heading), math.cos(heading)])
+    want = int(rng.integers(DENSE_COUNT[0], DENSE_COUNT[1] + 1))
+    placed: list[Obstacle] = []
+    for _ in range(DENSE_DRAWS):
+        centre = (start + rng.uniform(0.1, 0.9) * (target - start)
+                  + rng.uniform(-DENSE_HALF_WIDTH_M, DENSE_HALF_WIDTH_M) * side)
+        candidate: Obstacle = (SphereObstacle(centre, radius_m=float(rng.uniform(0.2, 0.5))) if rng.random() < 0.5
+                               else BoxObstacle(centre, half_extents_m=rng.uniform(0.15, 0.5, size=2),
+                                                yaw_rad=float(rng.uniform(-math.pi, math.pi))))
+        if (all(candidate.surface_distance_m(p) > d_min + END_CLEARANCE_M for p in (start, target))
+                and all(obstacle_gap_m(candidate, o) > 2.0 * d_min + DENSE_GAP_M for o in placed)):
+            placed.append(candidate)
+            if len(placed) == want:
+                break
+    return Scenario(name=f"unseen-dense-field-{seed}", seed=seed, start=start, target=target, d_min=d_min,
+                    obstacles=tuple(placed))
 
 
 def _ends(rng: np.random.Generator, length: float) -> tuple[np.ndarray, np.ndarray, float]:
@@ -45,6 +86,8 @@ def make_map(kind: str, seed: int) -> Scenario:
         base = field_2d_scenario(SEED_OFFSET + seed)
         return Scenario(name=f"unseen-field-{seed}", seed=seed, start=base.start, target=base.target,
                         d_min=base.d_min, obstacles=base.obstacles)
+    if kind == "dense-field":
+        return _dense_field(rng, seed)
     start, target, heading = _ends(rng, float(rng.uniform(7.0, 12.0)))
     turn = heading + float(rng.uniform(-0.3, 0.3))
     obstacles: tuple[Obstacle, ...]
@@ -81,22 +124,40 @@ def make_map(kind: str, seed: int) -> Scenario:
                     obstacles=obstacles)
 
 
-def check(kind: str, seed: int, sim: str) -> dict[str, float | str | None]:
-    """Run one map; its status and the independent checks."""
-    scenario = make_map(kind, seed)
-    result = run_trial(scenario, sim=sim)
-    traj = result.trajectory
+def checks(kind: str, seed: int, scenario: Scenario, status: str, traj: Trajectory) -> dict[str, float | str | None]:
+    """The independent checks of one recorded trial against its map."""
     x_clearance = min(min(o.surface_distance_m(x) for o in scenario.obstacles) for x in traj.x)
     body = None
-    if sim != "point":
+    if traj.pose.ndim == 2 and traj.pose.shape[1] == 3 and len(traj.pose):
         body = min(footprint_clearance_m(footprint_box(pose, HALF_LENGTH_M, HALF_WIDTH_M), o)
                    for pose in traj.pose[::10] for o in scenario.obstacles)
     shortest = visibility_shortest_path_m(scenario.start, scenario.target, scenario.obstacles, scenario.d_min)
     length = float(np.sum(np.linalg.norm(np.diff(traj.x, axis=0), axis=1)))
     expected = "loop" if shortest is None else "reached"
-    return {"kind": kind, "seed": seed, "status": result.status, "expected": expected,
+    return {"kind": kind, "seed": seed, "status": status, "expected": expected,
             "dip": scenario.d_min - x_clearance, "body": body,
-            "ratio": length / shortest if shortest and result.status == "reached" else None}
+            "ratio": length / shortest if shortest and status == "reached" else None}
+
+
+def check(kind: str, seed: int, sim: str) -> dict[str, float | str | None]:
+    """Run one map; its status and the independent checks."""
+    scenario = make_map(kind, seed)
+    result = run_trial(scenario, sim=sim)
+    return checks(kind, seed, scenario, result.status, result.trajectory)
+
+
+def replay(out_dir: str) -> list[dict[str, float | str | None]]:
+    """The checks on every 2-D trial a bench --out saved in out_dir (kind: suite/planner/sim)."""
+    rows = []
+    with ResultsStore.open_existing(f"{out_dir}/results.sqlite") as store:
+        for row in store.rows():
+            scenario = make_scenario(row["suite"], int(row["seed"]))
+            if scenario.dim != 2 or row["status"] == "error":
+                continue
+            traj = Trajectory.load_npz(store.trajectory_path(row["key"]))
+            rows.append(checks(f"{row['suite']}/{row['planner']}/{row['sim']}", int(row["seed"]), scenario,
+                               row["status"], traj))
+    return rows
 
 
 def main() -> None:
@@ -104,11 +165,17 @@ def main() -> None:
     parser.add_argument("--seeds", type=int, default=10, help="maps of each kind (default 10)")
     parser.add_argument("--sim", default="point", choices=("point", "kinematic", "dynamic"))
     parser.add_argument("--kinds", default=",".join(KINDS), help=f"comma-separated, of {', '.join(KINDS)}")
+    parser.add_argument("--replay", metavar="OUT", help="check a bench --out's saved 2-D trajectories instead")
     args = parser.parse_args()
-    rows = [check(kind, seed, args.sim) for kind in args.kinds.split(",") for seed in range(args.seeds)]
+    if args.replay:
+        rows = replay(args.replay)
+        kinds = list(dict.fromkeys(str(r["kind"]) for r in rows))
+    else:
+        kinds = args.kinds.split(",")
+        rows = [check(kind, seed, args.sim) for kind in kinds for seed in range(args.seeds)]
     print("| kind | maps | as expected | reached | loop | other | max dip [m] | min body [m] | ratio p50 | worst |")
     print("|---|---|---|---|---|---|---|---|---|---|")
-    for kind in args.kinds.split(","):
+    for kind in kinds:
         mine = [r for r in rows if r["kind"] == kind]
         ratios = [float(r["ratio"]) for r in mine if r["ratio"] is not None]   # type: ignore[arg-type]
         bodies = [float(r["body"]) for r in mine if r["body"] is not None]      # type: ignore[arg-type]

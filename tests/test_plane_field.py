@@ -10,6 +10,9 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from scipy.optimize import minimize
 
 from armbug.core.config import PLANE_TIME_MULTIPLE, TrialConfig, time_limit_s
 from armbug.core.husky import HALF_LENGTH_M, HALF_WIDTH_M
@@ -19,6 +22,8 @@ from armbug.core.planar_map import joined_components, obstacle_gap_m, side_lengt
 from armbug.core.scenario import Scenario, make_scenario
 from armbug.core.scenario_2d import concave_shape
 from armbug.core.yardstick import visibility_shortest_path_m
+from armbug.planners import make_planner
+from armbug.planners.planar_barrier import barrier_filter
 from armbug.trial import TrialResult, run_trial
 
 DIP_TOLERANCE_M = 0.02
@@ -162,3 +167,39 @@ def test_field_2d_is_separate_solvable_and_across_the_line(seed: int) -> None:
             assert obstacle_gap_m(a, b) > 2.0 * d_min
     assert any(o.segment_clearance_m(scenario.start, scenario.target) < d_min for o in obstacles)
     assert visibility_shortest_path_m(scenario.start, scenario.target, obstacles, d_min) is not None
+
+
+def test_leaving_for_a_neighbour_never_heads_into_the_region_it_is_in() -> None:
+    """field-2d seed 1's box and disc: the Husky followed the box 7.6 mm inside its d_min (its
+    tracking error), left, and headed along the tangent to the disc -- through the box's region
+    (before: n_box . v = -0.16 m/s, and the dynamic Husky dipped 8.1 cm). Now the barrier pushes
+    it out at the barrier rate."""
+    box = BoxObstacle(np.array([0.479, 1.878]), half_extents_m=np.array([0.334, 0.397]), yaw_rad=-2.968)
+    disc = SphereObstacle(np.array([-1.168, -2.120]), radius_m=0.515)
+    d_min, x = 0.885, np.array([1.517, 0.945])
+    planner = make_planner("boundary-following", np.array([-3.634, -4.634]), d_min, {"max_speed": 0.5})
+    planner.reset(np.random.default_rng(0))
+    out = planner.plan(x, (box, disc))
+    assert planner.followed == 1                          # it heads for the disc ...
+    d_box, n_box = box.distance_and_normal(x)
+    assert d_box < d_min
+    rate = planner.params.barrier_rate
+    assert float(n_box @ out.v_des_world) >= rate * (d_min - d_box) - 1e-3     # ... out of the box's region
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.lists(st.tuples(st.floats(-math.pi, math.pi), st.floats(0.0, 0.3)), min_size=1, max_size=4),
+       st.floats(-math.pi, math.pi), st.floats(0.05, 0.5))
+def test_barrier_filter_is_the_nearest_command_meeting_every_row(rows: list[tuple[float, float]], heading: float,
+                                                                  speed: float) -> None:
+    """Against scipy's SLSQP on the same problem (every obstacle outside d_min: v = 0 is feasible)."""
+    d_min, rate = 0.5, 10.0
+    clearances = [(d_min + excess, (math.cos(angle), math.sin(angle))) for angle, excess in rows]
+    v_des = (speed * math.cos(heading), speed * math.sin(heading))
+    v = np.array(barrier_filter(v_des, clearances, d_min, rate))
+    normals = np.array([n for _, n in clearances])
+    bounds = np.array([-rate * (d - d_min) for d, _ in clearances])
+    assert np.all(normals @ v >= bounds - 1e-3)      # the slack's share (SLACK_WEIGHT): below 1 mm/s
+    reference = minimize(lambda w: float(np.sum((w - np.array(v_des)) ** 2)), np.zeros(2), method="SLSQP",
+                         constraints=[{"type": "ineq", "fun": lambda w: normals @ w - bounds}])
+    assert np.linalg.norm(v - np.array(v_des)) <= np.linalg.norm(reference.x - np.array(v_des)) + 1e-6

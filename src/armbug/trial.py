@@ -155,6 +155,26 @@ def run_trial(scenario: Scenario, planner: str = "boundary-following", sim: str 
     return run_trial_config(scenario, config, seed=seed, gui=gui, on_step=on_step, observers=observers)
 
 
+def trial_planner_params(scenario: Scenario, config: TrialConfig) -> dict[str, Any]:
+    """The planner's parameters: the config's, and in 2-D the robot's defaults (the Husky's speed
+    cap; the unicycle's turn-rate limit; the dynamic Husky's clearance margin for its lag)."""
+    planner_params = dict(config.planner_params)
+    if scenario.dim == 2:
+        planner_params.setdefault("max_speed", husky.PLANNER_SPEED_M_S)   # the Husky's scale, every 2-D sim
+        if config.sim != "point" and config.planner in TURN_LIMITED_PLANNERS:
+            planner_params.setdefault("turn_rate_limit", husky.MAX_YAW_RATE_RAD_S)   # the unicycle's corners
+        if config.sim == "dynamic" and config.planner in TURN_LIMITED_PLANNERS:
+            planner_params.setdefault("clearance_margin", husky.TRACKING_MARGIN_M)   # the skid-steer's lag
+    return planner_params
+
+
+def trial_time_limit_s(scenario: Scenario, config: TrialConfig) -> float:
+    """The simulated-time limit [s] the trial will run with (core.config.time_limit_s)."""
+    params = planner_class(config.planner).make_params(trial_planner_params(scenario, config))
+    straight_m = float(np.linalg.norm(scenario.target - scenario.start))
+    return time_limit_s(config, scenario.dim, straight_m, params.max_speed)
+
+
 def run_trial_config(scenario: Scenario, config: TrialConfig, seed: int | None = None,
                      gui: bool = False, on_step: StepObserver | None = None,
                      observers: Sequence[TrialObserver] = ()) -> TrialResult:
@@ -165,11 +185,7 @@ def run_trial_config(scenario: Scenario, config: TrialConfig, seed: int | None =
     arm = trial_arm(scenario, config)
     ctrl = make_controller(config.controller, effective_controller_params(config, supervised), arm)
     check_before_building(scenario, config, supervised)
-    planner_params = dict(config.planner_params)
-    if scenario.dim == 2:
-        planner_params.setdefault("max_speed", husky.PLANNER_SPEED_M_S)   # the Husky's scale, every 2-D sim
-        if config.sim != "point" and config.planner in TURN_LIMITED_PLANNERS:
-            planner_params.setdefault("turn_rate_limit", husky.MAX_YAW_RATE_RAD_S)   # the unicycle's corners
+    planner_params = trial_planner_params(scenario, config)
     planner_class(config.planner).make_params(planner_params)            # bad parameters: before any client
     clearances = supervision_clearances(ctrl, scenario.d_min) if supervised else None
     simulation, q_start, q_target = make_sim(scenario, config, gui, ctrl.start_clearance_m(),

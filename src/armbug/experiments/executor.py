@@ -42,7 +42,15 @@ MAX_ATTEMPTS = 2
 IN_FLIGHT_PER_WORKER = 2
 """Trials submitted ahead per worker: enough to keep workers busy, few to re-run on a crash."""
 DEFAULT_TRIAL_TIMEOUT_S = 300.0
-"""Wall-clock budget of one trial [s] before it is stored as an error."""
+"""Wall-clock budget of one trial [s] before it is stored as an error (at least WALL_S_PER_SIM_S
+per simulated second of the trial's own limit, for the real trial)."""
+WALL_S_PER_SIM_S = 10.0
+"""A real trial's wall-clock budget is at least this many seconds per simulated second of its
+time limit [s/s], so that a trial ends by its own time limit and the wall clock only catches a
+hang: a 2-D limit is up to 6x the straight line's time (144 s for a 12 m task), and the dynamic
+Husky, the costliest simulation per step, ran past the fixed 300 s on a loaded machine (the
+costs per simulated second: docs/results/performance.md)."""
+
 
 TrialFunction = Callable[[TrialSpec], tuple[str, dict[str, Any], Any]]
 """spec -> (status, metrics, trajectory or None)."""
@@ -124,6 +132,15 @@ def run_armbug_trial(spec: TrialSpec) -> tuple[str, dict[str, Any], Any]:
     return result.status, result.metrics, result.trajectory
 
 
+def armbug_wall_budget_s(spec: TrialSpec, floor_s: float) -> float:
+    """The real trial's wall-clock budget [s]: floor_s, or WALL_S_PER_SIM_S x its time limit if more."""
+    from ..core.scenario import make_scenario
+    from ..trial import trial_time_limit_s
+
+    scenario = make_scenario(spec.suite, spec.seed, spec.config.arm())
+    return max(floor_s, WALL_S_PER_SIM_S * trial_time_limit_s(scenario, spec.config))
+
+
 @contextmanager
 def _wall_clock_limit(seconds: float) -> Iterator[None]:
     """SIGALRM after `seconds` [s] in a worker's main thread (elsewhere, e.g. a Dask thread: none)."""
@@ -181,7 +198,8 @@ def execute_payload(payload: dict[str, Any], timeout_s: float, trajectory_dir: s
     start = time.perf_counter()
     try:
         spec = TrialSpec.from_payload(payload)
-        status, metrics, trajectory = _run_limited(trial_fn, spec, timeout_s)
+        budget_s = armbug_wall_budget_s(spec, timeout_s) if trial_fn is run_armbug_trial else timeout_s
+        status, metrics, trajectory = _run_limited(trial_fn, spec, budget_s)
         if trajectory_dir is not None and trajectory is not None:
             write_atomic(Path(trajectory_dir) / f"{spec.key}.npz",
                          partial(trajectory.save_npz, compress=False), "trajectory")

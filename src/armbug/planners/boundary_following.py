@@ -92,6 +92,7 @@ from .base import (
     bounded,
     cap_speed_floats,
 )
+from .planar_barrier import barrier_filter
 from .tangents import rotate_in_plane_floats, tangent_projection_floats
 
 TANGENT_CHOICES = ("seed", "goal", "up")
@@ -140,6 +141,13 @@ class BoundaryFollowingParams(PlannerParams):
     """2-D: how far ahead [m] the boundary's turn is read."""
     dip_brake: float = bounded(0.02, "m", MAX_MARGIN_M, "the arm reaches about 1.2 m")
     """2-D: the speed along the boundary falls to 0 this far [m] inside d_min (0: no brake)."""
+    barrier_rate: float = bounded(10.0, "1/s", MAX_GAIN_1_S, "the 240 Hz control rate")
+    """2-D: every command keeps n . v >= -rate (d - d_min) for every obstacle
+    (planners.planar_barrier; 0: no filter). Equal to radial_gain, the followed boundary's row
+    is met by the follower's own radial term."""
+    clearance_margin: float = bounded(0.0, "m", MAX_MARGIN_M, "the arm reaches about 1.2 m")
+    """2-D: the planner works with d_min + this [m] (following, leaving, the barrier): room for a
+    robot whose controlled point lags its command (the trial sets it for the dynamic Husky)."""
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -158,6 +166,8 @@ class BoundaryFollowingPlanner(Planner):
     def __init__(self, goal_world: np.ndarray, d_min: float, params: BoundaryFollowingParams | None = None,
                  robot_base_world: np.ndarray | None = None) -> None:
         super().__init__(goal_world, d_min, params, robot_base_world)
+        if self.goal_world.shape[0] == 2:
+            self.d_min += self.params.clearance_margin     # the d_min it plans with [m]
         self._goal: FloatVec = tuple(self.goal_world.tolist())
         self.rotation = np.eye(3)
         self.reset(np.random.default_rng(0))
@@ -338,12 +348,26 @@ class BoundaryFollowingPlanner(Planner):
     # -- the step ---------------------------------------------------------------------------
     def plan(self, x_world: np.ndarray, obstacles: Sequence[Obstacle],
              clearances: Clearances | None = None) -> PlannerOutput:
-        """Desired velocity at x [m/s]: GO_TO_GOAL, or FOLLOW_BOUNDARY of the union's surface.
-        Each obstacle's distance and normal at x is computed once, on floats (or given)."""
+        """Desired velocity at x [m/s]: GO_TO_GOAL, or FOLLOW_BOUNDARY of the union's surface;
+        in 2-D through the barrier filter (planners.planar_barrier: no command carries x into any
+        obstacle's d_min region). Each obstacle's distance and normal at x is computed once, on
+        floats (or given)."""
         x: FloatVec = tuple(x_world.tolist())
-        to_goal = fv.sub(self._goal, x)
         if clearances is None:
             clearances = [obstacle.distance_and_normal_floats(x) for obstacle in obstacles]
+        out = self._plan_step(x, obstacles, clearances)
+        p = self.params
+        if len(x) == 2 and p.barrier_rate > 0.0:
+            v_des: FloatVec = tuple(out.v_des_world.tolist())
+            v = barrier_filter(v_des, clearances, self.d_min, p.barrier_rate)
+            if v is not v_des:
+                self._v_prev = v = cap_speed_floats(v, p.max_speed)
+                out.v_des_world = np.array(v)
+        return out
+
+    def _plan_step(self, x: FloatVec, obstacles: Sequence[Obstacle], clearances: Clearances) -> PlannerOutput:
+        """The automaton's step at x [m] (floats), before the barrier filter."""
+        to_goal = fv.sub(self._goal, x)
         self._obstacles_now = obstacles
         if self.mode == FOLLOW and self.followed is not None:
             d, n = self._nearest_of_union(x, obstacles, clearances, self.followed)

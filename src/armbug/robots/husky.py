@@ -25,6 +25,9 @@ SETTLE_TIME_S = 0.5
 """The Husky is dropped from rest and settles on its wheels this long [s] before the trial starts."""
 BODY_QUERY_M = 20.0
 """Search radius of getClosestPoints [m]: beyond any 2-D scenario, so every obstacle answers."""
+BODY_REACH_SLACK_M = 0.05
+"""Added to the collision shapes' measured horizontal reach from the base [m]: the base's pitch
+and roll while driving, the wheels' turning (the reach only screens which obstacles to query)."""
 
 
 @contextmanager
@@ -80,6 +83,19 @@ class HuskySimulation(WheeledSimulation):
         for _ in range(int(round(SETTLE_TIME_S / self.timestep_s))):
             pb.stepSimulation(physicsClientId=cid)
         self._pose = self._read_pose()
+        self.body_reach_m = self._horizontal_reach_m() + BODY_REACH_SLACK_M
+
+    def _horizontal_reach_m(self) -> float:
+        """The farthest horizontal distance [m] of any collision shape's bounding-box corner from the
+        base position (after settling)."""
+        cid, base = self._cid, self._pose[:2]
+        reach = 0.0
+        for link in range(-1, pb.getNumJoints(self.robot_id, physicsClientId=cid)):
+            low, high = pb.getAABB(self.robot_id, link, physicsClientId=cid)
+            for cx in (low[0], high[0]):
+                for cy in (low[1], high[1]):
+                    reach = max(reach, math.hypot(cx - base[0], cy - base[1]))
+        return reach
 
     def _read_pose(self) -> NDArray[np.float64]:
         position, quat = pb.getBasePositionAndOrientation(self.robot_id, physicsClientId=self._cid)
@@ -107,10 +123,20 @@ class HuskySimulation(WheeledSimulation):
         self.time_s += self.timestep_s
 
     def body_clearance_m(self) -> float:
-        """Smallest distance [m] between any of the Husky's collision shapes and any obstacle body."""
+        """Smallest distance [m] between any of the Husky's collision shapes and any obstacle body.
+        Obstacles are asked nearest first by a lower bound -- the base position's horizontal
+        surface distance less `body_reach_m` (a 3-D distance is never below its horizontal part)
+        -- and only while that bound is below the best distance found: the same minimum as asking
+        all of them, for ~1-2 PyBullet queries a step instead of one per obstacle."""
+        base = self._pose[:2]
+        bounds = sorted((o.surface_distance_m(base) - self.body_reach_m, body)
+                        for o, body in zip(self.obstacles, self.obstacle_ids))
         best = math.inf
-        for body in self.obstacle_ids:
-            for point in pb.getClosestPoints(self.robot_id, body, BODY_QUERY_M, physicsClientId=self._cid):
+        for bound, body in bounds:
+            if bound >= best:
+                break
+            for point in pb.getClosestPoints(self.robot_id, body, min(BODY_QUERY_M, max(best, 0.0)),
+                                             physicsClientId=self._cid):
                 best = min(best, float(point[8]))
         return best
 
