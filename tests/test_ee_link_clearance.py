@@ -8,7 +8,7 @@ import numpy as np
 import pybullet_data
 import pytest
 
-from armbug.control.qp import QpController, QpParams, ee_link_clearance_rule
+from armbug.control.qp import EE_BODY_MIN_CLEARANCE_M, QpController, QpParams, ee_link_clearance_rule
 from armbug.core import iiwa
 from armbug.core.obstacles import SphereObstacle
 from armbug.core.scenario import Scenario
@@ -30,7 +30,10 @@ def test_rule_at_the_reported_case() -> None:
     got = ctrl.ee_link_clearance_m(0.1)
     assert got == pytest.approx(0.1 - iiwa.EE_LINK_REACH_MESH_M)
     assert ee_link_clearance_rule(0.03, 0.2) == pytest.approx(0.03)         # D is the cap
-    assert ee_link_clearance_rule(0.1, 0.05) == 0.0                        # never negative
+    assert ee_link_clearance_rule(0.1, 0.05) == pytest.approx(EE_BODY_MIN_CLEARANCE_M)   # the floor
+    assert ee_link_clearance_rule(0.01, 0.05) == pytest.approx(0.01)       # D caps the floor too
+    assert ee_link_clearance_rule(0.1, 0.015) == pytest.approx(0.015)      # and d_min
+    assert ee_link_clearance_rule(0.1, 0.0) == 0.0                         # never negative
     assert QpController(QpParams(ee_link_clearance=0.01)).ee_link_clearance_m(0.1) == 0.01
 
 

@@ -485,7 +485,7 @@ class _TrialLoop:
         angular = arm.ee_angular_jacobian_world() if needs and arm is not None else None
         turn = (rotation_error_world(arm.ee_orientation_world(), self.orientation_target)
                 if needs and arm is not None and self.orientation_target is not None else None)
-        near = (arm.capsule_self_rows(self.self_radius_m, modelled_only=True)
+        near = (arm.self_rows_for_qp(self.self_radius_m)
                 if needs and arm is not None and self.self_radius_m > 0.0 else None)
         return arm_command(self.controller, self.rec.q[i_rec].copy(), sim.ee_jacobian_world(), v_des_world, self.dt,
                            self._obstacle_velocities, ee_clearances, self.scenario.d_min, sim.point_jacobians_at_world,

@@ -57,7 +57,7 @@ class ControlInput:
     them so (a controller then needs no copy to stack them)."""
     self_rows: list[tuple[float, ...]] | None = None
     """Non-adjacent link pairs nearer than the controller's `self_radius_m`: (link a, link b,
-    distance [m], point on a (3), point on b (3) [m]), world frame."""
+    distance [m], point on a (3), point on b (3) [m][, unit normal from b to a (3)]), world frame."""
 
     def proximity_arrays(self) -> ProximityArrays | None:
         """`proximity_rows`, `proximity_batch` or `proximities` as arrays; None when there are

@@ -395,7 +395,8 @@ SELF_START_MARGIN_M = 0.005
 
 
 class SelfClearance(Constraint):
-    """Per non-adjacent link pair (ControlInput.self_rows, the conservative capsules) within
+    """Per non-adjacent link pair (ControlInput.self_rows: PyBullet's meshes in a trial, rows with
+    their unit normal b -> a; or capsule rows, the normal from the points) within
     d_s + `influence_margin_m`: n^T (J_a - J_b) qd >= -xi (d - d_s) / margin, with n the unit
     normal from b's closest point to a's and J_a, J_b the points' Jacobians: the pair's distance
     shrinks at most at the damper's rate. d_s = `self_clearance_m`, or for a pair already nearer at
@@ -436,6 +437,9 @@ class SelfClearance(Constraint):
         normal = on_a - on_b
         length = np.linalg.norm(normal, axis=1)
         normal = normal / np.maximum(length, TOUCH_EPS_M)[:, None]
+        for i, k in enumerate(keep):
+            if len(k[4]) >= 9:                        # a mesh row's own normal (b -> a; right when they overlap)
+                normal[i] = k[4][6:9]
         g, h = rows.take(m)
         g[:] = -np.einsum("ij,ijk->ik", normal, jac[:m] - jac[m:])
         gap = np.array([k[2] - k[3] for k in keep])

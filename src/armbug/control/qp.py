@@ -50,9 +50,16 @@ ARM_CLEARANCE_M = 0.1
 """d_s: the distance every link keeps from every obstacle surface [m] (`--arm-clearance`)."""
 EE_LINK_CLEARANCE_AUTO = -1.0
 """`ee_link_clearance` default: d_s for the end-effector link itself follows the rule
-`ee_link_clearance_rule` (min(arm_clearance, d_min - the link's reach from the EE point)):
+`ee_link_clearance_rule` (min(arm_clearance, d_min - the link's reach from the EE point), at
+least EE_BODY_MIN_CLEARANCE_M, or arm_clearance or d_min if smaller):
 the planner keeps the EE point d_min away, and a larger d_s would fight it. A value >= 0
 given as a parameter overrides the rule."""
+EE_BODY_MIN_CLEARANCE_M = 0.02
+"""The rule's floor [m]: the end-effector body keeps at least this (or arm_clearance when that is
+smaller) however large it is against d_min. A hand wider than d_min (the Panda's is 0.21 m across,
+reach 0.116 m from the flange; clutter's d_min 0.095 m) would otherwise get d_s = 0 and graze the
+obstacles (Panda clutter: fingers 0.3 mm from a box); with 2 cm it turns the wrist instead. The
+iiwa's EE link (reach 0.056 m) keeps d_min - reach >= 0.044 m in every 3-D suite: unchanged."""
 INFLUENCE_MARGIN_M = 0.2
 """d_i = d_s + this [m]: pairs farther than d_i are not constrained."""
 APPROACH_GAIN_M_S = 0.5
@@ -93,14 +100,18 @@ SOLVER = "daqp"
 qpsolvers.solve_qp (the fallback, ~15 us more)."""
 
 
-SELF_COLLISION_DEFAULT = False
-"""The self-clearance rows are opt-in (`self_collision=true`): on the capsules they hold some
-tracked joint-space plans (rrt-connect on clutter seed 1 times out with them, reaches without),
-where the meshes would have let the arm pass; result.json's min_self_clearance is always measured."""
+SELF_COLLISION_DEFAULT = True
+"""The self-clearance rows are on (`self_collision=false` turns them off), for the pairs that can meet
+inside the joint limits (`RobotSpec.self_row_pairs`, robots.self_pairs) and whose capsules keep
+their clearance at the home posture. With every non-adjacent pair the capsules held some tracked
+joint-space plans where the meshes never come near (the iiwa's links 2 and 4: capsules 1 cm,
+meshes >= 8.2 cm anywhere inside the limits; rrt-connect on clutter seed 1 timed out); pruned, it
+reaches. result.json's min_self_clearance is measured either way."""
 SELF_CLEARANCE_AUTO = -1.0
 """`self_clearance` default: the arm's own (its data file's `self_clearance_m`, 1 cm)."""
-SELF_INFLUENCE_M = 0.03
-"""A non-adjacent link pair's damper acts within its d_s + this [m]."""
+SELF_INFLUENCE_M = 0.02
+"""A non-adjacent link pair's damper acts within its d_s + this [m] (it was 3 cm: 2 cm asks fewer
+pairs on the meshes each step; benchmarks/self_rows_cost.py)."""
 
 ORIENTATION_WEIGHT = 0.01
 """w_o: the orientation task's weight in the cost, 1/2 w_o |A qd - k e|^2 [per (rad/s)^2], against the
@@ -178,10 +189,11 @@ class QpParams:
 def ee_link_clearance_rule(arm_clearance_m: float, d_min_m: float, link_model: str = LINK_MODEL,
                            spec: RobotSpec = IIWA14) -> float:
     """d_s of the end-effector link [m]: as much as d_min and the link's own size allow,
-    min(arm_clearance, d_min - reach), reach = how far the EE body (in `link_model`'s geometry)
-    extends from the EE point (the arm's `RobotSpec`); never below 0."""
+    min(arm_clearance, max(d_min - reach, min(EE_BODY_MIN_CLEARANCE_M, d_min))), reach = how far the
+    EE body (in `link_model`'s geometry) extends from the EE point (the arm's `RobotSpec`); never
+    below 0, and the floor never more than d_min itself."""
     reach = spec.ee_link_reach_capsule_m if link_model == "capsules" else spec.ee_link_reach_mesh_m
-    return max(0.0, min(arm_clearance_m, d_min_m - reach))
+    return max(0.0, min(arm_clearance_m, max(d_min_m - reach, min(EE_BODY_MIN_CLEARANCE_M, d_min_m))))
 
 
 class QpController(Controller):
@@ -204,7 +216,7 @@ class QpController(Controller):
             self._link_clearance,
             EeClearance(p.ee_influence, p.ee_hard_margin, p.approach_gain, spec)]
         self._self_clearance: SelfClearance | None = None
-        if p.self_collision and spec.self_link_pairs:
+        if p.self_collision and spec.self_row_pairs:
             d_self = spec.self_clearance_m if p.self_clearance == SELF_CLEARANCE_AUTO else float(p.self_clearance)
             self._self_clearance = SelfClearance(d_self, p.self_influence, p.approach_gain)
             self.clearance_constraints.append(self._self_clearance)

@@ -14,6 +14,9 @@ CAPSULE_BACKENDS = ("auto", "pinocchio", "pybullet")
 Capsules = tuple[tuple[tuple[NDArray[np.float64], NDArray[np.float64], float], ...], ...]
 """A capsule link model: per moving link, its capsules (end a (3,), end b (3,) [m] in the
 link's URDF frame, radius [m])."""
+FixedCapsules = tuple[tuple[int, tuple[tuple[NDArray[np.float64], NDArray[np.float64], float], ...]], ...]
+"""Per fixed link (no joint moves it): (PyBullet link index, -1 the root; its capsules (a (3,), b (3,)
+[m], radius [m]) in the link's URDF frame)."""
 PAIR_COLUMNS = 9
 """A pair row: link, obstacle, distance [m], point on the link (3) and on the obstacle (3) [m]."""
 

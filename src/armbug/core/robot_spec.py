@@ -64,6 +64,8 @@ class RobotSpec:
     link_joint_count: tuple[int, ...] = tuple(range(1, 8))
     """Per PyBullet link 0..: how many controlled joints, from the first, move it."""
     link_names: tuple[str, ...] = ()
+    root_link: str = ""
+    """The URDF's root link (PyBullet index -1)."""
     joint_names: tuple[str, ...] = ()
     motor_force_n_m: NDArray[np.float64] | None = None
     """Force of the dynamic simulation's velocity motors [N m] (None: 300 each, the iiwa's URDF)."""
@@ -78,6 +80,9 @@ class RobotSpec:
     ee_link_reach_capsule_m: float = 0.062
     tangent: str = "up"
     self_clearance_m: float = SELF_CLEARANCE_M
+    self_row_pairs_given: tuple[tuple[int, int], ...] | None = None
+    """The non-adjacent pairs that can meet inside the joint limits (the data file's `self_pairs`,
+    from robots.self_pairs); None: every non-adjacent pair (`self_row_pairs`)."""
     speed_source: str = ""
 
     @property
@@ -109,6 +114,12 @@ class RobotSpec:
         links = sorted(counts)
         return tuple((a, b) for i, a in enumerate(links) for b in links[i + 1:]
                      if abs(counts[a] - counts[b]) >= SELF_PAIR_MIN_BODIES)
+
+    @property
+    def self_row_pairs(self) -> tuple[tuple[int, int], ...]:
+        """The pairs the QP's self-clearance rows consider: the data file's `self_pairs` (the pairs
+        that can meet), else every non-adjacent pair (`self_link_pairs`)."""
+        return self.self_link_pairs if self.self_row_pairs_given is None else self.self_row_pairs_given
 
     @property
     def moving_links(self) -> tuple[int, ...]:
@@ -213,13 +224,36 @@ def _from_urdf(arm: UrdfArm, name: str, urdf: str, data: dict[str, Any], speed_l
     return RobotSpec(
         name=name, joint_lower_rad=lower, joint_upper_rad=upper, joint_speed_limit_rad_s=speed, home_q_rad=home,
         ee_link_index=ee_index, joint_torque_limit_n_m=torque, urdf=urdf, urdf_file=arm.path, ee_link=arm.ee_link,
-        joint_indices=tuple(arm.chain), link_joint_count=spec_links, link_names=arm.link_names,
+        joint_indices=tuple(arm.chain), link_joint_count=spec_links, link_names=arm.link_names, root_link=arm.root,
         joint_names=tuple(j.name for j in chain), motor_force_n_m=motor, frozen_joints=frozen,
         shoulder_world_m=shoulder, reach_m=float(reach), workspace_yaw_rad=math.radians(workspace.get("yaw_deg", 0.0)),
         ee_link_reach_mesh_m=mesh_reach, ee_link_reach_capsule_m=capsule_reach, tangent=str(data.get("tangent", "up")),
         self_clearance_m=float(data.get("self_clearance_m", SELF_CLEARANCE_M)),
+        self_row_pairs_given=_self_pairs(arm, data, spec_links),
         speed_source=str(limits.get("speed_source", "the URDF's velocity limits" if speed_limit_rad_s is None
                                     else "--speed-limit")))
+
+
+def _self_pairs(arm: UrdfArm, data: dict[str, Any],
+                link_joint_count: tuple[int, ...]) -> tuple[tuple[int, int], ...] | None:
+    """The data file's `self_pairs` ([[link name, link name], ...]) as PyBullet index pairs (a < b),
+    each checked to be a non-adjacent pair of the arm; None when the file has none."""
+    if "self_pairs" not in data:
+        return None
+    counts = {-1: 0, **dict(enumerate(link_joint_count))}
+    out = []
+    for pair in data["self_pairs"]:
+        if not isinstance(pair, list) or len(pair) != 2 or not all(isinstance(n, str) for n in pair):
+            raise InputError("self_pairs", f"{pair!r} is not two link names")
+        known = {arm.root, *arm.link_names}
+        for link in pair:
+            if link not in known:
+                raise InputError("self_pairs", f"{link!r} is not a link of {arm.path}")
+        a, b = sorted(arm.link_index(n) for n in pair)
+        if abs(counts[a] - counts[b]) < SELF_PAIR_MIN_BODIES:
+            raise InputError("self_pairs", f"{pair!r} are neighbours (one joint apart): they touch by design")
+        out.append((a, b))
+    return tuple(sorted(set(out)))
 
 
 def _frozen(arm: UrdfArm, k: int) -> float:

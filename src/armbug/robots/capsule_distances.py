@@ -27,7 +27,7 @@ import numpy as np
 
 from ..core import iiwa
 from ..core.obstacles import BoxObstacle, Obstacle, SphereObstacle
-from ..core.proximity import Capsules
+from ..core.proximity import Capsules, FixedCapsules
 from ..core.robot_spec import RobotSpec
 from .base import POINT_BODY_RADIUS_M
 from .urdf_files import loadable_urdf
@@ -95,7 +95,8 @@ class PinocchioCapsuleArm:
     link_capsules.CapsuleArm."""
 
     def __init__(self, obstacles: Sequence[Obstacle], contact_distances_m: Sequence[float],
-                 capsules: Capsules, spec: RobotSpec = iiwa.IIWA14) -> None:
+                 capsules: Capsules, spec: RobotSpec = iiwa.IIWA14,
+                 fixed: FixedCapsules = ()) -> None:
         import coal
         import pinocchio as pin
 
@@ -114,19 +115,28 @@ class PinocchioCapsuleArm:
                                                               frame.placement * placement,
                                                               coal.Capsule(float(radius), length)))
                 capsule_links.append(link)
+        n_link_capsules = len(capsule_links)
+        for link, link_capsules in fixed:
+            frame = self.model.frames[self.model.getFrameId(spec.root_link if link < 0 else spec.link_names[link])]
+            for a, b, radius in link_capsules:
+                placement, length = capsule_placement(pin, a, b)
+                geometry.addGeometryObject(pin.GeometryObject(f"fixed_{link + 1}_capsule", frame.parentJoint,
+                                                              frame.placement * placement,
+                                                              coal.Capsule(float(radius), length)))
+                capsule_links.append(link)
         self.obstacles = list(obstacles)
         first_obstacle = len(capsule_links)
         for k, obstacle in enumerate(self.obstacles):
             shape, pose = obstacle_geometry(pin, coal, obstacle)
             geometry.addGeometryObject(pin.GeometryObject(f"obstacle_{k}", 0, pose, shape))
         pairs: list[tuple[int, int, float]] = []
-        for g, link in enumerate(capsule_links):
+        for g, link in enumerate(capsule_links[:n_link_capsules]):      # the fixed links': self pairs only
             for k, offset in enumerate(contact_distances_m):
                 geometry.addCollisionPair(pin.CollisionPair(g, first_obstacle + k))
                 pairs.append((link, k, float(offset)))
         first_self = len(pairs)
         by_link = {link: g for g, link in enumerate(capsule_links)}
-        self_pairs = [(la, lb) for la, lb in spec.self_link_pairs if la in by_link and lb in by_link]
+        self_pairs = [(la, lb) for la, lb in spec.self_row_pairs if la in by_link and lb in by_link]
         for la, lb in self_pairs:
             geometry.addCollisionPair(pin.CollisionPair(by_link[la], by_link[lb]))
         self.geometry = geometry
@@ -147,7 +157,7 @@ class PinocchioCapsuleArm:
         self._synced = self._q.copy()
 
     def self_rows(self, q_rad: np.ndarray, within_m: float) -> list[tuple[float, ...]]:
-        """The capsules of the arm's non-adjacent link pairs (`RobotSpec.self_link_pairs`) nearer
+        """The capsules of the arm's link pairs that can meet (`RobotSpec.self_row_pairs`) nearer
         than `within_m` [m] at q: rows (link a, link b, distance [m], point on a (3), point on b (3)
         [m]); the distances of the last `sync` when q is the same."""
         if self._synced is None or not np.array_equal(self._synced, q_rad) or self._moving:

@@ -24,7 +24,7 @@ from ._pybullet import pb
 from .base import Simulation
 from .bodies import D_MIN_SPHERE_RGBA, create_obstacle_body
 from .capsule_distances import PinocchioCapsuleArm, pinocchio_available
-from .link_capsules import CapsuleArm, link_capsules
+from .link_capsules import CapsuleArm, fixed_link_capsules, link_capsules
 from .urdf_files import loadable_urdf
 
 GRAVITY_M_S2 = 9.81
@@ -136,7 +136,8 @@ class ArmSimulation(Simulation):
         self._capsules: CapsuleArm | PinocchioCapsuleArm | None = None
         self.capsule_backend_used: str | None = None
         self._capsule_backend: str | None = None
-        self._self_modelled: frozenset[tuple[int, int]] | None = None
+        self._self_screened: frozenset[tuple[int, int]] | None = None
+        """The self-row pairs the capsule model holds (both links have a capsule)."""
         """Which backend answered the capsule queries ("pinocchio" or "pybullet"; None: none asked)."""
         self.reset(spec.home_q_rad if q_init_rad is None else q_init_rad)
 
@@ -340,32 +341,42 @@ class ArmSimulation(Simulation):
                 raise InputError("qp.capsule_backend", "pinocchio needs the dynamics extra (pin >= 3.4): "
                                                        "pip install 'armbug[dynamics]', or use auto or pybullet")
             use_pinocchio = self.capsule_backend == "pinocchio" or (self.capsule_backend == "auto" and available)
-            model = PinocchioCapsuleArm if use_pinocchio else CapsuleArm
             self._capsule_backend = "pinocchio" if use_pinocchio else "pybullet"
-            self._capsules = model(self.obstacles, self.contact_distances_m,
-                                   link_capsules(self._cid, self.robot_id, self.spec), self.spec)
+            capsules = link_capsules(self._cid, self.robot_id, self.spec)
+            self._capsules = (PinocchioCapsuleArm(self.obstacles, self.contact_distances_m, capsules, self.spec,
+                                                  fixed_link_capsules(self.spec)) if use_pinocchio
+                              else CapsuleArm(self.obstacles, self.contact_distances_m, capsules, self.spec))
         return self._capsules
 
-    def capsule_self_rows(self, within_m: float, modelled_only: bool = False) -> list[tuple[float, ...]]:
-        """The capsule model's non-adjacent link pairs nearer than `within_m` [m] at the current q:
-        rows (link a, link b, distance [m], point on a (3), point on b (3) [m]); conservative (never
-        farther apart than the meshes). `modelled_only`: just the pairs the capsules can stand for,
-        those at least `self_clearance_m` apart at the home posture (`self_modelled_pairs`)."""
-        rows = self._capsule_model().self_rows(self._q, within_m)
-        if not modelled_only:
-            return rows
-        modelled = self.self_modelled_pairs()
-        return [r for r in rows if (int(r[0]), int(r[1])) in modelled]
+    def capsule_self_rows(self, within_m: float) -> list[tuple[float, ...]]:
+        """The capsule model's link pairs (`RobotSpec.self_row_pairs`) nearer than `within_m` [m] at
+        the current q: rows (link a, link b, distance [m], point on a (3), point on b (3) [m]);
+        conservative (never farther apart than the meshes)."""
+        return self._capsule_model().self_rows(self._q, within_m)
 
-    def self_modelled_pairs(self) -> frozenset[tuple[int, int]]:
-        """The non-adjacent link pairs whose capsules keep `self_clearance_m` at the home posture:
-        the QP's self-clearance rows. A pair whose capsules already overlap there (the iiwa's wrist,
-        links 5 and 7: capsules -1.3 cm apart, meshes 2.9 cm) would hold the arm to a posture the
-        meshes do not need; it is left to the mesh metric (result.json's min_self_clearance)."""
-        if self._self_modelled is None:
-            rows = self._capsule_model().self_rows(self.spec.home_q_rad, math.inf)
-            self._self_modelled = frozenset((int(r[0]), int(r[1])) for r in rows if r[2] >= self.spec.self_clearance_m)
-        return self._self_modelled
+    def self_rows_for_qp(self, within_m: float) -> list[tuple[float, ...]]:
+        """The QP's self-clearance rows at the current q: every pair of `RobotSpec.self_row_pairs`
+        nearer than `within_m` [m] on PyBullet's meshes, rows (link a, link b, distance [m], point on
+        a (3), point on b (3) [m], unit normal from b to a (3)). A pair both of whose links have a
+        capsule is asked on the meshes only when its capsules come within `within_m` (they are
+        never farther apart than the meshes, so none is missed); a pair with the root (no capsule)
+        is asked directly (PyBullet culls a far pair in a few us). The capsules alone would hold
+        the arm where the meshes never come near (the xArm6's links 3 and 5: capsules 1 cm,
+        meshes > 3 cm), and miss pairs whose capsules overlap by construction (the iiwa's wrist)."""
+        if self._self_screened is None:
+            self._self_screened = frozenset(
+                (int(r[0]), int(r[1])) for r in self._capsule_model().self_rows(self.spec.home_q_rad, math.inf))
+        near = {(int(r[0]), int(r[1])) for r in self._capsule_model().self_rows(self._q, within_m)}
+        cid, robot = self._cid, self.robot_id
+        rows: list[tuple[float, ...]] = []
+        for a, b in self.spec.self_row_pairs:
+            if (a, b) in self._self_screened and (a, b) not in near:
+                continue
+            found = pb.getClosestPoints(robot, robot, within_m, a, b, physicsClientId=cid)
+            if found:
+                c = min(found, key=lambda point: point[8])
+                rows.append((a, b, c[8], *c[5], *c[6], *c[7]))
+        return rows
 
     def arm_proximity_arrays(self, within_m: float = 0.0) -> tuple[np.ndarray, np.ndarray, np.ndarray,
                                                                     np.ndarray, np.ndarray]:

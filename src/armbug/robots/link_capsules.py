@@ -29,7 +29,7 @@ from ..core.capsule_fit import (  # noqa: F401  (re-exported: tests and tools us
     slab_points,
 )
 from ..core.obstacles import Obstacle
-from ..core.proximity import Capsules
+from ..core.proximity import Capsules, FixedCapsules
 from ..core.robot_spec import RobotSpec
 from ..core.urdf import read_urdf
 from ._pybullet import pb
@@ -82,6 +82,28 @@ def link_capsules(client_id: int, robot_id: int, spec: RobotSpec = iiwa.IIWA14) 
     return _capsules_cache[key]
 
 
+_fixed_cache: dict[tuple[str, str, str], FixedCapsules] = {}
+
+
+def fixed_link_capsules(spec: RobotSpec) -> FixedCapsules:
+    """The capsules holding the collision geometry of the links no joint moves (the root and any
+    link fixed to it, e.g. the xArm6's link_base), each in its URDF frame; links without geometry
+    left out. Only the self-clearance screen uses them (robots.iiwa.ArmSimulation.self_rows_for_qp):
+    a fixed link keeps no clearance from obstacles. A capsule holding every vertex holds their
+    convex hull, what PyBullet collides."""
+    key = (spec.name, spec.pybullet_file(), spec.ee_link)
+    if key not in _fixed_cache:
+        arm = read_urdf(spec.pybullet_file(), spec.ee_link)
+        fixed = [(-1, arm.root)] + [(k, spec.link_names[k]) for k, c in enumerate(spec.link_joint_count) if c == 0]
+        out = []
+        for k, name in fixed:
+            vertices = link_collision_vertices(arm, name)
+            if vertices.size:
+                out.append((k, tuple(fit_capsules(vertices, CAPSULES_PER_LINK))))
+        _fixed_cache[key] = tuple(out)
+    return _fixed_cache[key]
+
+
 class CapsuleArm:
     """The capsule model (`link_capsules`) in its own (never stepped) PyBullet client, with
     the obstacles."""
@@ -99,7 +121,7 @@ class CapsuleArm:
         self._joint_indices = list(spec.joint_indices)
         self._moving = [(body, o) for body, o in zip(self.obstacle_ids, self.obstacles) if o.moving]
         self._queries = list(zip(range(len(self.obstacle_ids)), self.obstacle_ids, self._offsets))
-        self._self_pairs = [(a, b) for a, b in spec.self_link_pairs
+        self._self_pairs = [(a, b) for a, b in spec.self_row_pairs
                             if a >= 0 and capsules[a] and capsules[b]]
         self._self_links = sorted({link for pair in self._self_pairs for link in pair})
         self._capsules = capsules

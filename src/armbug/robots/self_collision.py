@@ -38,7 +38,7 @@ def mesh_pair_distance_m(sim: ArmSimulation, a: int, b: int, within_m: float = S
 def min_self_clearance_m(sim: ArmSimulation, q_rows_rad: np.ndarray) -> float:
     """The smallest mesh distance [m] between non-adjacent links over the recorded configurations
     (T, n) (see the module docstring), at most SELF_QUERY_M; leaves the arm at the last row."""
-    if q_rows_rad.shape[0] == 0 or not sim.spec.self_link_pairs:
+    if q_rows_rad.shape[0] == 0 or not sim.spec.self_row_pairs:
         return SELF_QUERY_M
     nearest: dict[tuple[int, int], list[tuple[float, int]]] = {}
     samples = list(range(0, q_rows_rad.shape[0], SELF_SAMPLE_STRIDE))
