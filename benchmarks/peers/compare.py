@@ -10,7 +10,10 @@
 Per row of a table: (1) armbug's trials through `armbug sweep` (trajectories saved) into
 OUT/<row>/results.sqlite, skipped when the store is complete; (2) the row's scenarios exported
 with `armbug scenario --suite S --seed N`, each with the start configuration armbug's trial
-began in (q[0] of its trajectory: both start alike), into OUT/<row>/scenarios.json; (3) the
+began in (q[0] of its trajectory: both start alike) and, for a moving obstacle, its trajectory
+as armbug moves it (`obstacle_trajectories`: the centre at every peer control step, from
+`Obstacle.position_at`; the runners check their own reading of `path`/`sweep`/`velocity`
+against it on load, so they move the obstacles identically), into OUT/<row>/scenarios.json; (3) the
 peer runner (benchmarks/peers/<peer>_runner.py, `--peer-python`: a separate environment with
 benchmarks/peers/requirements.txt) on that file into OUT/<row>/<peer>.json; (4) the table:
 reached, smallest EE and link clearances [m], and on the seeds both reach the median path
@@ -34,6 +37,10 @@ from pathlib import Path
 import numpy as np
 
 HERE = Path(__file__).resolve().parent
+PEER_DT_S = 1.0 / 240.0
+"""The peers' control period [s] (peer_task.DT_S): the exported trajectories' sample spacing."""
+PEER_MAX_TIME_S = 30.0
+"""The peers' run length [s] (peer_task.MAX_TIME_S): the exported trajectories' extent."""
 
 
 @dataclass(frozen=True)
@@ -108,6 +115,9 @@ def export_scenarios(row: Row, folder: Path, trials: dict[int, dict]) -> Path:
                                str(seed), *(["--robot", row.robot] if row.robot else [])], check=True,
                               capture_output=True, text=True).stdout
         entry: dict = {"scenario": json.loads(text)}
+        trajectories = obstacle_trajectories(entry["scenario"])
+        if trajectories:
+            entry["obstacle_trajectories"] = trajectories
         npz = next(folder.rglob(f"{trials[seed]['key']}.npz"), None) if seed in trials else None
         if npz is not None:
             with np.load(npz) as record:
@@ -116,6 +126,20 @@ def export_scenarios(row: Row, folder: Path, trials: dict[int, dict]) -> Path:
         entries.append(entry)
     path.write_text(json.dumps(entries))
     return path
+
+
+def obstacle_trajectories(scenario: dict) -> list[dict]:
+    """Each moving obstacle's centre [m] at t = k PEER_DT_S, k = 0 .. PEER_MAX_TIME_S / PEER_DT_S, as
+    armbug moves it: [{"obstacle": index, "dt": [s], "centers": [[x, y, z], ...]}]."""
+    from armbug.core.scenario import Scenario  # armbug's own reading of the motion
+
+    steps = int(round(PEER_MAX_TIME_S / PEER_DT_S))
+    out = []
+    for k, obstacle in enumerate(Scenario.from_dict(scenario).obstacles):
+        if obstacle.moving:
+            centers = [obstacle.position_at(i * PEER_DT_S).tolist() for i in range(steps + 1)]
+            out.append({"obstacle": k, "dt": PEER_DT_S, "centers": centers})
+    return out
 
 
 def run_peer(row: Row, scenarios: Path, folder: Path, python: str) -> Path:

@@ -37,6 +37,9 @@ STALL_SPEED_M_S, STALL_TIME_S = 1e-3, 2.0
 """A run is stalled when the EE moved slower than 1 mm/s for 2 s away from the goal (armbug's deadlock rule)."""
 PATH_VELOCITY_STEP_S = 1e-3
 """A path's velocity is its finite difference over this [s]."""
+TRAJECTORY_TOLERANCE_M = 1e-9
+"""An exported obstacle trajectory (compare.py: armbug's own positions) and this runner's reading of
+the obstacle's motion may differ by at most this [m] at any sample, else the run is refused."""
 POINT_RADIUS_M = 0.001
 """A point obstacle becomes a ball this small in a peer's collision model (added back to distances)."""
 
@@ -181,11 +184,24 @@ def load_tasks(paths: list[Path]) -> list[Task]:
             if len(scenario["start"]) != 3:
                 raise SystemExit(f"peer: {path}: {scenario.get('name')} is not a 3-D scenario")
             q = entry.get("q_start") if "scenario" in entry else None
+            obstacles = tuple(obstacle_from_json(o) for o in scenario["obstacles"])
+            check_trajectories(scenario.get("name"), obstacles, entry.get("obstacle_trajectories", []))
             tasks.append(Task(scenario["name"], scenario.get("seed"), np.asarray(scenario["start"], float),
                               np.asarray(scenario["target"], float), float(scenario["d_min"]),
-                              tuple(obstacle_from_json(o) for o in scenario["obstacles"]),
-                              None if q is None else np.asarray(q, float)))
+                              obstacles, None if q is None else np.asarray(q, float)))
     return tasks
+
+
+def check_trajectories(name: str | None, obstacles: tuple[Obstacle, ...], trajectories: list[dict[str, Any]]) -> None:
+    """Refuse a scenario whose exported obstacle trajectories ({obstacle, dt [s], centers [m]}, armbug's
+    positions) this runner's `Obstacle.center_at` does not reproduce within TRAJECTORY_TOLERANCE_M."""
+    for traj in trajectories:
+        obstacle, dt = obstacles[int(traj["obstacle"])], float(traj["dt"])
+        worst = max(float(np.linalg.norm(obstacle.center_at(k * dt) - np.asarray(c, float)))
+                    for k, c in enumerate(traj["centers"]))
+        if worst > TRAJECTORY_TOLERANCE_M:
+            raise SystemExit(f"peer: {name}: obstacle {traj['obstacle']} moves {worst:.3g} m away from the "
+                             "exported trajectory")
 
 
 def servo(x: np.ndarray, target: np.ndarray) -> np.ndarray:

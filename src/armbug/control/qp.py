@@ -87,6 +87,9 @@ EVADE_REASON = ("evade: a moving obstacle made the clearance rows infeasible; th
 PINCH_REASON = ("outrun (pinch): a moving obstacle closes in on a link that the static obstacles and the joint "
                 "speed limits leave no way out fast enough")
 """The protective stop's reason when the evading step shows a pinch (`QpController._pinched`)."""
+PINCH_NEAR_M = 0.005
+"""A pinch stops the arm only once the pressed pair is within this much [m] beyond its d_s: farther
+out the evading step goes on (the obstacle may turn or pass; the bar is d_s - 1 cm)."""
 OUTRUN_NEAR_M = 0.03
 """An outrun ends the trial (`stopped_safe`) only within this much [m] beyond the pair's d_s:
 farther out an obstacle that closes in fast is still likely to pass by (it moves on; the
@@ -367,7 +370,8 @@ class QpController(Controller):
         if not outrun and np.any(moving):
             qd, slack = self._evading.solve(self._p_qd, self._q_qd, views.g, views.h, moving, ws.lb_qd, ws.ub_qd,
                                             p.slack_max, EVADE_SLACK_MAX_M_S)
-            if qd is not None and slack > p.slack_max and self._pinched(views.g, views.h, v_obs, qd, near_m_s):
+            pinch_m_s = p.approach_gain * PINCH_NEAR_M / p.influence_margin
+            if qd is not None and slack > p.slack_max and self._pinched(views.g, views.h, v_obs, qd, pinch_m_s):
                 self.counters.safe_stops += 1
                 return ControlOutput(np.zeros(n), safe_stop=True, reason=PINCH_REASON, outrun=True)
             if qd is not None:
@@ -379,7 +383,7 @@ class QpController(Controller):
     def _pinched(self, g: np.ndarray, h_m_s: np.ndarray, v_obs_m_s: np.ndarray, qd_rad_s: np.ndarray,
                  near_m_s: float) -> bool:
         """Whether the evading step qd (n,) [rad/s] is a pinch: it leaves a near pair (damper term
-        below near_m_s [m/s]) of an obstacle closing in (n^T v_obs > 0) violated by more than
+        below near_m_s [m/s]: PINCH_NEAR_M beyond d_s) of an obstacle closing in (n^T v_obs > 0) violated by more than
         sigma_max -- the static rows (within sigma_max) and the joint box leave the link no way
         out fast enough -- while the same rows with every obstacle held still are feasible (not a
         wedge). Rows g (m, n), h (m,) [m/s], v_obs (m,) [m/s] as in `outrun_rows`."""
