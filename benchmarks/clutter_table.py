@@ -111,14 +111,14 @@ def table_row(folder: Path, label: str) -> str:
 
 
 FALLBACK_HEADER = ("| planner | controller | suite | fallback trials | reached | collisions | min arm clr [m] | "
-                   "median planning [ms] | median planning checks | median path / straight | "
-                   "median time / straight at cap | max EE speed [m/s] | planning capped |\n"
-                   "|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+                   "median planning [ms] | median planning CPU [ms] | median planning checks | "
+                   "median path / straight | median time / straight at cap | max EE speed [m/s] | planning capped |\n"
+                   "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
 
 
 def fallback_row(folder: Path, label: str) -> str:
     """One markdown row of issue 24's bars over the row's trials that ran the fallback: medians of
-    the planning wall time [ms] (summed per trial) and validity checks, of the EE path over the
+    the planning wall and CPU time [ms] (summed per trial) and validity checks, of the EE path over the
     straight line and of the trial time over the straight line's time at the speed cap (reached
     trials); the largest EE speed of any trial [m/s]; how many trials hit the planning cap."""
     from armbug.core.scenario import make_scenario
@@ -138,6 +138,7 @@ def fallback_row(folder: Path, label: str) -> str:
              str(sum(st == "collision" for _, st, _ in fell)),
              f"{min(m['min_clearance_arm'] for _, _, m in fell):.3f}" if fell else "n/a",
              _median_int([1e3 * m["planning_time"] for _, _, m in fell]),
+             _median_int([1e3 * m["planning_cpu_time"] for _, _, m in fell if "planning_cpu_time" in m]),
              _median_int([m["planning_checks"] for _, _, m in fell if "planning_checks" in m]),
              _median([m["straight_ratio"] for _, m in reached]),
              _median([time_ratio(seed, m) for seed, m in reached]),

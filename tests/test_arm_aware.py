@@ -282,7 +282,8 @@ def test_checker_plans_against_where_obstacles_are_now() -> None:
 
 def test_a_plan_from_a_backoff_configuration_retraces_the_recorded_path(monkeypatch: pytest.MonkeyPatch) -> None:
     """The planner is offered the configurations 1, 2, ... s back; a plan leaving from the one
-    2 s back is tracked from where the arm is, back along the recorded joint path, then on."""
+    2 s back is tracked from where the arm is: the recorded joint path back to it, then the plan,
+    shortened as one (here, nothing in the way, to the straight segment)."""
     from armbug.planners import make_planner
 
     dt_s = 0.1
@@ -313,14 +314,13 @@ def test_a_plan_from_a_backoff_configuration_retraces_the_recorded_path(monkeypa
     backoff = offered["backoff"]
     assert [round(float(q[0]), 6) for q in backoff] == [0.2, 0.1, 0.0]       # 1, 2, 3 s back
     assert supervisor.tracker is not None
-    path = supervisor.tracker.path_rad                             # retrace, then the plan (densified)
-    retrace = path[: steps - 1 - 10]
-    np.testing.assert_allclose(retrace[:, 0], 0.01 * np.arange(steps - 1, 10, -1))   # 0.30 back to 0.11
-    np.testing.assert_allclose(path[len(retrace)], plan_path[0])
+    path = supervisor.tracker.path_rad         # from where the arm is, the retrace and the plan shortened
+    np.testing.assert_allclose(path[0], q_now)
     np.testing.assert_allclose(path[-1], plan_path[-1])
-    ahead = path[len(retrace):]                                    # on the plan's segment
-    along = (ahead - plan_path[0]) @ (plan_path[1] - plan_path[0]) / np.sum((plan_path[1] - plan_path[0]) ** 2)
-    np.testing.assert_allclose(ahead, plan_path[0] + along[:, None] * (plan_path[1] - plan_path[0]), atol=1e-12)
+    # nothing in the way: shortening cuts across the turn -- the straight joint segment to the plan's end
+    along = (path - q_now) @ (plan_path[-1] - q_now) / np.sum((plan_path[-1] - q_now) ** 2)
+    np.testing.assert_allclose(path, q_now + along[:, None] * (plan_path[-1] - q_now), atol=1e-12)
+    assert np.all(np.diff(along) >= 0.0)
 
 
 @pytest.mark.slow

@@ -20,7 +20,8 @@ from .arm_aware import ArmAwareSupervisor, SupervisorCounters
 from .clearance import ArmClearanceChecker
 
 SUPERVISOR_METRICS = ("fallback_count", "fallback_time", "planning_time", "planning_attempts", "rechoices", "handbacks",
-                      "replans", "planning_capped", "planning_checks", "time_law_time")
+                      "replans", "planning_capped", "planning_checks", "time_law_time",
+                      "planning_cpu_time")
 """The supervisor's result.json metrics (None for unsupervised trials, but `planning_capped`: false)."""
 UNSUPERVISED_METRICS = {**dict.fromkeys(SUPERVISOR_METRICS), "planning_capped": False}
 """result.json's supervisor metrics of a trial without a supervisor."""

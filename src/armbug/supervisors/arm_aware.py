@@ -43,7 +43,7 @@ from __future__ import annotations
 import math
 import time
 from collections import deque
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -96,7 +96,7 @@ RANDOM_GOALS = 4
 """... and up to this many more, once per trial, from random seeds (other branches) ..."""
 RANDOM_GOAL_TRIES = 12
 """... of at most this many random IK seeds."""
-TASK_STAGE_CHECKS = 400
+TASK_STAGE_CHECKS = 200
 """Validity checks of an attempt's task-space stage: the EE straight to the goal, or through one
 via point beside the line (supervisors/ee_line.py), from the arm's configuration."""
 OWN_STAGE_CHECKS = 2000
@@ -104,6 +104,9 @@ OWN_STAGE_CHECKS = 2000
 clear target configuration or the target's IK on the arm's own branch (the shortest joint path)."""
 FIRST_STAGE_CHECKS = 6000
 """Validity checks of an attempt's first stage (the clear target configuration the only goal)."""
+RETRACE_KNOT_S = 0.25
+"""A retrace (the recorded path back to a backoff configuration) enters shortening as knots this
+far apart [s] of the recording."""
 SHORTCUT_ATTEMPTS = 150
 """Random shortcut attempts (EE path as the cost) on a joint-space plan after the greedy pass ..."""
 SHORTCUT_CHECKS = 600
@@ -138,8 +141,9 @@ class SupervisorCounters:
     """What the supervisor did: fallbacks, their tracked time [s], planning wall time [s],
     re-choices, hand-backs to the reactive planner before a plan's end, plans dropped because a
     moving obstacle invalidated them, whether a wall-time cap ended a planning attempt, the
-    validity checks planning made (goals and smoothing included), and the wall
-    time [s] of the plans' time laws (TOPP-RA; not in the planning time)."""
+    validity checks planning made (goals and smoothing included), the wall
+    time [s] of the plans' time laws (TOPP-RA; not in the planning time), and the process CPU
+    time [s] planning took (on a shared machine the wall time is this times the load's share)."""
 
     fallback_count: int = 0
     fallback_time_s: float = 0.0
@@ -151,6 +155,7 @@ class SupervisorCounters:
     planning_capped: bool = False
     planning_checks: int = 0
     time_law_time_s: float = 0.0
+    planning_cpu_time_s: float = 0.0
 
 
 class ArmAwareSupervisor:
@@ -291,10 +296,15 @@ class ArmAwareSupervisor:
         self.counters.planning_attempts += 1
         self._sync_obstacles()
         back = self._backoff_indices()
-        started, checks = time.perf_counter(), self.checker.counters.checks
+        started, checks, cpu_started = time.perf_counter(), self.checker.counters.checks, time.process_time()
         plan = self._plan(q_rad, [self._history[i] for i in back])
-        path = self._shorten(plan, q_rad) if plan.path_rad is not None else None
+        vertices = plan.vertices_rad if plan.vertices_rad is not None else plan.path_rad
+        ends = [q_rad] if vertices is None else [q_rad, vertices[0], vertices[-1]]
+        if plan.path_rad is not None and plan.start_index > 0:     # the recorded path back to the plan's start
+            self._prepend_retrace(plan, back[plan.start_index - 1])
+        path = self._shorten(plan, ends) if plan.path_rad is not None else None
         self.counters.planning_time_s += time.perf_counter() - started
+        self.counters.planning_cpu_time_s += time.process_time() - cpu_started
         self.counters.planning_checks += self.checker.counters.checks - checks     # goals and smoothing too
         self.counters.planning_capped = self.counters.planning_capped or plan.capped
         if plan.path_rad is None or path is None:
@@ -306,14 +316,6 @@ class ArmAwareSupervisor:
         self.counters.fallback_count += 1
         self._rechoices_in_row = 0
         self._plan_from = 0.0
-        if plan.start_index > 0:                  # retrace the recorded path back to the plan's start
-            stop = back[plan.start_index - 1]
-            retrace = np.array([self._history[i] for i in range(len(self._history) - 1, stop, -1)])
-            assert plan.vertices_rad is not None
-            path = np.vstack([retrace, path])
-            back_rad = float(np.sum(np.linalg.norm(np.diff(retrace, axis=0), axis=1))) if len(retrace) > 1 else 0.0
-            ahead_rad = float(np.sum(np.linalg.norm(np.diff(plan.vertices_rad, axis=0), axis=1)))
-            self._plan_from = back_rad / max(back_rad + ahead_rad, 1e-9)     # (a fraction of the plan's length)
         started = time.perf_counter()
         try:
             timed = self._time(path)
@@ -328,20 +330,28 @@ class ArmAwareSupervisor:
         if not self._plan_clear():
             self._drop_plan()
 
-    def _valid(self, plan: JointPlan, q_rad: np.ndarray) -> Callable[[np.ndarray], bool]:
-        """The planner's validity for this plan (relaxed near its ends, as OMPL checked it)."""
-        assert plan.vertices_rad is not None
-        return relaxed_validity(self.checker, [q_rad, plan.vertices_rad[0], plan.vertices_rad[-1]])
+    def _prepend_retrace(self, plan: JointPlan, stop: int) -> None:
+        """A plan from the backoff configuration at history index `stop` starts from where the arm
+        is: the recorded joint path back to it (knots every RETRACE_KNOT_S) before its vertices,
+        so that shortening may cut across the turn."""
+        vertices = plan.vertices_rad if plan.vertices_rad is not None else plan.path_rad
+        assert vertices is not None
+        retrace = [self._history[i] for i in range(len(self._history) - 1, stop, -1)]
+        every = max(1, int(round(RETRACE_KNOT_S / self.dt_s)))
+        knots = retrace[::every]
+        plan.vertices_rad = np.vstack([np.array(knots), vertices])
+        plan.start_index = 0
 
-    def _shorten(self, plan: JointPlan, q_rad: np.ndarray) -> np.ndarray:
-        """The plan's vertices shortened for the EE's path (`ee_shortcut`; plan.vertices_rad
-        updated), then its corners rounded: the dense path (k, n) [rad] the time law takes."""
+    def _shorten(self, plan: JointPlan, ends: Sequence[np.ndarray]) -> np.ndarray:
+        """The plan's vertices shortened for the EE's path (`ee_shortcut`, then random shortcuts;
+        plan.vertices_rad updated), then its corners rounded: the dense path (k, n) [rad] the time
+        law takes. States within RELAXED_RADIUS_RAD of `ends` [rad] are checked relaxed."""
         vertices = plan.vertices_rad if plan.vertices_rad is not None else plan.path_rad
         assert vertices is not None
         plan.vertices_rad = vertices
         if plan.task_space:
             return densify(vertices)
-        valid = self._valid(plan, q_rad)
+        valid = relaxed_validity(self.checker, ends)
         spec = self.checker.sim.spec
         resolution = STATE_RESOLUTION * float(np.linalg.norm(spec.joint_upper_rad - spec.joint_lower_rad))
         shortened = ee_shortcut(vertices, valid, self._ee_position, resolution)
@@ -528,13 +538,14 @@ class ArmAwareSupervisor:
 
     def metrics(self) -> dict[str, float | int]:
         """result.json's supervisor metrics: fallback_count, fallback_time [s], planning_time [s]
-        (wall time, summed), planning_attempts, rechoices, handbacks."""
+        (wall time, summed), planning_attempts, rechoices, handbacks, replans, planning_capped,
+        planning_checks, time_law_time [s], planning_cpu_time [s] (process CPU time, summed)."""
         c = self.counters
         return {"fallback_count": c.fallback_count, "fallback_time": c.fallback_time_s,
                 "planning_time": c.planning_time_s, "planning_attempts": c.planning_attempts,
                 "rechoices": c.rechoices, "handbacks": c.handbacks, "replans": c.replans,
                 "planning_capped": c.planning_capped, "planning_checks": c.planning_checks,
-                "time_law_time": c.time_law_time_s}
+                "time_law_time": c.time_law_time_s, "planning_cpu_time": c.planning_cpu_time_s}
 
     def close(self) -> None:
         """Release the checker's PyBullet client."""
