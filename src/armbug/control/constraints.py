@@ -244,11 +244,14 @@ class JointBox:
 
     def fill_bounds(self, q_rad: np.ndarray, timestep_s: float, bounds: np.ndarray) -> None:
         """Write the intersected bounds at q [rad] into bounds (2, n) = [lower; upper] [rad/s] in
-        place (the same arithmetic as `fill`, four operations on one array)."""
-        np.subtract(self._limits_rad, q_rad, out=bounds)
-        np.multiply(bounds, min(self._position.gain_1_s, 1.0 / timestep_s), out=bounds)
-        np.maximum(bounds, self._clip_low, out=bounds)
-        np.minimum(bounds, self._clip_high, out=bounds)
+        place (the same arithmetic as `fill`: four operations on a contiguous scratch array, then
+        one copy, cheaper than four on a strided view)."""
+        room = self._room
+        np.subtract(self._limits_rad, q_rad, out=room)
+        np.multiply(room, min(self._position.gain_1_s, 1.0 / timestep_s), out=room)
+        np.maximum(room, self._clip_low, out=room)
+        np.minimum(room, self._clip_high, out=room)
+        bounds[:] = room
 
     def fill(self, q_rad: np.ndarray, timestep_s: float, lower: np.ndarray, upper: np.ndarray) -> None:
         """Write the intersected bounds at q [rad] into lower (n,), upper (n,) [rad/s] (the
