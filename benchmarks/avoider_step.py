@@ -16,7 +16,8 @@ Each step is timed with time.perf_counter_ns; medians [us]. `parts` times the Av
 pieces in a second, instrumented pass (its own medians; they sum to a little less than the
 step): `kinematics` (Pinocchio: joint placements, EE Jacobian, every capsule-obstacle
 distance), `planner`, `controller` (input built, QP or DLS solved) and, for the QP,
-`qp_solve` (its daqp call alone, part of `controller`). --json prints one object: step_us,
+`qp_solve` (its daqp call alone, part of `controller`) and `daqp_internal` (daqp's own setup
++ solve time from its `info`: the C part of `qp_solve`). --json prints one object: step_us,
 mink_step_us, ratio, parts, steps, cores, loadavg_1min, and the setup.
 """
 
@@ -87,7 +88,21 @@ def instrument(parts: dict[str, list[int]]) -> Callable[[Avoider], None]:
         solver = getattr(av.controller, "_solver", None)
         if solver is not None:                     # the QP: its daqp call alone, inside `controller`
             solver.solve = timed("qp_solve", solver.solve)
+        if solver is not None and hasattr(solver, "_daqp"):
+            solver._daqp = _DaqpInternal(solver._daqp, parts["daqp_internal"])
     return wrap
+
+
+class _DaqpInternal:
+    """daqp with its own setup + solve time [ns] (its `info`) kept: the C floor of `qp_solve`."""
+
+    def __init__(self, daqp: Any, times: list[int]) -> None:
+        self._daqp, self._times = daqp, times
+
+    def solve(self, *args: Any) -> Any:
+        out = self._daqp.solve(*args)
+        self._times.append(round((out[3]["setup_time"] + out[3]["solve_time"]) * 1e9))
+        return out
 
 
 class MinkPeer:
@@ -175,7 +190,8 @@ def run(controller: str, suite: str, steps: int) -> dict[str, Any]:
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else None
     ours: list[int] = []
     peer: list[int] = []
-    parts: dict[str, list[int]] = {"kinematics": [], "planner": [], "controller": [], "qp_solve": []}
+    parts: dict[str, list[int]] = {"kinematics": [], "planner": [], "controller": [], "qp_solve": [],
+                                   "daqp_internal": []}
     seed = 0
     while len(ours) < steps or len(peer) < steps:
         scenario = make_scenario(suite, seed)

@@ -277,3 +277,20 @@ def test_observe_then_step_computes_the_kinematics_once() -> None:
     fresh = Avoider(d_min=scenario.d_min)
     fresh.reset(scenario.target, moved, q)
     assert fresh.observe(q)[2] == arm_moved
+
+
+def test_step_keeps_no_per_step_history() -> None:
+    """An endless loop must not grow memory: the QP records no solve time per step inside the
+    Avoider (the trial still does), and the row masks' cache stays bounded."""
+    from armbug.control.constraints import MASK_CACHE_SIZE
+
+    scenario = make_scenario("clutter", 4)
+    av = Avoider(d_min=scenario.d_min)
+    av.reset(scenario.target, scenario.obstacles, np.zeros(7))
+    q = av.solve_ik(scenario.start)
+    av.reset(scenario.target, scenario.obstacles, q)
+    for _ in range(200):
+        out = av.step(q)
+        q = q + out.qd * av.dt
+    assert av.controller.solve_times_s == []
+    assert 0 < len(av.controller._rows._masks) <= MASK_CACHE_SIZE

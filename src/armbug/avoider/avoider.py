@@ -140,6 +140,7 @@ class Avoider:
                 raise InputError("qp.capsule_backend", "the Avoider computes capsules with Pinocchio; use auto")
             params.setdefault("arm_clearance", self.arm_clearance)
         self.controller = make_controller(controller, params, self.robot.spec)
+        self.controller.counters.record_solve_times = False      # no list growing by a float per step
         self.controller_name = controller
         self.arm = PinocchioArm(self.robot)
         self.num_joints = self.arm.num_joints

@@ -104,6 +104,9 @@ class ControllerCounters:
     optimisation), safe stops, and the largest clearance slack used [m/s]."""
 
     solve_times_s: list[float] = field(default_factory=list)
+    record_solve_times: bool = True
+    """False: `solve_times_s` stays empty (a caller's endless control loop, where the list would grow
+    by one float per step for ever)."""
     safe_stops: int = 0
     max_slack_m_s: float = 0.0
     evasions: int = 0

@@ -343,9 +343,12 @@ class QpController(Controller):
             constraint.add_rows(inp, self._rows)
         m = self._fill_cost_and_rows(inp)
         self._fill_bounds(inp)
-        start = time.perf_counter()
-        z, reason = self._solver.solve(self._p_mat, self._q_vec, self._workspace, m)
-        self.counters.solve_times_s.append(time.perf_counter() - start)
+        if self.counters.record_solve_times:
+            start = time.perf_counter()
+            z, reason = self._solver.solve(self._p_mat, self._q_vec, self._workspace, m)
+            self.counters.solve_times_s.append(time.perf_counter() - start)
+        else:
+            z, reason = self._solver.solve(self._p_mat, self._q_vec, self._workspace, m)
         if z is None:
             return self._infeasible(m, reason)
         slack = float(z[n])
