@@ -10,7 +10,9 @@ joint at 0, and check
   limits and speed limits (core/robot_data/NAME.toml, read as plain TOML);
 - every link's clearance from every obstacle of DIR/scenario.json (bodies built here; a point is
   a 2 mm ball, as armbug models it) against result.json's min_clearance_arm;
-- the smallest distance between links with two or more joints between them (self-clearance);
+- the smallest distance between links with two or more joints between them (self-clearance):
+  no pair touches, and under the QP (whose self rows are on by default) every pair keeps the
+  arm's self_clearance_m (1 cm) less 2 mm;
 - the final orientation error against target_orientation, where the scenario has one (checked
   on a reached trial).
 
@@ -40,6 +42,10 @@ LIMIT_TOLERANCE_RAD = 1e-6
 SPEED_TOLERANCE = 1.02
 """Joint speed may exceed the datasheet limit by 2 % (the dynamic motors' overshoot)."""
 CLEARANCE_TOLERANCE_M = 1e-3
+SELF_CLEARANCE_M = 0.01
+"""Non-adjacent links keep this apart [m] under the QP (a data file's self_clearance_m overrides it)."""
+SELF_TOLERANCE_M = 2e-3
+"""... less this [m] (the QP's slack and the damper's one-step overshoot)."""
 ORIENTATION_TOLERANCE_DEG = 1.0
 POINT_RADIUS_M = 0.002
 DATA_DIR = Path(__file__).resolve().parents[1] / "src" / "armbug" / "core" / "robot_data"
@@ -132,6 +138,12 @@ def replay(run: Path, stride: int) -> dict[str, Any]:
         checks["link_clearance_as_claimed"] = claimed is None or link_min >= claimed - CLEARANCE_TOLERANCE_M
         checks["min_self_clearance_m"] = self_min if math.isfinite(self_min) else None
         checks["no_self_touch"] = not (self_min <= 0.0)
+        if result.get("controller") == "qp" and math.isfinite(self_min):
+            own = tomllib.loads(sheet.read_text()).get("self_clearance_m", SELF_CLEARANCE_M) if sheet.exists() \
+                else SELF_CLEARANCE_M
+            checks["self_clearance_kept"] = self_min >= own - SELF_TOLERANCE_M
+        else:
+            checks["self_clearance_kept"] = True
         target = scenario.get("target_orientation")
         if target is not None:
             quat = np.array(state[5])
