@@ -2,13 +2,14 @@
 
 Each trial's scenario is drawn here, not from a suite: start and target are the EE points of two
 random configurations near the arm's home posture (PyBullet's own forward kinematics, in a fresh
-client), a ball sits near the middle of the line, clear of the arm at both configurations. (A pose
-target -- `turn_deg`, the start's EE orientation turned about z -- is drawn the same way, but on
-these hidden Panda draws the QP's orientation task does not reach 1 deg: 1 of 4 with a 30 deg
-turn; see docs/results/arms.md. The orientation check of replay_check runs where one is reached.) `armbug run --scenario FILE --robot R --controller qp --out DIR`
-runs it; replay_check then rebuilds the arm from result.json's `robot` object alone and checks
-FK(q) against the recorded x, the URDF's and the datasheet's limits, every link's clearance, the
-self-clearance (the arm's 1 cm, the QP's self rows) and the final orientation error (<= 1 deg)."""
+client), and a ball sits near the middle of the line, clear of the arm at both configurations.
+`armbug run --scenario FILE --robot R --controller qp --out DIR` runs it; replay_check then
+rebuilds the arm from result.json's `robot` object alone and checks FK(q) against the recorded x,
+the URDF's and the datasheet's limits, every link's clearance and the self-clearance (the arm's
+1 cm, the QP's self rows). A pose target (`turn_deg`: the start's EE orientation turned about z)
+is drawn the same way, but on hidden Panda draws the QP's orientation task does not reach 1 deg
+(1 of 4 with a 30 deg turn; docs/results/arms.md), so these trials carry none; replay_check's
+orientation check runs on a run that has one."""
 
 from __future__ import annotations
 
