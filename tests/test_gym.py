@@ -52,8 +52,30 @@ def test_planner_policy_reaches_through_env_step() -> None:
         assert total > armbug.gym.reach.REACHED_BONUS                   # the approach's reward, and the bonus
 
 
+@pytest.mark.parametrize("robot", ["panda", "xarm6"])
+def test_another_arm_is_a_name(robot: str) -> None:
+    """robot="panda" / "xarm6": the arm's joint count and limits bound the spaces, the scenario is the
+    suite's in that arm's workspace, and a planner's steps approach its target."""
+    from armbug.core.robot_spec import named_robot
+    from armbug.core.scenario import make_scenario
+
+    spec = named_robot(robot)
+    env = gymnasium.make(armbug.gym.ENV_ID, robot=robot, suite="seed", max_time=1.0)
+    space = env.observation_space["q"]
+    assert space.shape == (spec.num_joints,)
+    np.testing.assert_array_equal(space.high, spec.joint_upper_rad)
+    obs, info = env.reset(seed=3)
+    np.testing.assert_allclose(obs["target"], make_scenario("seed", info["scenario_seed"], spec).target)
+    policy = armbug.gym.PlannerPolicy("boundary-following", d_min=env.unwrapped.d_min)
+    first = float(np.linalg.norm(obs["ee_position"] - obs["target"]))
+    for _ in range(120):
+        obs, *_ = env.step(policy(obs))
+        assert np.all(obs["q"] >= spec.joint_lower_rad - 1e-9) and np.all(obs["q"] <= spec.joint_upper_rad + 1e-9)
+    assert float(np.linalg.norm(obs["ee_position"] - obs["target"])) < first - 0.05
+
+
 def test_bad_options_raise_input_error() -> None:
-    for kwargs, field in (({"action": "torque"}, "action"), ({"suite": "nope"}, "suite"),
+    for kwargs, field in (({"action": "torque"}, "action"), ({"suite": "nope"}, "suite"), ({"robot": "ur5"}, "robot"),
                           ({"max_time": 0.0}, "max_time"), ({"controller": "nope"}, "controller")):
         with pytest.raises(InputError) as err:
             armbug.gym.ReachEnv(**kwargs)  # type: ignore[arg-type]

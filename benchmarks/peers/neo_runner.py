@@ -100,7 +100,7 @@ def run_one(robot: Robot, task: Task, args: argparse.Namespace) -> dict:
     """One scenario with NEO; the run's record."""
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", DeprecationWarning)
-        arm = rtb.Robot.URDF(robot.urdf)
+        arm = getattr(rtb.models, robot.rtb_model)() if robot.rtb_model else rtb.Robot.URDF(robot.urdf)
     n = arm.n
     ee = arm.link_dict[robot.ee_link]
     start_link = next(link for link in arm.links if link.isjoint)

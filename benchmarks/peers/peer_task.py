@@ -53,6 +53,9 @@ class Robot:
     ee_link: str
     qd_max_rad_s: tuple[float, ...] | None
     ee_link_index: int | None = None
+    rtb_model: str | None = None
+    """Robotics Toolbox's own model of this arm (`rtb.models.<name>`), which NEO runs on instead of
+    the URDF (None: rtb reads the URDF)."""
 
 
 def _pybullet_data(path: str) -> str:
@@ -65,6 +68,11 @@ ROBOTS: dict[str, Callable[[], Robot]] = {
     # pybullet_data's iiwa 14 (armbug's default arm); joint speeds: the iiwa 14 R820 datasheet (the URDF says 10 rad/s)
     "iiwa": lambda: Robot(_pybullet_data("kuka_iiwa/model.urdf"), "lbr_iiwa_link_7",
                           tuple(np.radians([85, 85, 100, 75, 130, 135, 135])), ee_link_index=6),
+    # pybullet_data's Franka Panda (armbug's --robot panda: the flange frame panda_hand); joint speeds: Franka's
+    # datasheet (= the URDF's). NEO runs on Robotics Toolbox's models.Panda, its own robot (same kinematics:
+    # its panda_hand agrees with PyBullet's to 1e-8 m at the ready posture).
+    "panda": lambda: Robot(_pybullet_data("franka_panda/panda.urdf"), "panda_hand",
+                           (2.175, 2.175, 2.175, 2.175, 2.61, 2.61, 2.61), rtb_model="Panda"),
 }
 """Named robots (`--robot`); any other arm: `--urdf PATH --ee-link NAME`."""
 

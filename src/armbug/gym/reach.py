@@ -1,15 +1,16 @@
-"""`armbug/Reach-v0`: reach a suite scenario's target with the iiwa, its joints integrated
-kinematically (q += qd dt, dt = 1/240 s), the commands through armbug's controller.
+"""`armbug/Reach-v0`: reach a suite scenario's target with an arm (default the iiwa), its joints
+integrated kinematically (q += qd dt, dt = 1/240 s), the commands through armbug's controller.
 
-Options (gymnasium.make keywords): `suite` (a 3-D suite: seed, clutter, ...), `seed` (the
+Options (gymnasium.make keywords): `robot` (a named arm: iiwa, panda, xarm6; the suites are drawn
+in its workspace, its limits bound the spaces), `suite` (a 3-D suite: seed, clutter, ...), `seed` (the
 scenario; None: each reset draws one from the reset's seed), `controller` (qp or dls),
 `action` ("ee_velocity": the EE velocity (3,) [m/s], at most the planners' speed cap per
-axis; "joint_velocity": joint velocities (7,) [rad/s], mapped to their EE velocity J a and
+axis; "joint_velocity": joint velocities (n,) [rad/s], mapped to their EE velocity J a and
 tracked through the controller, so that the QP's joint limits and clearance rows hold),
 `max_time` [s]. In a moving suite (moving, workcell-moving) the obstacles move on by dt each step,
 as in `armbug run`, and the controller sees their velocities.
 
-Observation (a Dict, world frame, float64): `q` (7,) [rad], `qd` (7,) [rad/s] (the last
+Observation (a Dict, world frame, float64): `q` (n,) [rad], `qd` (n,) [rad/s] (the last
 command), `ee_position` (3,) [m], `target` (3,) [m], `to_obstacle` (3,) [m]: the vector from
 the EE point to the nearest obstacle surface point.
 
@@ -37,10 +38,10 @@ import numpy.typing as npt
 from gymnasium import spaces
 
 from ..avoider import Avoider
-from ..core import iiwa
 from ..core.config import GOAL_TOLERANCE_M, MAX_TIME_S
 from ..core.errors import InputError
 from ..core.obstacles import Obstacle
+from ..core.robot_spec import NAMED_ARMS, named_robot
 from ..core.scenario import make_scenario
 from ..planners.base import MAX_SPEED_M_S
 
@@ -65,7 +66,10 @@ class ReachEnv(gymnasium.Env[dict[str, FloatArray], FloatArray]):
     metadata: dict[str, Any] = {"render_modes": []}
 
     def __init__(self, suite: str = "seed", seed: int | None = None, controller: str = "qp",
-                 action: str = "ee_velocity", max_time: float = MAX_TIME_S, render_mode: str | None = None) -> None:
+                 action: str = "ee_velocity", max_time: float = MAX_TIME_S, render_mode: str | None = None,
+                 robot: str = "iiwa") -> None:
+        if robot not in NAMED_ARMS:
+            raise InputError("robot", f"unknown arm {robot!r}; use one of {list(NAMED_ARMS)}")
         if action not in ACTIONS:
             raise InputError("action", f"unknown action space {action!r}; use one of {list(ACTIONS)}")
         if render_mode is not None:
@@ -75,18 +79,19 @@ class ReachEnv(gymnasium.Env[dict[str, FloatArray], FloatArray]):
             raise InputError("max_time", f"must be a finite number > 0 [s], got {max_time!r}")
         if seed is not None and (isinstance(seed, bool) or not isinstance(seed, int) or seed < 0):
             raise InputError("seed", f"must be None or an integer >= 0, got {seed!r}")
-        probe = make_scenario(suite, 0)
+        self.arm_spec = spec = named_robot(robot)
+        probe = make_scenario(suite, 0, spec)
         if probe.dim != 3:
-            raise InputError("suite", f"{suite} is a 2-D suite; Reach-v0 drives the iiwa (3-D suites)")
+            raise InputError("suite", f"{suite} is a 2-D suite; Reach-v0 drives an arm (3-D suites)")
         self.suite, self.scenario_seed, self.action, self.max_time_s = suite, seed, action, float(max_time)
-        self.avoider = Avoider(controller=controller, d_min=probe.d_min)
+        self.avoider = Avoider(robot=robot, controller=controller, d_min=probe.d_min)
         self.dt = self.avoider.dt
         self.max_steps = int(math.ceil(self.max_time_s / self.dt))
         n = self.avoider.num_joints
-        speed = iiwa.JOINT_SPEED_LIMIT_RAD_S
+        speed = spec.joint_speed_limit_rad_s
         unbounded = spaces.Box(-WORKSPACE_BOUND_M, WORKSPACE_BOUND_M, (3,), np.float64)
         self.observation_space = spaces.Dict({  # type: ignore[assignment]
-            "q": spaces.Box(iiwa.JOINT_LOWER_RAD, iiwa.JOINT_UPPER_RAD, (n,), np.float64),
+            "q": spaces.Box(spec.joint_lower_rad, spec.joint_upper_rad, (n,), np.float64),
             "qd": spaces.Box(-speed, speed, (n,), np.float64),
             "ee_position": unbounded, "target": unbounded, "to_obstacle": unbounded})
         self.action_space = (spaces.Box(-MAX_SPEED_M_S, MAX_SPEED_M_S, (3,), np.float64) if action == "ee_velocity"
@@ -108,10 +113,10 @@ class ReachEnv(gymnasium.Env[dict[str, FloatArray], FloatArray]):
         super().reset(seed=seed)
         chosen = (options or {}).get("seed", self.scenario_seed)
         self._current_seed = int(self.np_random.integers(SCENARIO_SEED_RANGE)) if chosen is None else int(chosen)
-        scenario = make_scenario(self.suite, self._current_seed)
+        scenario = make_scenario(self.suite, self._current_seed, self.arm_spec)
         av = self.avoider
         av.d_min = self.d_min = scenario.d_min
-        av.reset(scenario.target, scenario.obstacles, np.zeros(av.num_joints), seed=self._current_seed)
+        av.reset(scenario.target, scenario.obstacles, self.arm_spec.home_q_rad.copy(), seed=self._current_seed)
         self._q = av.solve_ik(scenario.start)
         av.reset(scenario.target, scenario.obstacles, self._q, seed=self._current_seed)
         self._world = [o.clone() for o in scenario.obstacles]
@@ -128,8 +133,9 @@ class ReachEnv(gymnasium.Env[dict[str, FloatArray], FloatArray]):
         a = np.clip(self._action(action), self.action_space.low, self.action_space.high)  # type: ignore[attr-defined]
         v_des = a if self.action == "ee_velocity" else av.arm.ee_jacobian_world() @ a
         out = av.track(self._q, v_des)              # the kinematics of the last observation, reused
-        self._qd = np.clip(out.qd, -iiwa.JOINT_SPEED_LIMIT_RAD_S, iiwa.JOINT_SPEED_LIMIT_RAD_S)
-        self._q = np.clip(self._q + self._qd * self.dt, iiwa.JOINT_LOWER_RAD, iiwa.JOINT_UPPER_RAD)
+        speed = self.arm_spec.joint_speed_limit_rad_s
+        self._qd = np.clip(out.qd, -speed, speed)
+        self._q = np.clip(self._q + self._qd * self.dt, self.arm_spec.joint_lower_rad, self.arm_spec.joint_upper_rad)
         self._steps += 1
         x_prev = self._x
         if self._moving:                            # the world one period on: the obstacles at t + dt

@@ -16,7 +16,6 @@ from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 from numpy.typing import NDArray
 
-from ..core import iiwa
 from ..core.errors import InputError
 from ..core.geometry import quat_xyzw_to_matrix
 from ..core.metrics import shortest_path_m
@@ -205,18 +204,19 @@ def figure_modes(trial: TrialLike) -> Figure:
 
 
 def figure_joint_speeds(trial: TrialLike) -> Figure:
-    """|qd_i| / limit_i against time [s] for the 7 joints, with the limit line at 1 (datasheet limits,
-    armbug.core.iiwa.JOINT_SPEED_LIMIT_RAD_S). InputError for the point sim (no joints)."""
+    """|qd_i| / limit_i against time [s] for the arm's joints, with the limit line at 1 (its data
+    file's datasheet limits: `TrialRecord.arm_spec`). InputError for the point sim (no joints)."""
     record = as_record(trial)
     if not record.has_arm:
         raise InputError("trial", "the point sim has no joints: no joint-speed plot")
     traj = record.trajectory
-    ratio = np.abs(traj.qd) / iiwa.JOINT_SPEED_LIMIT_RAD_S         # (T, 7)
+    limit_rad_s = record.arm_spec.joint_speed_limit_rad_s
+    ratio = np.abs(traj.qd) / limit_rad_s                            # (T, n)
     fig = Figure(figsize=TRIAL_FIGSIZE_IN)
     ax = fig.add_subplot()
     for j in range(ratio.shape[1]):
         ax.plot(traj.t, ratio[:, j], linewidth=1.2,
-                label=f"joint {j + 1} ({iiwa.JOINT_SPEED_LIMIT_DEG_S[j]:g} deg/s)")
+                label=f"joint {j + 1} ({math.degrees(float(limit_rad_s[j])):.4g} deg/s)")
     ax.axhline(1.0, color=LIMIT_COLOR, linestyle="--", linewidth=1.2, label="limit")
     ax.set_ylim(0.0, max(JOINT_SPEED_YMAX, float(np.max(ratio)) * 1.05))
     ax.set_xlabel("time [s]")

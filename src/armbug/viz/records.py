@@ -8,6 +8,7 @@ from __future__ import annotations
 import csv
 import json
 import math
+import os
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -19,6 +20,7 @@ from numpy.typing import ArrayLike, NDArray
 from ..core.config import TrialConfig
 from ..core.errors import InputError
 from ..core.records import Trajectory
+from ..core.robot_spec import NAMED_ARMS, RobotSpec, named_robot, pybullet_data_dir, urdf_robot
 from ..core.scenario import Scenario
 from ..core.validate import read_json_file
 from ..planners import MODE_NAMES
@@ -60,6 +62,11 @@ class TrialResultLike(Protocol):
         """The trial's options; viz reads `planner` and `sim`."""
 
 
+ANY_SPEED_LIMIT_RAD_S = 10.0
+"""A replayed --urdf arm whose URDF has no velocity limits is drawn with this [rad/s] (drawing
+needs none; the trial's own --speed-limit is not recorded)."""
+
+
 @dataclass
 class TrialRecord:
     """One trial as the viz needs it: scenario, trajectory and the labels of its result."""
@@ -76,6 +83,19 @@ class TrialRecord:
     def has_arm(self) -> bool:
         """False for the point sim (q has shape (T, 0))."""
         return bool(self.trajectory.q.shape[1] > 0)
+
+    @property
+    def arm_spec(self) -> RobotSpec:
+        """The arm the trial ran (result.json's `robot` object: a named arm by name, any other by its
+        URDF and EE link); the iiwa for a record without one."""
+        robot = self.metrics.get("robot")
+        if not isinstance(robot, Mapping):
+            return named_robot("iiwa")
+        name, urdf, ee_link = robot.get("name"), str(robot.get("urdf", "")), str(robot.get("ee_link", ""))
+        if name in NAMED_ARMS and named_robot(str(name)).urdf == urdf:
+            return named_robot(str(name))
+        path = urdf if os.path.isabs(urdf) else os.path.join(pybullet_data_dir(), urdf)
+        return urdf_robot(path, ee_link, ANY_SPEED_LIMIT_RAD_S)
 
     @property
     def duration_s(self) -> float:

@@ -66,7 +66,7 @@ def replay_data(trial: TrialLike, fps: float = REPLAY_FPS) -> ReplayData:
     if not record.has_arm:
         return ReplayData(traj.t[idx], idx, np.zeros((len(idx), 0, 3)), centers)
     links = []
-    with ReplayScene(record.scenario.obstacles, with_arm=True, floor=False) as scene:
+    with ReplayScene(record.scenario.obstacles, with_arm=True, floor=False, spec=record.arm_spec) as scene:
         for i in idx:
             scene.set_state(traj.q[i])
             links.append(scene.link_frames_world())

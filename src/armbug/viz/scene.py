@@ -15,6 +15,7 @@ from numpy.typing import NDArray
 
 from ..core import iiwa
 from ..core.obstacles import Obstacle
+from ..core.robot_spec import RobotSpec
 from ..robots import ArmSimulation
 from ..robots._pybullet import pb
 from ..robots.bodies import create_visual_shape
@@ -32,11 +33,14 @@ INVISIBLE_RGBA = (1.0, 1.0, 1.0, 0.0)
 class ReplayScene:
     """Pose the arm at recorded configurations and render or read its link frames."""
 
-    def __init__(self, obstacles: Sequence[Obstacle], with_arm: bool = True, floor: bool = True) -> None:
+    def __init__(self, obstacles: Sequence[Obstacle], with_arm: bool = True, floor: bool = True,
+                 spec: RobotSpec | None = None) -> None:
         self.obstacles = [o.clone() for o in obstacles]
         self._sim: ArmSimulation | None = None
+        self.spec = iiwa.IIWA14 if spec is None else spec
+        """The arm drawn (default the iiwa; a record's own: `TrialRecord.arm_spec`)."""
         if with_arm:
-            self._sim = ArmSimulation(self.obstacles, "kinematic")
+            self._sim = ArmSimulation(self.obstacles, "kinematic", spec=self.spec)
             self._cid = self._sim.client_id
             for body in self._sim.obstacle_ids:      # its collision-only bodies would z-fight with ours
                 pb.changeVisualShape(body, BASE_LINK, rgbaColor=INVISIBLE_RGBA, physicsClientId=self._cid)
@@ -83,8 +87,9 @@ class ReplayScene:
                                                    obstacle.orientation_xyzw.tolist(), physicsClientId=self._cid)
 
     def link_frames_world(self) -> NDArray[np.float64]:
-        """World positions [m] of the base and of links 0..6's URDF frames, shape (8, 3); the
-        last row is the end-effector point. Empty (0, 3) without an arm."""
+        """World positions [m] of the base and of the chain's links' URDF frames (the child of each
+        controlled joint, then the EE link), shape (n + 1 or n + 2, 3); the last row is the
+        end-effector point. Empty (0, 3) without an arm."""
         if self._sim is None:
             return np.zeros((0, 3))
         cid, body = self._cid, self._sim.robot_id
@@ -94,8 +99,10 @@ class ReplayScene:
         info = pb.getDynamicsInfo(body, BASE_LINK, physicsClientId=cid)
         inv_pos, inv_orn = pb.invertTransform(info[3], info[4])
         base, _ = pb.multiplyTransforms(com_pos, com_orn, inv_pos, inv_orn)
-        states = pb.getLinkStates(body, list(iiwa.JOINT_INDICES), computeForwardKinematics=True,
-                                  physicsClientId=cid)
+        links = list(self.spec.joint_indices)
+        if self.spec.ee_link_index not in links:
+            links.append(self.spec.ee_link_index)
+        states = pb.getLinkStates(body, links, computeForwardKinematics=True, physicsClientId=cid)
         return np.array([base, *[s[4] for s in states]])
 
     # -- rendering ------------------------------------------------------------------------------

@@ -109,7 +109,8 @@ def render_trial_frames(trial: TrialLike, fps: float = DEFAULT_FPS, width_px: in
     indices = frame_sample_indices(record.trajectory.t, fps, hold_s)
     overlay = TrialOverlay(record, camera, width_px, height_px, style)
     traj = record.trajectory
-    scene = ReplayScene(record.scenario.obstacles, with_arm=record.has_arm, floor=floor)
+    scene = ReplayScene(record.scenario.obstacles, with_arm=record.has_arm, floor=floor,
+                        spec=record.arm_spec if record.has_arm else None)
     try:
         last = -1
         cached = np.zeros((height_px, width_px, 3), dtype=np.uint8)    # replaced by the first frame
