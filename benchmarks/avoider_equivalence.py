@@ -1,7 +1,7 @@
 """The Avoider in a plain numpy loop (q += qd dt) against `armbug run --sim kinematic`.
 
     python benchmarks/avoider_equivalence.py --suite seed|clutter|... --controller qp|dls
-                                             [--planner P] [--seeds 20] [--first 0] [--json]
+                                             [--planner P] [--seeds 20] [--first 0] [--no-self-rows] [--json]
 
 For each scenario: `run_trial(..., sim="kinematic")` (PyBullet's kinematics, the trial's
 stopping rules, the mesh collision check) and the user's loop: `Avoider.reset`, `solve_ik(start)`,
@@ -30,10 +30,13 @@ from armbug.core.scenario import make_scenario
 TRIAL_STATUS_AS_AVOIDER = {"loop": "stalled", "timeout": None, "collision": None}
 
 
-def compare(suite: str, seed: int, planner: str, controller: str) -> dict[str, object]:
-    """One scenario: both statuses, whether they agree, both path lengths [m]."""
+def compare(suite: str, seed: int, planner: str, controller: str, self_rows: bool = True) -> dict[str, object]:
+    """One scenario: both statuses, whether they agree, both path lengths [m]; `self_rows` False runs
+    the trial's QP without its self-clearance rows (the Avoider has none)."""
     scenario = make_scenario(suite, seed)
-    result = run_trial(scenario, planner=planner, sim="kinematic", controller=controller, seed=seed)
+    params = {} if self_rows or controller != "qp" else {"self_collision": False}
+    result = run_trial(scenario, planner=planner, sim="kinematic", controller=controller, seed=seed,
+                       controller_params=params)
     av = Avoider(planner=planner, controller=controller, d_min=scenario.d_min, seed=seed)
     av.reset(scenario.target, scenario.obstacles, np.zeros(av.num_joints))
     q = av.solve_ik(scenario.start)
@@ -66,11 +69,13 @@ def main() -> None:
     parser.add_argument("--seeds", type=int, default=20)
     parser.add_argument("--first", type=int, default=0)
     parser.add_argument("--json", action="store_true", help="one JSON object per seed, then a summary")
+    parser.add_argument("--no-self-rows", action="store_true",
+                        help="the trial's QP without its self-clearance rows (the Avoider has none)")
     args = parser.parse_args()
     rows, skipped = [], []
     for seed in range(args.first, args.first + args.seeds):
         try:
-            rows.append(compare(args.suite, seed, args.planner, args.controller))
+            rows.append(compare(args.suite, seed, args.planner, args.controller, not args.no_self_rows))
         except InputError as err:                   # a scenario armbug run refuses (exit 2): not compared
             skipped.append(seed)
             print(f"seed {seed}: skipped, armbug run refuses it ({err})")
