@@ -139,6 +139,9 @@ class Avoider:
             if params.get("capsule_backend", "auto") == "pybullet":
                 raise InputError("qp.capsule_backend", "the Avoider computes capsules with Pinocchio; use auto")
             params.setdefault("arm_clearance", self.arm_clearance)
+            if params.setdefault("self_collision", False) is True:
+                raise InputError("qp.self_collision", "the Avoider has no self-clearance rows (the trial's come "
+                                                      "from PyBullet's link meshes, it has capsules only); use false")
         self.controller = make_controller(controller, params, self.robot.spec)
         self.controller.counters.record_solve_times = False      # no list growing by a float per step
         self.controller_name = controller
