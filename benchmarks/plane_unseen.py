@@ -20,7 +20,9 @@ from __future__ import annotations
 
 import argparse
 import math
+import sqlite3
 import statistics
+from contextlib import closing
 
 import numpy as np
 
@@ -32,7 +34,6 @@ from armbug.core.records import Trajectory
 from armbug.core.scenario import Scenario, make_scenario
 from armbug.core.scenario_2d import concave_shape, field_2d_scenario
 from armbug.core.yardstick import visibility_shortest_path_m
-from armbug.experiments.store import ResultsStore
 from armbug.trial import run_trial
 
 SEED_OFFSET = 100_000
@@ -147,16 +148,17 @@ def check(kind: str, seed: int, sim: str) -> dict[str, float | str | None]:
 
 
 def replay(out_dir: str) -> list[dict[str, float | str | None]]:
-    """The checks on every 2-D trial a bench --out saved in out_dir (kind: suite/planner/sim)."""
+    """The checks on every 2-D trial a bench --out saved in out_dir (kind: suite/planner/sim); the
+    store is read through SQLite read-only, so a bench still writing it can be checked so far."""
     rows = []
-    with ResultsStore.open_existing(f"{out_dir}/results.sqlite") as store:
-        for row in store.rows():
-            scenario = make_scenario(row["suite"], int(row["seed"]))
-            if scenario.dim != 2 or row["status"] == "error":
-                continue
-            traj = Trajectory.load_npz(store.trajectory_path(row["key"]))
-            rows.append(checks(f"{row['suite']}/{row['planner']}/{row['sim']}", int(row["seed"]), scenario,
-                               row["status"], traj))
+    with closing(sqlite3.connect(f"file:{out_dir}/results.sqlite?mode=ro", uri=True)) as db:
+        stored = db.execute("SELECT key, suite, seed, planner, sim, status FROM trials ORDER BY rowid").fetchall()
+    for key, suite, seed, planner, sim, status in stored:
+        scenario = make_scenario(suite, int(seed))
+        if scenario.dim != 2 or status == "error":
+            continue
+        traj = Trajectory.load_npz(f"{out_dir}/trajectories/{key}.npz")
+        rows.append(checks(f"{suite}/{planner}/{sim}", int(seed), scenario, status, traj))
     return rows
 
 

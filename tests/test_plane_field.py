@@ -28,6 +28,8 @@ from armbug.trial import TrialResult, run_trial
 
 DIP_TOLERANCE_M = 0.02
 """The controlled point may dip this far [m] inside d_min (issue 25)."""
+CORNER_BAND_M = 0.05
+"""Within d_min + this [m] of two obstacles at once: in a concave corner."""
 
 
 def _shadow_map() -> Scenario:
@@ -92,6 +94,15 @@ def test_a_u_trap_ends_loop_within_one_circuit(sim: str) -> None:
     center = scenario.obstacles[0].center_world
     angles = np.unwrap(np.arctan2(x[:, 1] - center[1], x[:, 0] - center[0]))
     assert abs(abs(angles[-1] - angles[0]) - 2.0 * math.pi) < 0.5
+    # round the U's concave corners (near two of its boxes at once) the controlled point keeps
+    # d_min - 2 cm and the Husky's body never touches (before issue 25 the dynamic Husky collided here)
+    gaps = np.array([[o.surface_distance_m(p) for o in scenario.obstacles] for p in result.trajectory.x])
+    assert np.any(np.sum(gaps < scenario.d_min + CORNER_BAND_M, axis=1) >= 2)
+    assert float(gaps.min()) >= scenario.d_min - DIP_TOLERANCE_M
+    if sim != "point":
+        body = min(footprint_clearance_m(footprint_box(pose, HALF_LENGTH_M, HALF_WIDTH_M), o)
+                   for pose in result.trajectory.pose[::10] for o in scenario.obstacles)
+        assert body > 0.0 and result.metrics["min_clearance_body"] > 0.0
 
 
 def test_bug2_reports_the_u_trap_unreachable() -> None:

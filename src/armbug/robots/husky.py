@@ -128,8 +128,8 @@ class HuskySimulation(WheeledSimulation):
         surface distance less `body_reach_m` (a 3-D distance is never below its horizontal part)
         -- and only while that bound is below the best distance found: the same minimum as asking
         all of them, for ~1-2 PyBullet queries a step instead of one per obstacle."""
-        base = self._pose[:2]
-        bounds = sorted((o.surface_distance_m(base) - self.body_reach_m, body)
+        base = self._pose[:2].tolist()
+        bounds = sorted((o.distance_and_normal_floats(base)[0] - self.body_reach_m, body)
                         for o, body in zip(self.obstacles, self.obstacle_ids))
         best = math.inf
         for bound, body in bounds:

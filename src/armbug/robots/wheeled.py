@@ -52,9 +52,21 @@ class WheeledSimulation(Simulation):
         return reference_point_world(self.base_pose(), self.ahead_m)
 
     def body_clearance_m(self) -> float:
-        """Smallest distance [m] from the robot's body to any obstacle surface (the footprint box)."""
-        body = footprint_box(self.base_pose(), husky.HALF_LENGTH_M, husky.HALF_WIDTH_M)
-        return min(footprint_clearance_m(body, o) for o in self.obstacles)
+        """Smallest distance [m] from the robot's body to any obstacle surface (the footprint box).
+        Obstacles are measured nearest first by a lower bound -- the base's surface distance less
+        the footprint's circumscribed radius (a surface distance changes by at most the distance
+        moved) -- and only while that bound is below the best found: the minimum over all of them."""
+        pose = self.base_pose()
+        body = footprint_box(pose, husky.HALF_LENGTH_M, husky.HALF_WIDTH_M)
+        reach = math.hypot(husky.HALF_LENGTH_M, husky.HALF_WIDTH_M)
+        base = pose[:2].tolist()
+        bounds = sorted((o.distance_and_normal_floats(base)[0] - reach, k) for k, o in enumerate(self.obstacles))
+        best = math.inf
+        for bound, k in bounds:
+            if bound >= best:
+                break
+            best = min(best, footprint_clearance_m(body, self.obstacles[k]))
+        return best
 
     def ee_jacobian_world(self) -> NDArray[np.float64]:
         """Not an arm: (2, 0)."""
