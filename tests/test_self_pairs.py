@@ -81,3 +81,30 @@ def test_the_qp_keeps_the_wrist_pair_apart_where_it_touched_without_rows() -> No
 
     assert self_clearance(False) < 0.0
     assert self_clearance(True) >= named_robot("iiwa").self_clearance_m - 1e-3
+
+
+def test_clear_ik_keeps_the_self_clearance(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The Panda's clutter 29: the clear start IK's best candidate had links 5 and the hand 3.9 mm
+    apart (the trial then held them there); with the self shortfall counted it keeps 1 cm."""
+    from armbug.control.qp import ee_link_clearance_rule
+    from armbug.core.scenario import make_scenario
+    from armbug.robots import ArmSimulation, ik
+
+    spec = named_robot("panda")
+    scenario = make_scenario("clutter", 29, spec)
+    ee_m = ee_link_clearance_rule(0.05, scenario.d_min, "mesh", spec)
+
+    def start_self_clearance() -> float:
+        rng = np.random.default_rng(np.random.SeedSequence(29).spawn(3)[2])
+        sim = ArmSimulation(scenario.obstacles, "kinematic", spec=spec)
+        try:
+            ik.solve_clear_ik(sim, scenario.target, 0.05, ee_m, rng, "target")     # the trial's order
+            q = ik.solve_clear_ik(sim, scenario.start, 0.05, ee_m, rng, "start")
+            sim.reset(q)
+            return sim.self_clearance_m()
+        finally:
+            sim.close()
+
+    assert start_self_clearance() >= spec.self_clearance_m
+    monkeypatch.setattr(ik, "self_shortfall_m", lambda sim: 0.0)
+    assert start_self_clearance() < spec.self_clearance_m

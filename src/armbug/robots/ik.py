@@ -175,6 +175,13 @@ def clearance_shortfall_m(sim: ArmSimulation, arm_clearance_m: float, ee_link_cl
     return float(np.max(need - distance[keep])) if np.any(keep) else -math.inf
 
 
+def self_shortfall_m(sim: ArmSimulation) -> float:
+    """How far [m] two non-adjacent links at the arm's current q are nearer than the arm's
+    self clearance (PyBullet's meshes, every non-adjacent pair); 0 when none is."""
+    need = sim.spec.self_clearance_m
+    return max(0.0, need - sim.self_clearance_m(need))
+
+
 def solve_clear_ik(sim: ArmSimulation, x_world: NDArray[np.float64], arm_clearance_m: float,
                    ee_link_clearance_m: float, rng: np.random.Generator, field: str,
                    prefer_margin_m: float = CLEAR_IK_PREFER_MARGIN_M) -> NDArray[np.float64]:
@@ -182,14 +189,16 @@ def solve_clear_ik(sim: ArmSimulation, x_world: NDArray[np.float64], arm_clearan
     clearance [m] (within CLEAR_IK_TOLERANCE_M): the home-seeded IK answer moved in its null
     space (`raise_arm_clearance`), then random restarts until one keeps `prefer_margin_m` [m]
     beyond the clearances (a joint-space plan must leave it) or the restarts run out; the one
-    with the most clearance wins. InputError naming `field` when none is clear: the trial cannot
-    start (or end) with the whole arm clear."""
+    with the most clearance wins. A configuration whose non-adjacent links are nearer than the
+    arm's self clearance counts as short by that much (`self_shortfall_m`; the Panda's
+    clutter-hard 6 started with links 5 and 7 touching). InputError naming `field` when none is
+    clear: the trial cannot start (or end) with the whole arm clear."""
     x_world = np.asarray(x_world, dtype=float)
     q: NDArray[np.float64] = np.array(sim.spec.home_q_rad, dtype=float)
     best = math.inf
     try:
         q = raise_arm_clearance(sim, solve_position_ik(sim, x_world, field), x_world, arm_clearance_m)
-        best = clearance_shortfall_m(sim, arm_clearance_m, ee_link_clearance_m)
+        best = _clear_ik_shortfall_m(sim, arm_clearance_m, ee_link_clearance_m)
     except UnreachableError:
         pass                                         # the home-seeded IK missed: the restarts may not
     for _ in range(CLEAR_IK_RESTARTS):
@@ -202,7 +211,7 @@ def solve_clear_ik(sim: ArmSimulation, x_world: NDArray[np.float64], arm_clearan
         candidate = raise_arm_clearance(sim, candidate, x_world, arm_clearance_m)
         if float(np.linalg.norm(x_world - sim.ee_position_world())) > IK_TOLERANCE_M:
             continue
-        shortfall = clearance_shortfall_m(sim, arm_clearance_m, ee_link_clearance_m)
+        shortfall = _clear_ik_shortfall_m(sim, arm_clearance_m, ee_link_clearance_m)
         if shortfall < best:
             q, best = candidate, shortfall
     if best <= CLEAR_IK_TOLERANCE_M:
@@ -210,6 +219,13 @@ def solve_clear_ik(sim: ArmSimulation, x_world: NDArray[np.float64], arm_clearan
         return q
     raise InputError(field, f"no configuration puts the end effector at {x_world.round(4).tolist()} with every "
                             f"link {arm_clearance_m:.3f} m from the obstacles (best: {best * 1000:.0f} mm short)")
+
+
+def _clear_ik_shortfall_m(sim: ArmSimulation, arm_clearance_m: float, ee_link_clearance_m: float) -> float:
+    """clearance_shortfall_m, or the self shortfall where two links are too near (it then dominates)."""
+    shortfall = clearance_shortfall_m(sim, arm_clearance_m, ee_link_clearance_m)
+    self_short = self_shortfall_m(sim)
+    return max(shortfall, self_short) if self_short > 0.0 else shortfall
 
 
 def position_ik_near(sim: ArmSimulation, x_world: NDArray[np.float64],
