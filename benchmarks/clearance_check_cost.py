@@ -4,7 +4,8 @@
 
 Times `ArmClearanceChecker.valid` on `--checks` uniformly drawn joint configurations of the
 scenario (the QP at arm clearance 0.05 m, its EE-link rule) and prints the median over
-`--repeats` runs of the mean cost per check [ms], and the share that needed the mesh query.
+`--repeats` runs of the mean cost per check [ms] (wall and process CPU time), and the share
+that needed the mesh query.
 On a shared machine run it beside the planning-time figures it explains.
 """
 
@@ -37,18 +38,20 @@ def main() -> None:
     arm_m, ee_m = supervision_clearances(make_controller("qp", {"arm_clearance": ARM_CLEARANCE_M}), scenario.d_min)
     checker = ArmClearanceChecker(scenario.obstacles, scenario.d_min, arm_m, ee_m)
     q_rad = np.random.default_rng(0).uniform(iiwa.JOINT_LOWER_RAD, iiwa.JOINT_UPPER_RAD, size=(args.checks, 7))
-    costs_ms = []
+    costs_ms, cpu_ms = [], []
     try:
         for _ in range(args.repeats):
-            started = time.perf_counter()
+            started, cpu_started = time.perf_counter(), time.process_time()
             for q in q_rad:
                 checker.valid(q)
             costs_ms.append((time.perf_counter() - started) / args.checks * 1e3)
+            cpu_ms.append((time.process_time() - cpu_started) / args.checks * 1e3)
         mesh = checker.counters.mesh_checks / max(checker.counters.checks, 1)
     finally:
         checker.close()
     print(f"{args.suite} {args.seed}: {statistics.median(costs_ms):.3f} ms per check (median of {args.repeats}; "
-          f"runs {', '.join(f'{c:.3f}' for c in costs_ms)}), mesh query in {mesh:.0%}")
+          f"runs {', '.join(f'{c:.3f}' for c in costs_ms)}), CPU {statistics.median(cpu_ms):.3f} ms per check, "
+          f"mesh query in {mesh:.0%}")
 
 
 if __name__ == "__main__":

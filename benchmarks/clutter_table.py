@@ -2,7 +2,7 @@
 
     python benchmarks/clutter_table.py --out DIR [--trials 50] [--first-seed 0] [--arm-clearance 0.05]
         [--workers 2] [--rows planner/controller/suite,...] [--table-only] [--seeds 3,15,28 --tag NAME]
-        [--mink ROW_DIR,MINK_JSON]
+        [--mink ROW_DIR,MINK_JSON] [--pool ROW_DIR,ROW_DIR,...]
 
 Runs `armbug bench --suite S --trials N --planners P --controller C --arm-clearance D` (not
 for dls: DLS keeps no link clearance, and arm-aware's plans with it keep the QP's default) for
@@ -147,6 +147,23 @@ def fallback_row(folder: Path, label: str) -> str:
     return "| " + " | ".join(cells) + " |"
 
 
+def pooled_fallback_row(out: Path, names: list[str]) -> str:
+    """`fallback_row` over the union of several rows' stores (names under OUT, all of one
+    planner/controller/suite: e.g. a suite's fallback seeds run in parts)."""
+    pooled = out / ("pooled_" + "+".join(names))
+    pooled.mkdir(parents=True, exist_ok=True)
+    store = pooled / "results.sqlite"
+    store.unlink(missing_ok=True)
+    with sqlite3.connect(store) as target:
+        target.execute("create table trials (seed integer, status text, metrics text)")
+        for name in names:
+            with sqlite3.connect(out / name / "results.sqlite") as source:
+                target.executemany("insert into trials values (?, ?, ?)",
+                                   source.execute("select seed, status, metrics from trials").fetchall())
+    planner, controller, suite = names[0].split("_")[:3]
+    return fallback_row(pooled, f"{planner}/{controller}/{suite}")
+
+
 def both_reached(first: Path, second: Path) -> str:
     """Median path over the straight line of two rows on the seeds both reach (and how many)."""
     a = {seed: m for seed, st, m in _trials(first) if st == "reached"}
@@ -194,6 +211,8 @@ def main() -> None:
     p.add_argument("--table-only", action="store_true", help="only print the table of the rows already run")
     p.add_argument("--both", default="", help="ROW_DIR_A,ROW_DIR_B (names under --out): also print their "
                    "median path ratios on the seeds both reach")
+    p.add_argument("--pool", default="", help="ROW_DIR,ROW_DIR,... (names under --out, one planner/controller/"
+                   "suite): also print the fallback row over their trials together")
     p.add_argument("--mink", default="", help="ROW_DIR,MINK_JSON: also compare the row (name under --out) with "
                    "mink's per-seed results (mink_clutter_runner.py --out) on the seeds both reach")
     args = p.parse_args()
@@ -216,6 +235,8 @@ def main() -> None:
     if args.mink:
         row, mink_json = args.mink.split(",")
         lines.append(against_mink(args.out / row, Path(mink_json), row.split("_")[2]))
+    if args.pool:
+        fallback_lines.append(pooled_fallback_row(args.out, args.pool.split(",")))
     if len(fallback_lines) > 1:
         lines += ["", "Trials that ran the fallback (issue 24's bars):", "", *fallback_lines]
     print("\n".join(lines))
