@@ -133,9 +133,13 @@ def _replay_bench(folder: Path, arm_clearance_m: float) -> None:
     """Replay every trial of a bench folder (results.csv, trajectories/KEY.npz)."""
     with (folder / "results.csv").open(newline="", encoding="utf-8") as handle:
         rows = list(csv.DictReader(handle))
-    kept, worst = 0, math.inf
+    kept, worst, missing = 0, math.inf, []
     for row in rows:
-        record = np.load(folder / "trajectories" / f"{row['key']}.npz")
+        path = folder / "trajectories" / f"{row['key']}.npz"
+        if not path.exists():                     # no record (an `error` trial): nothing to replay
+            missing.append(int(row["seed"]))
+            continue
+        record = np.load(path)
         scenario = make_scenario(row["suite"], int(row["seed"])).to_dict()
         replayed = replay_min_clearance_m(scenario, record["t"], record["q"])
         recorded = float(row["min_clearance_arm"])
@@ -144,7 +148,8 @@ def _replay_bench(folder: Path, arm_clearance_m: float) -> None:
         print(json.dumps({"planner": row["planner"], "seed": int(row["seed"]), "status": row["status"],
                           "replayed_m": replayed, "recorded_m": recorded, "difference_m": replayed - recorded,
                           "kept": ok}), flush=True)
-    print(json.dumps({"trials": len(rows), "kept_clearance_minus_tolerance": kept, "smallest_replayed_m": worst,
+    print(json.dumps({"trials": len(rows), "replayed": len(rows) - len(missing), "not_recorded_seeds": missing,
+                      "kept_clearance_minus_tolerance": kept, "smallest_replayed_m": worst,
                       "arm_clearance_m": arm_clearance_m, "tolerance_m": TOLERANCE_M}))
 
 

@@ -46,6 +46,10 @@ def _float(value: str) -> float | None:
     return None if value in ("", "None", "nan") else float(value)
 
 
+def _median(values: list[float]) -> float:
+    return statistics.median(values) if values else float("nan")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("moving", type=Path)
@@ -65,7 +69,7 @@ def main() -> None:
         clearances = [c for c in (_float(r["min_clearance_arm"]) for r in rows) if c is not None]
         kept = sum(c >= args.arm_clearance - TOLERANCE_M for c in clearances)
         replans = [int(float(r["replans"])) for r in rows if _float(r.get("replans", "")) is not None]
-        stopped = [float(r["time_stopped"]) for r in rows]
+        stopped = [float(r["time_stopped"]) for r in rows if _float(r.get("time_stopped", "")) is not None]
         times = [float(r["time"]) for r in rows if r["status"] == "reached"]
         reference = planner if planner in static_planners else "arm-aware"
         ratios = [float(r["time"]) / static_time[(reference, r["seed"])] for r in rows
@@ -74,7 +78,7 @@ def main() -> None:
         other_text = ", ".join(f"{k} {v}" for k, v in sorted(other.items())) or "-"
         print(f"| {planner} | {status['reached']}/{len(rows)} | {status['collision']} | {status['stopped_safe']} "
               f"| {other_text} | {min(clearances):.3f} | {kept}/{len(rows)} | {replan_text} "
-              f"| {statistics.median(stopped):.2f} | {statistics.median(times) if times else float('nan'):.2f} "
+              f"| {_median(stopped):.2f} | {statistics.median(times) if times else float('nan'):.2f} "
               f"| {statistics.median(ratios) if ratios else float('nan'):.2f} ({len(ratios)} seeds) |")
 
 
