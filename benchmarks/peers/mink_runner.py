@@ -34,6 +34,7 @@ from peer_task import (
     main,
     run_record,
     servo,
+    standalone_urdf,
     start_configuration,
 )
 
@@ -51,7 +52,8 @@ MAX_MESH_DISTANCE_M = 1.0
 
 def build_model(robot: Robot, task: Task) -> tuple[mujoco.MjModel, list[int], list[int]]:
     """The arm with an `ee` site and ball on the EE link, and the obstacles; (model, link geoms, obstacle geoms)."""
-    spec = mujoco.MjSpec.from_file(robot.urdf)
+    urdf = standalone_urdf(robot)                    # package:// meshes and a gripper's fingers
+    spec = mujoco.MjSpec.from_file(urdf)
     spec.meshdir = os.path.dirname(robot.urdf)
     ee = spec.body(robot.ee_link)
     ee.add_site(name="ee", pos=[0, 0, 0])

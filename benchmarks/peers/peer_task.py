@@ -219,6 +219,40 @@ def servo(x: np.ndarray, target: np.ndarray) -> np.ndarray:
     return v * (SPEED_CAP_M_S / n) if n > SPEED_CAP_M_S else v
 
 
+def standalone_urdf(robot: Robot) -> str:
+    """The robot's URDF as a file another parser can read alone: `package://` mesh paths made
+    absolute (relative to the URDF's folder, where pybullet_data keeps them) and every movable
+    joint off the root -> EE chain (a gripper's fingers) made fixed; the URDF itself when neither
+    applies. Written once per process to a temporary folder."""
+    import tempfile
+    import xml.etree.ElementTree as ET
+
+    tree = ET.parse(robot.urdf)
+    root = tree.getroot()
+    folder = os.path.dirname(os.path.abspath(robot.urdf))
+    changed = False
+    for mesh in root.iter("mesh"):
+        name = mesh.get("filename", "")
+        if name.startswith("package://"):
+            mesh.set("filename", os.path.join(folder, name[len("package://"):].lstrip("/")))
+            changed = True
+    parent_joint = {j.find("child").get("link"): j for j in root.iter("joint")}
+    chain, link = set(), robot.ee_link
+    while link in parent_joint:
+        joint = parent_joint[link]
+        chain.add(joint.get("name"))
+        link = joint.find("parent").get("link")
+    for joint in root.iter("joint"):
+        if joint.get("type") not in ("fixed", None) and joint.get("name") not in chain:
+            joint.set("type", "fixed")
+            changed = True
+    if not changed:
+        return robot.urdf
+    out = os.path.join(tempfile.mkdtemp(prefix="peer-urdf-"), os.path.basename(robot.urdf))
+    tree.write(out)
+    return out
+
+
 def start_configuration(robot: Robot, task: Task) -> np.ndarray:
     """The task's q_start, else PyBullet's position IK of the start (from q = 0)."""
     if task.q_start is not None:
