@@ -289,3 +289,17 @@ def test_pose_target_reached_without_giving_up_clearance() -> None:
         pb.disconnect(physicsClientId=cid)
     with pytest.raises(InputError, match="target_orientation"):
         run_trial(scenario, controller="dls", sim="kinematic", robot="panda")
+
+
+def test_named_arms_are_the_data_files() -> None:
+    """A fourth arm is one more robot_data/NAME.toml: the names come from the folder, and each file
+    loads with a cited speed source and its self pairs (the parametrised tests above then cover it)."""
+    from armbug.core import config
+    from armbug.core.robot_spec import DATA_DIR
+
+    files = sorted(name[:-len(".toml")] for name in os.listdir(DATA_DIR) if name.endswith(".toml"))
+    assert list(NAMED_ARMS) == files
+    assert set(files) <= set(config.ROBOT_NAMES)
+    for name in files:
+        spec = named_robot(name)
+        assert spec.speed_source and spec.self_row_pairs_given is not None

@@ -16,7 +16,7 @@ from dataclasses import dataclass, field, fields, replace
 from typing import Any
 
 from .errors import InputError
-from .robot_spec import RobotSpec, robot_spec
+from .robot_spec import NAMED_ARMS, RobotSpec, robot_spec
 from .scenario import MAX_SEED, SUITES
 from .sensing import FILTER_TIME_S
 from .validate import check_choice, check_integer, check_number, number_text, parse_integer_text, parse_number_text
@@ -62,9 +62,9 @@ MAX_SEED_VALUE = MAX_SEED
 ACTUATIONS = ("velocity", "torque")
 """`velocity`: PyBullet's velocity motors track the controller's joint speeds; `torque`:
 computed-torque control through TORQUE_CONTROL (dynamic sim only)."""
-ROBOT_NAMES = ("auto", "iiwa", "panda", "xarm6", "husky")
+ROBOT_NAMES = ("auto", *NAMED_ARMS, "husky")
 """`auto`: from the scenario's dimension (3-D -> iiwa, 2-D -> husky); the arms are core/robot_data's."""
-ARM_NAMES = ("iiwa", "panda", "xarm6")
+ARM_NAMES = NAMED_ARMS
 """The named arms (3-D); any other serial arm comes with `urdf` and `ee_link`."""
 MAX_TEXT_CHARS = 4096
 """A free-text option (a path, a link name) longer than this is refused."""

@@ -29,8 +29,9 @@ else:  # pragma: no cover - Python 3.10
 
 DATA_DIR = os.path.join(os.path.dirname(__file__), "robot_data")
 """Where the named arms' TOML descriptions live."""
-NAMED_ARMS = ("iiwa", "panda", "xarm6")
-"""The arms with a data file (`--robot NAME`)."""
+NAMED_ARMS = tuple(sorted(os.path.splitext(f)[0] for f in os.listdir(DATA_DIR) if f.endswith(".toml")))
+"""The arms with a data file (`--robot NAME`): every core/robot_data/NAME.toml, so a fourth arm is
+one more file (docs/design/add-robot.md)."""
 SELF_CLEARANCE_M = 0.01
 """Non-adjacent links keep at least this apart [m] unless the arm's data says otherwise."""
 SELF_PAIR_MIN_BODIES = 2
