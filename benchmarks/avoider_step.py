@@ -15,10 +15,13 @@ The two alternate scenario by scenario, so that a drift of the machine's speed f
 Each step is timed with time.perf_counter_ns; medians [us]. `parts` times the Avoider's
 pieces in a second, instrumented pass (its own medians; they sum to a little less than the
 step): `kinematics` (Pinocchio: joint placements, EE Jacobian, every capsule-obstacle
-distance), `planner`, `controller` (input built, QP or DLS solved) and, for the QP,
+distance and the self-row pairs' capsule screens), `planner`, `self_rows` (the QP's self-clearance
+rows: the screened pairs' link meshes, avoider.self_meshes), `controller` (input built, QP or DLS
+solved) and, for the QP,
 `qp_solve` (its daqp call alone, part of `controller`) and `daqp_internal` (daqp's own setup
-+ solve time from its `info`: the C part of `qp_solve`). --json prints one object: step_us,
-mink_step_us, ratio, parts, steps, cores, loadavg_1min, and the setup.
++ solve time from its `info`: the C part of `qp_solve`). For the QP, `step_no_self_rows_us`
+times a third Avoider in the same run, `self_collision=false` (its own trajectory). --json prints
+one object: step_us, mink_step_us, ratio, step_no_self_rows_us, parts, steps, cores, loadavg_1min, and the setup.
 """
 
 from __future__ import annotations
@@ -83,6 +86,7 @@ def instrument(parts: dict[str, list[int]]) -> Callable[[Avoider], None]:
 
     def wrap(av: Avoider) -> None:
         av.arm.update = timed("kinematics", av.arm.update)  # type: ignore[method-assign]
+        av.arm.self_rows = timed("self_rows", av.arm.self_rows)  # type: ignore[method-assign]
         av._planner.plan = timed("planner", av._planner.plan)
         av.controller.compute = timed("controller", av.controller.compute)  # type: ignore[method-assign]
         solver = getattr(av.controller, "_solver", None)
@@ -190,8 +194,9 @@ def run(controller: str, suite: str, steps: int) -> dict[str, Any]:
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else None
     ours: list[int] = []
     peer: list[int] = []
-    parts: dict[str, list[int]] = {"kinematics": [], "planner": [], "controller": [], "qp_solve": [],
-                                   "daqp_internal": []}
+    off: list[int] = []
+    parts: dict[str, list[int]] = {"kinematics": [], "planner": [], "self_rows": [], "controller": [],
+                                   "qp_solve": [], "daqp_internal": []}
     seed = 0
     while len(ours) < steps or len(peer) < steps:
         scenario = make_scenario(suite, seed)
@@ -199,6 +204,10 @@ def run(controller: str, suite: str, steps: int) -> dict[str, Any]:
         if len(ours) < steps:
             ours += avoider_steps(av, scenario, MAX_STEPS_PER_SCENARIO)
             avoider_steps(av, scenario, MAX_STEPS_PER_SCENARIO, instrument(parts))
+            if controller == "qp":                 # the same-run A/B: the QP without its self rows
+                off += avoider_steps(Avoider(controller=controller, d_min=scenario.d_min, seed=seed,
+                                             controller_params={"self_collision": False}),
+                                     scenario, MAX_STEPS_PER_SCENARIO)
         if len(peer) < steps:
             q_start = av.solve_ik(scenario.start, clear=False)
             peer += MinkPeer(scenario, q_start).steps(MAX_STEPS_PER_SCENARIO, av.dt)
@@ -206,6 +215,7 @@ def run(controller: str, suite: str, steps: int) -> dict[str, Any]:
     step_us = statistics.median(ours) / 1000.0
     mink_us = statistics.median(peer) / 1000.0
     return {"step_us": step_us, "mink_step_us": mink_us, "ratio": step_us / mink_us,
+            "step_no_self_rows_us": statistics.median(off) / 1000.0 if off else None,
             "parts": {k: statistics.median(v) / 1000.0 for k, v in parts.items() if v},
             "steps": len(ours), "mink_steps": len(peer), "scenarios": seed,
             "controller": controller, "suite": suite, "planner": "boundary-following",

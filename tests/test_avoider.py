@@ -200,7 +200,6 @@ def test_torque_is_inverse_dynamics() -> None:
     ({"planner": "nope"}, "planner"), ({"controller": "nope"}, "controller"), ({"robot": "ur5"}, "robot"),
     ({"planner": "arm-aware"}, "planner"), ({"d_min": -1.0}, "d_min"), ({"dt": 0.0}, "dt"),
     ({"controller_params": {"link_model": "mesh"}}, "qp.link_model"), ({"seed": -1}, "seed"),
-    ({"controller_params": {"self_collision": True}}, "qp.self_collision"),
     ({"controller_params": {"self_collision": "yes"}}, "qp.self_collision"),
     ({"planner_params": {"max_speed": -1}}, None),
 ])

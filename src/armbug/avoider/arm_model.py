@@ -5,7 +5,10 @@ One `update(q)` per control step computes the joint placements and Jacobians onc
 (`computeJointJacobians`), the EE frame and its 6 x n Jacobian, and every capsule-obstacle
 distance (`computeDistances`, coal in C++). The capsules and the obstacles' coal shapes are
 the PyBullet trial's (robots.capsule_distances), so the pairs it reports are that trial's
-to the last bits (tests/test_avoider.py). Pinocchio and coal are the `dynamics` extra.
+to the last bits (tests/test_avoider.py). The same call also measures the self-row pairs'
+capsules (the root's and fixed links' too), which screen the QP's self-clearance rows:
+`self_rows` measures a pair's link meshes (self_meshes, convex hulls as PyBullet collides them)
+only when its capsules come near. Pinocchio and coal are the `dynamics` extra.
 """
 
 from __future__ import annotations
@@ -22,6 +25,7 @@ from ..core.obstacles import BoxObstacle, Obstacle, SphereObstacle
 from ..robots.base import contact_distance_m
 from ..robots.capsule_distances import capsule_placement, obstacle_geometry, obstacle_pose, pinocchio_available
 from .robot_model import RobotModel
+from .self_meshes import PYBULLET_MESH_MARGIN_M, SelfMeshes
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -41,7 +45,7 @@ def _shape_key(obstacle: Obstacle) -> tuple[Any, ...]:
 class PinocchioArm:
     """The arm's Pinocchio model, its capsules as coal shapes and the obstacles round it."""
 
-    def __init__(self, robot: RobotModel) -> None:
+    def __init__(self, robot: RobotModel, self_rows: bool = False) -> None:
         if not pinocchio_available():
             raise InputError("extra", "the Avoider needs Pinocchio >= 3.4 with coal: pip install 'armbug[dynamics]'")
         import coal
@@ -66,8 +70,19 @@ class PinocchioArm:
             for a, b, radius in link_capsules:
                 placement, length = capsule_placement(pin, a, b)
                 self._capsules.append((link, placement, coal.Capsule(float(radius), length)))
+        self._fixed_capsules: list[tuple[int, Any, Any]] = []     # the root's (-1) and fixed links': screens only
+        for link, link_capsules in robot.fixed_capsules:
+            for a, b, radius in link_capsules:
+                placement, length = capsule_placement(pin, a, b)
+                self._fixed_capsules.append((link, placement, coal.Capsule(float(radius), length)))
+        self._self_meshes: SelfMeshes | None = SelfMeshes(pin, coal, self.model, robot) if self_rows else None
+        """The self-row pairs' meshes (`self_rows`: built now, else at the first `self_rows` call;
+        a controller without self rows never loads them)."""
+        self._self_screens: list[list[Any]] = []
+        """Per self-row pair (SelfMeshes.link_pairs): coal's results for its capsule pairs (empty: a
+        link without a capsule, the meshes are always measured)."""
         self.obstacles: list[Obstacle] = []
-        self._shape_keys: list[tuple[Any, ...]] = []
+        self._shape_keys: list[tuple[Any, ...]] | None = None     # None: no geometry built yet
         self._pairs: list[tuple[int, int, float, Any]] = []
         self._q = np.zeros(self.num_joints)
         self._q_floats: list[float] | None = None
@@ -107,10 +122,37 @@ class PinocchioArm:
             for k, obstacle in enumerate(self.obstacles):
                 geometry.addCollisionPair(pin.CollisionPair(g, first + k))
                 pairs.append((link, k, contact_distance_m(obstacle)))
+        screens = self._add_self_screens(geometry) if self._self_meshes is not None else []
         self.geometry: Any = geometry
         self.geometry_data: Any = pin.GeometryData(geometry)
         results = list(self.geometry_data.distanceResults)      # views: refreshed by every call
         self._pairs = [(link, k, offset, result) for (link, k, offset), result in zip(pairs, results)]
+        self._self_screens = [[results[p] for p in pair_ids] for pair_ids in screens]
+
+    def _add_self_screens(self, geometry: Any) -> list[list[int]]:
+        """The fixed links' capsules and one capsule pair per capsule of each self-row pair's links,
+        after the obstacles' (the obstacle pairs keep their indices); per pair its collision-pair
+        indices."""
+        pin = self._pin
+        assert self._self_meshes is not None
+        by_link: dict[int, list[int]] = {}
+        for g, (link, _, _) in enumerate(self._capsules):
+            by_link.setdefault(link, []).append(g)
+        for link, placement, shape in self._fixed_capsules:
+            name = self.robot.spec.root_link if link < 0 else self.robot.spec.link_names[link]
+            frame = self.model.frames[self.model.getFrameId(name)]
+            by_link.setdefault(link, []).append(len(geometry.geometryObjects))
+            geometry.addGeometryObject(pin.GeometryObject(f"fixed_{link + 1}_capsule", frame.parentJoint,
+                                                          frame.placement * placement, shape))
+        screens: list[list[int]] = []
+        for a, b in self._self_meshes.link_pairs:
+            first = len(geometry.collisionPairs)
+            if a in by_link and b in by_link:
+                for ga in by_link[a]:
+                    for gb in by_link[b]:
+                        geometry.addCollisionPair(pin.CollisionPair(ga, gb))
+            screens.append(list(range(first, len(geometry.collisionPairs))))
+        return screens
 
     # -- one control step -------------------------------------------------------------------
     def update(self, q_rad: FloatArray) -> None:
@@ -126,7 +168,7 @@ class PinocchioArm:
         pin.computeJointJacobians(model, data, self._q)
         pin.updateFramePlacement(model, data, self._ee_frame)
         self._jac_6[:] = pin.getFrameJacobian(model, data, self._ee_frame, self._world_aligned)
-        if self._pairs:
+        if self._pairs or self._self_screens:
             pin.updateGeometryPlacements(model, data, self.geometry, self.geometry_data)
             pin.computeDistances(self.geometry, self.geometry_data)
 
@@ -151,10 +193,13 @@ class PinocchioArm:
     def point_jacobians_at_world(self, link_indices: FloatArray, points_world: FloatArray) -> FloatArray:
         """Linear Jacobians (m, 3, n) of m points (m, 3) [m] fixed to their links (m,): joint j
         moves p at a_j x (p - o_j) = J_ee[:, j] + a_j x (p - x_ee); joints past a point's link
-        do not move it."""
+        do not move it. The cross products written out (np.cross's own formula, its bits; it
+        costs ~10x more in its broadcasting set-up)."""
         jac_ee, axes = self._jac_6[:3], self._jac_6[3:]                     # (3, n), (3, n)
         r = np.asarray(points_world) - self.ee_position_world()              # (m, 3)
-        cross = np.cross(axes.T[None], r[:, None, :]).transpose(0, 2, 1)     # (m, 3, n)
+        ax, ay, az = axes                                                   # (n,) each
+        rx, ry, rz = r[:, 0:1], r[:, 1:2], r[:, 2:3]                        # (m, 1) each
+        cross = np.stack((ay * rz - az * ry, az * rx - ax * rz, ax * ry - ay * rx), axis=1)   # (m, 3, n)
         counts = self._link_joint_count[np.asarray(link_indices, dtype=int)]          # (m,) joints moving each
         moves = np.arange(self.num_joints)[None, :] < counts[:, None]                  # (m, n)
         out: FloatArray = (jac_ee[None] + cross) * moves[:, None, :]
@@ -174,6 +219,34 @@ class PinocchioArm:
                 rows.append((link, k, distance, *result.getNearestPoint1().tolist(),
                              *result.getNearestPoint2().tolist()))
         self._nearest_m = nearest
+        return rows
+
+    def self_rows(self, within_m: float) -> list[tuple[float, ...]]:
+        """The arm's self-row pairs (`RobotSpec.self_row_pairs`) nearer than `within_m` [m] on its
+        link meshes as PyBullet collides them (self_meshes) at the last `update`'s q: rows (link a,
+        link b, distance [m], point on a (3), point on b (3) [m], unit normal from b to a (3)),
+        world frame, in the pairs' order (the trial's `ArmSimulation.self_rows_for_qp`). A pair's
+        meshes are measured only when its capsules (which hold the meshes' hulls) come within
+        `within_m` plus both margins."""
+        if self._self_meshes is None:
+            self._self_meshes = SelfMeshes(self._pin, self._coal, self.model, self.robot)
+            self._build_geometry()
+            self._q_floats = None
+            self.update(self._q.copy())
+        screen_m = within_m + 2.0 * PYBULLET_MESH_MARGIN_M
+        meshes = self._self_meshes
+        placed = False
+        rows: list[tuple[float, ...]] = []
+        for i, screens in enumerate(self._self_screens):
+            if screens and (screens[0].min_distance if len(screens) == 1
+                            else min(r.min_distance for r in screens)) >= screen_m:
+                continue
+            if not placed:
+                meshes.update_placements(self.model, self.data)
+                placed = True
+            row = meshes.row(i, within_m)
+            if row is not None:
+                rows.append(row)
         return rows
 
     def arm_clearance_m(self) -> float:

@@ -28,7 +28,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from ..control import make_controller
+from ..control import Controller, make_controller
 from ..core.config import GOAL_TOLERANCE_M, SUPERVISED_PLANNERS
 from ..core.errors import InputError
 from ..core.obstacles import Obstacle
@@ -139,13 +139,13 @@ class Avoider:
             if params.get("capsule_backend", "auto") == "pybullet":
                 raise InputError("qp.capsule_backend", "the Avoider computes capsules with Pinocchio; use auto")
             params.setdefault("arm_clearance", self.arm_clearance)
-            if params.setdefault("self_collision", False) is True:
-                raise InputError("qp.self_collision", "the Avoider has no self-clearance rows (the trial's come "
-                                                      "from PyBullet's link meshes, it has capsules only); use false")
-        self.controller = make_controller(controller, params, self.robot.spec)
-        self.controller.counters.record_solve_times = False      # no list growing by a float per step
+        self._controller_params = params
         self.controller_name = controller
-        self.arm = PinocchioArm(self.robot)
+        self.controller = self._make_controller()
+        self._controller_used = False
+        self._self_radius_m = self.controller.self_radius_m()
+        """The QP's self-clearance rows want the link pairs nearer than this [m] (0: no rows)."""
+        self.arm = PinocchioArm(self.robot, self_rows=self._self_radius_m > 0.0)
         self.num_joints = self.arm.num_joints
         self._radius_m = self.controller.proximity_radius_m()
         self._needs_proximity = self.controller.needs_proximity
@@ -168,6 +168,13 @@ class Avoider:
         leave): the next step's status is "stopped_safe", as the trial's."""
         self._mode = MODE_NAMES[0]
 
+    def _make_controller(self) -> Controller:
+        """A fresh controller (the trial's is one per run: the self rows' first-step floors are
+        per reach)."""
+        controller = make_controller(self.controller_name, self._controller_params, self.robot.spec)
+        controller.counters.record_solve_times = False      # no list growing by a float per step
+        return controller
+
     # -- episode ------------------------------------------------------------------------------
     def reset(self, target: Any, obstacles: Sequence[Obstacle], q: Any, seed: int | None = None) -> None:
         """Start a new reach: the EE target [m] (3,) in the world frame, the obstacles (armbug.Sphere,
@@ -185,6 +192,9 @@ class Avoider:
         self._rules = StopRules(self._target, self.dt, gave_up_status=PLANNER_GAVE_UP_STATUS)
         self._outrun = False
         self._mode = MODE_NAMES[0]
+        if self._controller_used:
+            self.controller = self._make_controller()
+            self._controller_used = False
 
     def _check_q(self, q: Any) -> FloatArray:
         """q [rad] as a float array (n,), or InputError: wrong length, not finite, or a joint
@@ -279,10 +289,13 @@ class Avoider:
         """The controller's command for v_des [m/s] at q [rad], x [m]."""
         arm = self.arm
         needs = self._needs_proximity
+        self._controller_used = True
         control = arm_command(self.controller, q_rad, arm.ee_jacobian_world(), v_des, self.dt, self._velocities,
                               ee_clearances, self.d_min, arm.point_jacobians_at_world,
                               arm.ee_angular_jacobian_world() if needs else None, x,
                               arm.proximity_rows(self._radius_m) if needs else None,
+                              self_rows=arm.self_rows(self._self_radius_m) if needs and self._self_radius_m > 0.0
+                              else None,
                               ee_jacobian_6=arm.ee_jacobian_6_world())
         self._last_outrun = control.outrun
         return AvoiderOutput(control.qd_rad_s, self._mode, None, ee_clearance, arm.arm_clearance_m(), x, v_des,

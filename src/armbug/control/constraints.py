@@ -433,16 +433,18 @@ class SelfClearance(Constraint):
         if not keep:
             return
         links = np.array([k[0] for k in keep] + [k[1] for k in keep])
-        on_a = np.array([k[4][:3] for k in keep])                              # (m, 3)
-        on_b = np.array([k[4][3:6] for k in keep])
-        jac = inp.point_jacobians(links, np.vstack([on_a, on_b]))              # (2m, 3, n)
+        on_ab = np.array([k[4][:3] for k in keep] + [k[4][3:6] for k in keep])      # (2m, 3): on a, then on b
+        jac = inp.point_jacobians(links, on_ab)                                # (2m, 3, n)
         m = len(keep)
-        normal = on_a - on_b
-        length = np.linalg.norm(normal, axis=1)
-        normal = normal / np.maximum(length, TOUCH_EPS_M)[:, None]
-        for i, k in enumerate(keep):
-            if len(k[4]) >= 9:                        # a mesh row's own normal (b -> a; right when they overlap)
-                normal[i] = k[4][6:9]
+        if all(len(k[4]) >= 9 for k in keep):         # mesh rows: their own normals (b -> a; right when they overlap)
+            normal = np.array([k[4][6:9] for k in keep])
+        else:
+            normal = on_ab[:m] - on_ab[m:]
+            length = np.linalg.norm(normal, axis=1)
+            normal = normal / np.maximum(length, TOUCH_EPS_M)[:, None]
+            for i, k in enumerate(keep):
+                if len(k[4]) >= 9:                    # a mesh row's own normal
+                    normal[i] = k[4][6:9]
         g, h = rows.take(m)
         g[:] = -np.einsum("ij,ijk->ik", normal, jac[:m] - jac[m:])
         gap = np.array([k[2] - k[3] for k in keep])
