@@ -77,7 +77,7 @@ def test_margin_levels_agree_with_hull_distances_and_the_ee_point_distance() -> 
     """One collision call per level answers what the hull distances and the EE point's exact
     surface distance answer, also within a few mm of the margins (random configurations and
     configurations pushed towards the obstacles)."""
-    scenario = make_scenario("clutter-hard", 22)
+    scenario = make_scenario("clutter-hard", 9)
     urdf = urdf_file_path()
     hulls, margins = HullArm(scenario.obstacles, urdf), HullMargins(scenario.obstacles, urdf)
     need = np.full(margins.num_links, 0.055)
