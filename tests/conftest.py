@@ -34,3 +34,24 @@ def home_sim(kin_sim):
     """The session arm reset to the home configuration."""
     kin_sim.reset(iiwa.HOME_Q_RAD)
     return kin_sim
+
+
+@pytest.fixture
+def count_kinematics(monkeypatch):
+    """count_kinematics(avoider) -> a list that grows by one at each of that Avoider's Pinocchio
+    kinematics updates (computeJointJacobians); the counter is removed after the test or by
+    `monkeypatch.undo()`."""
+    def install(avoider):
+        calls: list[str] = []
+        pin = avoider.arm._pin
+
+        class Counting:
+            def __getattr__(self, name: str) -> object:
+                if name == "computeJointJacobians":
+                    calls.append(name)
+                return getattr(pin, name)
+
+        monkeypatch.setattr(avoider.arm, "_pin", Counting())
+        return calls
+
+    return install

@@ -248,23 +248,14 @@ def test_q_outside_the_joint_limits_raises_input_error_naming_the_joint() -> Non
     assert out.status is None and out.qd[5] <= 0.0
 
 
-def test_observe_then_step_computes_the_kinematics_once() -> None:
+def test_observe_then_step_computes_the_kinematics_once(count_kinematics) -> None:
     """`observe(q)` then `step(q)` at the same q runs Pinocchio's kinematics once; moving the
     obstacles (or q) makes the next call recompute, and its clearances are the moved ones'."""
     scenario = make_scenario("clutter", 2)
     av = Avoider(d_min=scenario.d_min)
     q = iiwa.HOME_Q_RAD.copy()
     av.reset(scenario.target, scenario.obstacles, q)
-    calls = []
-    pin = av.arm._pin
-
-    class Counting:
-        def __getattr__(self, name: str) -> object:
-            if name == "computeJointJacobians":
-                calls.append(name)
-            return getattr(pin, name)
-
-    av.arm._pin = Counting()
+    calls = count_kinematics(av)
     x, ee_clearance, arm_clearance = av.observe(q)
     out = av.step(q)
     assert len(calls) == 1

@@ -85,25 +85,16 @@ def test_bad_options_raise_input_error() -> None:
 
 
 @pytest.mark.parametrize("suite", ["seed", "workcell-moving"])
-def test_env_step_computes_the_kinematics_once(suite: str) -> None:
+def test_env_step_computes_the_kinematics_once(suite: str, count_kinematics, monkeypatch) -> None:
     """One env.step runs Pinocchio's kinematics once (the command reuses the last observation's),
     also when the obstacles move; the observation is the Avoider's at the new q."""
     env = armbug.gym.ReachEnv(suite=suite, seed=2, max_time=1.0)
     env.reset()
     av = env.avoider
-    pin = av.arm._pin
-    calls = []
-
-    class Counting:
-        def __getattr__(self, name: str) -> object:
-            if name == "computeJointJacobians":
-                calls.append(name)
-            return getattr(pin, name)
-
-    av.arm._pin = Counting()
+    calls = count_kinematics(av)
     for k in range(1, 4):
         obs, *_ = env.step(np.array([0.0, 0.1, 0.0]))
         assert len(calls) == k
-    av.arm._pin = pin
+    monkeypatch.undo()
     x, _, _ = av.observe(obs["q"])
     np.testing.assert_array_equal(obs["ee_position"], x)

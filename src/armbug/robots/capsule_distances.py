@@ -105,25 +105,22 @@ class PinocchioCapsuleArm:
         self.data = self.model.createData()
         geometry = pin.GeometryModel()
         capsule_links: list[int] = []
-        for link, link_capsules in enumerate(capsules):
-            if not link_capsules:
-                continue
-            frame = self.model.frames[self.model.getFrameId(spec.link_names[link])]
-            for a, b, radius in link_capsules:
-                placement, length = capsule_placement(pin, a, b)
-                geometry.addGeometryObject(pin.GeometryObject(f"link_{link + 1}_capsule", frame.parentJoint,
-                                                              frame.placement * placement,
-                                                              coal.Capsule(float(radius), length)))
-                capsule_links.append(link)
-        n_link_capsules = len(capsule_links)
-        for link, link_capsules in fixed:
+
+        def add_capsules(kind: str, link: int, link_capsules: Sequence[Any]) -> None:
+            """The link's capsules (link -1: the root link) on its frame's parent joint."""
             frame = self.model.frames[self.model.getFrameId(spec.root_link if link < 0 else spec.link_names[link])]
             for a, b, radius in link_capsules:
                 placement, length = capsule_placement(pin, a, b)
-                geometry.addGeometryObject(pin.GeometryObject(f"fixed_{link + 1}_capsule", frame.parentJoint,
+                geometry.addGeometryObject(pin.GeometryObject(f"{kind}_{link + 1}_capsule", frame.parentJoint,
                                                               frame.placement * placement,
                                                               coal.Capsule(float(radius), length)))
                 capsule_links.append(link)
+
+        for link, link_capsules in enumerate(capsules):
+            add_capsules("link", link, link_capsules)
+        n_link_capsules = len(capsule_links)
+        for link, link_capsules in fixed:
+            add_capsules("fixed", link, link_capsules)
         self.obstacles = list(obstacles)
         first_obstacle = len(capsule_links)
         for k, obstacle in enumerate(self.obstacles):
