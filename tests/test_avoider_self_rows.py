@@ -2,7 +2,8 @@
 collision meshes, no PyBullet) against PyBullet's own link meshes.
 
 Independent of armbug's simulation: the distances are compared with `getClosestPoints` in a
-fresh PyBullet client that loads the URDF here; the screened rows with every pair measured;
+fresh PyBullet client that loads the URDF here; the rows the motion bound lets through with every
+pair measured;
 and a reach where the wrist touched without the rows is judged by the trial's mesh metric
 (robots.self_collision, PyBullet) on the Avoider's recorded joints."""
 
@@ -13,6 +14,7 @@ import pybullet as pb
 import pytest
 
 from armbug.avoider import Avoider
+from armbug.avoider.self_meshes import SelfMeshes
 from armbug.core.robot_spec import named_robot
 
 CONFIGURATIONS = 4
@@ -66,28 +68,57 @@ def test_self_rows_match_pybullets_closest_points_on_the_meshes() -> None:
         pb.disconnect(client)
 
 
-def test_the_capsule_screen_drops_no_row() -> None:
-    """Screened rows (a pair's meshes measured only when its capsules come near) equal every pair
-    measured (the same pairs; distances within GJK's tolerance, which its warm start from the
-    last call moves), at configurations where some pairs are near and some far."""
-    av = Avoider(controller="qp")
-    arm = av.arm
-    within_m = av.controller.self_radius_m()
-    arm.self_rows(within_m)
-    meshes = arm._self_meshes
+WALK_STEPS = 300
+"""Configurations of the random walk through the joint range that checks the motion bound."""
+WALK_STEP_RAD = 0.05
+"""Largest per-joint step of the walk [rad] (a few control periods' motion; some steps jump)."""
+WIDE_RADIUS_M = 0.15
+"""Every other step asks the pairs within this [m]: more pairs cross it."""
+
+
+def test_the_motion_bound_drops_no_row() -> None:
+    """Rows with the motion bound (a pair measured only when its distance, at least the last
+    measured one less lever x joint motion, may be within the radius) equal every pair measured
+    on a second arm at every configuration of a random walk, at two radii (the QP's and 15 cm,
+    so that pairs cross the radius both ways), and the bound skipped measurements even at this
+    pace (~10x a control period's joint motion)."""
+    rng = np.random.default_rng(5)
+    spec = named_robot("iiwa")
+    screened_arm = Avoider(controller="qp").arm
+    every_arm = Avoider(controller="qp").arm
+    every_arm.self_rows(0.0)
+    meshes = every_arm._self_meshes
     assert meshes is not None
-    rng = np.random.default_rng(3)
-    kept = 0
-    for _ in range(2 * CONFIGURATIONS):
-        arm.update(_random_q(rng))
-        screened = arm.self_rows(within_m)
-        meshes.update_placements(arm.model, arm.data)
-        every = [r for r in (meshes.row(i, within_m) for i in range(len(meshes.link_pairs))) if r is not None]
-        assert [r[:2] for r in screened] == [r[:2] for r in every]
-        np.testing.assert_allclose([r[2] for r in screened], [r[2] for r in every], atol=GJK_TOLERANCE_M)
-        kept += len(every)
-    wide = arm.self_rows(10.0)                                   # every pair within 10 m: none screened out
-    assert len(wide) == len(meshes.link_pairs)
+    calls = []
+    original = SelfMeshes.row
+
+    def counted(self: SelfMeshes, i: int, within_m: float) -> tuple[float, ...] | None:
+        calls.append(self is screened_arm._self_meshes)
+        return original(self, i, within_m)
+
+    q = _random_q(rng)
+    crossed = set()
+    SelfMeshes.row = counted                                     # type: ignore[method-assign]
+    try:
+        for step in range(WALK_STEPS):
+            jump = step % 50 == 49
+            q = np.clip(q + rng.uniform(-1.0, 1.0, q.size) * (1.0 if jump else WALK_STEP_RAD),
+                        spec.joint_lower_rad, spec.joint_upper_rad)
+            within_m = WIDE_RADIUS_M if step % 2 else 0.03
+            screened_arm.update(q)
+            every_arm.update(q)
+            screened = screened_arm.self_rows(within_m)
+            every_arm.self_rows(0.0)                             # (keeps its own bookkeeping apart)
+            meshes.update_placements(every_arm.model, every_arm.data)
+            every = [r for r in (meshes.row(i, within_m) for i in range(len(meshes.link_pairs))) if r is not None]
+            assert [r[:2] for r in screened] == [r[:2] for r in every], step
+            np.testing.assert_allclose([r[2] for r in screened], [r[2] for r in every], atol=GJK_TOLERANCE_M)
+            crossed |= {r[:2] for r in every}
+    finally:
+        SelfMeshes.row = original                                # type: ignore[method-assign]
+    measured = sum(calls)
+    assert len(crossed) >= 3                                     # several pairs came within a radius
+    assert measured < 0.75 * WALK_STEPS * len(meshes.link_pairs)  # the bound skipped some, at this pace
 
 
 @pytest.mark.slow

@@ -317,3 +317,47 @@ def test_compute_writes_the_cost_rows_and_bounds_of_the_constraints() -> None:
             high = np.minimum(speed, np.maximum(rate * (iiwa.JOINT_UPPER_RAD - POSITION_MARGIN_RAD - q), 0.0))
             np.testing.assert_allclose(controller._workspace.lb, [*low, 0.0], atol=1e-12)
             np.testing.assert_allclose(controller._workspace.ub, [*high, params.slack_max], atol=1e-12)
+
+
+def test_self_rows_on_floats_equal_the_array_path_bit_for_bit() -> None:
+    """SelfClearance's float path (mesh rows, the EE's Jacobians given) writes the same rows as the
+    array path through point_jacobians (the Avoider's and the trial's formula), to the last bit and
+    the sign of zero, on random Jacobians, points, normals and link pairs."""
+    from armbug.control.base import ControlInput
+    from armbug.control.constraints import RowBuffer, SelfClearance
+
+    rng = np.random.default_rng(7)
+    n = 7
+    counts = tuple(range(1, n + 1))
+    moving = np.array((*counts, 0))
+    for _ in range(300):
+        jac, axes, x_ee = rng.normal(size=(3, n)), rng.normal(size=(3, n)), rng.normal(size=3)
+
+        def point_jacobians(links: np.ndarray, points: np.ndarray, jac: np.ndarray = jac, axes: np.ndarray = axes,
+                            x_ee: np.ndarray = x_ee) -> np.ndarray:
+            r = np.asarray(points) - x_ee
+            ax, ay, az = axes
+            rx, ry, rz = r[:, 0:1], r[:, 1:2], r[:, 2:3]
+            cross = np.stack((ay * rz - az * ry, az * rx - ax * rz, ax * ry - ay * rx), axis=1)
+            moves = np.arange(n)[None, :] < moving[np.asarray(links, dtype=int)][:, None]
+            out: np.ndarray = (jac[None] + cross) * moves[:, None, :]
+            return out
+
+        rows_in = []
+        for _ in range(int(rng.integers(1, 4))):
+            a = int(rng.integers(-1, n - 1))
+            normal = rng.normal(size=3)
+            rows_in.append((a, int(rng.integers(a + 1, n)), float(rng.uniform(0.0, 0.02)),
+                            *rng.normal(size=6).tolist(), *(normal / np.linalg.norm(normal)).tolist()))
+        written = []
+        for link_joint_count in (None, counts):
+            inp = ControlInput(np.zeros(n), jac, np.zeros(3), 1 / 240, self_rows=rows_in,
+                               point_jacobians=point_jacobians)
+            inp.ee_angular_jacobian, inp.ee_position_world = axes, x_ee
+            buffer = RowBuffer(n, link_joint_count=counts)
+            SelfClearance(0.01, 0.02, 0.5, link_joint_count).add_rows(inp, buffer)
+            g, h = buffer.rows()
+            written.append((g.copy(), h.copy()))
+        (g_arrays, h_arrays), (g_floats, h_floats) = written
+        assert np.array_equal(g_arrays, g_floats) and np.array_equal(h_arrays, h_floats)
+        assert np.array_equal(np.signbit(g_arrays), np.signbit(g_floats))

@@ -5,10 +5,10 @@ One `update(q)` per control step computes the joint placements and Jacobians onc
 (`computeJointJacobians`), the EE frame and its 6 x n Jacobian, and every capsule-obstacle
 distance (`computeDistances`, coal in C++). The capsules and the obstacles' coal shapes are
 the PyBullet trial's (robots.capsule_distances), so the pairs it reports are that trial's
-to the last bits (tests/test_avoider.py). The same call also measures the self-row pairs'
-capsules (the root's and fixed links' too), which screen the QP's self-clearance rows:
-`self_rows` measures a pair's link meshes (self_meshes, convex hulls as PyBullet collides them)
-only when its capsules come near. Pinocchio and coal are the `dynamics` extra.
+to the last bits (tests/test_avoider.py). `self_rows` gives the QP's self-clearance rows on the
+link meshes (self_meshes, convex hulls as PyBullet collides them), measuring a pair only when
+it may have come near since its last measurement (a bound on how fast its distance can shrink
+with the joints' motion). Pinocchio and coal are the `dynamics` extra.
 """
 
 from __future__ import annotations
@@ -25,10 +25,13 @@ from ..core.obstacles import BoxObstacle, Obstacle, SphereObstacle
 from ..robots.base import contact_distance_m
 from ..robots.capsule_distances import capsule_placement, obstacle_geometry, obstacle_pose, pinocchio_available
 from .robot_model import RobotModel
-from .self_meshes import PYBULLET_MESH_MARGIN_M, SelfMeshes
+from .self_meshes import SelfMeshes
 
 FloatArray = npt.NDArray[np.float64]
 
+SELF_BOUND_TOLERANCE_M = 1e-5
+"""`self_rows` measures a pair again while its distance bound is within this much [m] of the
+radius asked: coal's GJK answers to about this (its warm start moves a distance by < 1e-5 m)."""
 GRAVITY_M_S2 = 9.81
 """Gravity along -z [m/s^2] of `torque` (the dynamic simulation's)."""
 
@@ -70,17 +73,16 @@ class PinocchioArm:
             for a, b, radius in link_capsules:
                 placement, length = capsule_placement(pin, a, b)
                 self._capsules.append((link, placement, coal.Capsule(float(radius), length)))
-        self._fixed_capsules: list[tuple[int, Any, Any]] = []     # the root's (-1) and fixed links': screens only
-        for link, link_capsules in robot.fixed_capsules:
-            for a, b, radius in link_capsules:
-                placement, length = capsule_placement(pin, a, b)
-                self._fixed_capsules.append((link, placement, coal.Capsule(float(radius), length)))
         self._self_meshes: SelfMeshes | None = SelfMeshes(pin, coal, self.model, robot) if self_rows else None
         """The self-row pairs' meshes (`self_rows`: built now, else at the first `self_rows` call;
         a controller without self rows never loads them)."""
-        self._self_screens: list[list[Any]] = []
-        """Per self-row pair (SelfMeshes.link_pairs): coal's results for its capsule pairs (empty: a
-        link without a capsule, the meshes are always measured)."""
+        self._self_motion_rad = 0.0
+        """The joints' motion [rad] (the sum of |dq| over the joints) summed over the `self_rows`
+        calls so far."""
+        self._self_q: list[float] | None = None
+        """q [rad] at the last `self_rows` call."""
+        self._self_measured_at: list[float] = []
+        """Per self-row pair: `_self_motion_rad` when its meshes were last measured."""
         self.obstacles: list[Obstacle] = []
         self._shape_keys: list[tuple[Any, ...]] | None = None     # None: no geometry built yet
         self._pairs: list[tuple[int, int, float, Any]] = []
@@ -122,37 +124,10 @@ class PinocchioArm:
             for k, obstacle in enumerate(self.obstacles):
                 geometry.addCollisionPair(pin.CollisionPair(g, first + k))
                 pairs.append((link, k, contact_distance_m(obstacle)))
-        screens = self._add_self_screens(geometry) if self._self_meshes is not None else []
         self.geometry: Any = geometry
         self.geometry_data: Any = pin.GeometryData(geometry)
         results = list(self.geometry_data.distanceResults)      # views: refreshed by every call
         self._pairs = [(link, k, offset, result) for (link, k, offset), result in zip(pairs, results)]
-        self._self_screens = [[results[p] for p in pair_ids] for pair_ids in screens]
-
-    def _add_self_screens(self, geometry: Any) -> list[list[int]]:
-        """The fixed links' capsules and one capsule pair per capsule of each self-row pair's links,
-        after the obstacles' (the obstacle pairs keep their indices); per pair its collision-pair
-        indices."""
-        pin = self._pin
-        assert self._self_meshes is not None
-        by_link: dict[int, list[int]] = {}
-        for g, (link, _, _) in enumerate(self._capsules):
-            by_link.setdefault(link, []).append(g)
-        for link, placement, shape in self._fixed_capsules:
-            name = self.robot.spec.root_link if link < 0 else self.robot.spec.link_names[link]
-            frame = self.model.frames[self.model.getFrameId(name)]
-            by_link.setdefault(link, []).append(len(geometry.geometryObjects))
-            geometry.addGeometryObject(pin.GeometryObject(f"fixed_{link + 1}_capsule", frame.parentJoint,
-                                                          frame.placement * placement, shape))
-        screens: list[list[int]] = []
-        for a, b in self._self_meshes.link_pairs:
-            first = len(geometry.collisionPairs)
-            if a in by_link and b in by_link:
-                for ga in by_link[a]:
-                    for gb in by_link[b]:
-                        geometry.addCollisionPair(pin.CollisionPair(ga, gb))
-            screens.append(list(range(first, len(geometry.collisionPairs))))
-        return screens
 
     # -- one control step -------------------------------------------------------------------
     def update(self, q_rad: FloatArray) -> None:
@@ -168,7 +143,7 @@ class PinocchioArm:
         pin.computeJointJacobians(model, data, self._q)
         pin.updateFramePlacement(model, data, self._ee_frame)
         self._jac_6[:] = pin.getFrameJacobian(model, data, self._ee_frame, self._world_aligned)
-        if self._pairs or self._self_screens:
+        if self._pairs:
             pin.updateGeometryPlacements(model, data, self.geometry, self.geometry_data)
             pin.computeDistances(self.geometry, self.geometry_data)
 
@@ -225,26 +200,35 @@ class PinocchioArm:
         """The arm's self-row pairs (`RobotSpec.self_row_pairs`) nearer than `within_m` [m] on its
         link meshes as PyBullet collides them (self_meshes) at the last `update`'s q: rows (link a,
         link b, distance [m], point on a (3), point on b (3) [m], unit normal from b to a (3)),
-        world frame, in the pairs' order (the trial's `ArmSimulation.self_rows_for_qp`). A pair's
-        meshes are measured only when its capsules (which hold the meshes' hulls) come within
-        `within_m` plus both margins."""
+        world frame, in the pairs' order (the trial's `ArmSimulation.self_rows_for_qp`).
+
+        A pair's meshes are measured only when they may have come within `within_m`: since its
+        last measurement (distance d_0) the joints moved by M [rad] (the sum of |dq|, summed over
+        the calls), and its distance is at least d_0 - lever M - SELF_BOUND_TOLERANCE_M
+        (SelfMeshes.lever_m), so while that is >= within_m its row would be None anyway."""
         if self._self_meshes is None:
             self._self_meshes = SelfMeshes(self._pin, self._coal, self.model, self.robot)
-            self._build_geometry()
-            self._q_floats = None
-            self.update(self._q.copy())
-        screen_m = within_m + 2.0 * PYBULLET_MESH_MARGIN_M
         meshes = self._self_meshes
+        q = self._q.tolist()
+        if self._self_q is None or len(self._self_measured_at) != len(meshes.link_pairs):
+            self._self_measured_at = [0.0] * len(meshes.link_pairs)
+            meshes.last_distance_m = [-math.inf] * len(meshes.link_pairs)
+        else:
+            self._self_motion_rad += sum([abs(a - b) for a, b in zip(q, self._self_q)])
+        self._self_q = q
+        motion, measured_at, levers, last = self._self_motion_rad, self._self_measured_at, meshes.lever_m, \
+            meshes.last_distance_m
+        floor_m = within_m + SELF_BOUND_TOLERANCE_M
         placed = False
         rows: list[tuple[float, ...]] = []
-        for i, screens in enumerate(self._self_screens):
-            if screens and (screens[0].min_distance if len(screens) == 1
-                            else min(r.min_distance for r in screens)) >= screen_m:
+        for i, lever in enumerate(levers):
+            if last[i] - lever * (motion - measured_at[i]) >= floor_m:
                 continue
             if not placed:
                 meshes.update_placements(self.model, self.data)
                 placed = True
             row = meshes.row(i, within_m)
+            measured_at[i] = motion
             if row is not None:
                 rows.append(row)
         return rows

@@ -14,12 +14,10 @@ from ..core import iiwa
 from ..core.capsule_fit import fit_capsules, link_collision_vertices
 from ..core.errors import InputError
 from ..core.iiwa import RobotSpec
-from ..core.proximity import Capsules, FixedCapsules
+from ..core.proximity import Capsules
 from ..core.robot_spec import NAMED_ARMS, named_robot
 from ..core.urdf import read_urdf
 
-FIXED_LINK_CAPSULES = 1
-"""Capsules per fixed link (the trial's robots.link_capsules.CAPSULES_PER_LINK)."""
 ROBOT_NAMES = NAMED_ARMS
 """The arms the Avoider knows by name (core/robot_data's)."""
 
@@ -34,9 +32,6 @@ class RobotModel:
     ee_frame: str
     spec: RobotSpec
     capsules: Capsules
-    fixed_capsules: FixedCapsules = ()
-    """The links no joint moves (-1 the root): capsules round their collision geometry, only to
-    screen the self-row pairs (robots.link_capsules.fixed_link_capsules' fit, without PyBullet)."""
 
 
 def robot_model(name: str | RobotSpec) -> RobotModel:
@@ -58,8 +53,5 @@ def robot_model(name: str | RobotSpec) -> RobotModel:
         capsules = tuple(tuple(fit_capsules(vertices, 1)) if count > 0 and vertices.size else ()
                          for count, vertices in ((c, link_collision_vertices(arm, spec.link_names[k]))
                                                  for k, c in enumerate(spec.link_joint_count)))
-    fixed = [(-1, arm.root)] + [(k, spec.link_names[k]) for k, c in enumerate(spec.link_joint_count) if c == 0]
-    fixed_capsules = tuple((k, tuple(fit_capsules(vertices, FIXED_LINK_CAPSULES))) for k, vertices in
-                           ((k, link_collision_vertices(arm, link)) for k, link in fixed) if vertices.size)
     return RobotModel(name=spec.name, urdf_path=loadable_urdf(spec), ee_frame=spec.ee_link, spec=spec,
-                      capsules=capsules, fixed_capsules=fixed_capsules)
+                      capsules=capsules)

@@ -8,12 +8,14 @@ PyBullet collides a link's mesh as its convex hull grown by a collision margin
 `getClosestPoints` to ~3e-5 m (tests/test_avoider_self_rows.py). coal's
 `buildConvexRepresentation` is not used: on these STL meshes (a duplicated vertex) its GJK stops
 at wrong supports, up to 7 cm too far. Only the pairs the trial asks (`RobotSpec.self_row_pairs`)
-are kept, and a pair's meshes are measured only when its screening capsules (never nearer
-than the hulls) come within the rows' radius (`arm_model.PinocchioArm.self_rows`).
+are kept, and a pair's meshes are measured only when they may have come within the rows' radius
+since they were last measured: a pair's distance shrinks by at most `lever_m` per radian of
+joint motion (`arm_model.PinocchioArm.self_rows`).
 """
 
 from __future__ import annotations
 
+import math
 import os
 from typing import Any
 
@@ -25,6 +27,37 @@ from .robot_model import RobotModel
 PYBULLET_MESH_MARGIN_M = 0.001
 """The collision margin PyBullet's URDF import gives a mesh's convex hull [m] (Bullet's
 gUrdfDefaultCollisionMargin): its surface lies this far outside the hull."""
+
+
+REVOLUTE_PREFIX = "JointModelR"
+"""Pinocchio's one-axis revolute joints' short names start so (RX, RY, RZ, RevoluteUnaligned; the
+continuous ones, RUB*, have nq = 2 and are excluded by that)."""
+
+
+def _lever_m(model: Any, fixed: Any, moving: Any) -> float:
+    """How far [m] any point of the geometry object `moving` can move relative to `fixed` per
+    radian of motion of the joints between them (their sum of |dq|): the largest distance from
+    any of those joints' origins to a point of `moving`, bounded by the chain's joint offsets
+    plus the shape's bounding sphere in its joint's frame (triangle inequality, whatever the
+    configuration). inf when `fixed`'s joint is not an ancestor of `moving`'s, or a joint between
+    is not a one-axis revolute joint (no bound then: the pair is measured every call)."""
+    path: list[int] = []
+    j = moving.parentJoint
+    while j != fixed.parentJoint:
+        if j == 0:
+            return math.inf
+        path.append(j)
+        j = model.parents[j]
+    for k in path:
+        joint = model.joints[k]
+        if joint.nq != 1 or not joint.shortname().startswith(REVOLUTE_PREFIX):
+            return math.inf
+    shape = moving.geometry
+    shape.computeLocalAABB()
+    extent = float(np.linalg.norm(moving.placement.act(np.asarray(shape.aabb_center, dtype=float)))) \
+        + float(shape.aabb_radius)
+    offsets = sum(float(np.linalg.norm(model.jointPlacements[k].translation)) for k in path[:-1])
+    return offsets + extent if path else 0.0
 
 
 def _convex_hull(coal: Any, bvh: Any) -> Any:
@@ -72,6 +105,23 @@ class SelfMeshes:
                     geometry.addCollisionPair(pin.CollisionPair(ga, gb))
             self.link_pairs.append((a, b))
             self.pairs.append(list(range(first, len(geometry.collisionPairs))))
+        objects = geometry.geometryObjects
+        self.lever_m: list[float] = []
+        """Per link pair: its distance shrinks by at most this [m] per radian of joint motion (the
+        sum of |dq| over every joint bounds the joints between the two links' motion)."""
+        for pair_ids in self.pairs:
+            levers = []
+            for p in pair_ids:
+                first_obj, second_obj = objects[geometry.collisionPairs[p].first], \
+                    objects[geometry.collisionPairs[p].second]
+                levers.append(min(_lever_m(model, first_obj, second_obj), _lever_m(model, second_obj, first_obj)))
+            self.lever_m.append(max(levers, default=math.inf))
+        self.last_distance_m: list[float] = [-math.inf] * len(self.pairs)
+        """Per link pair: its distance [m] at its last `row` call (-inf: never measured)."""
+        self._pair_margins = [[(p, self.margins_m[geometry.collisionPairs[p].first],
+                                self.margins_m[geometry.collisionPairs[p].second]) for p in pair_ids]
+                              for pair_ids in self.pairs]
+        """Per link pair: (collision pair index, margin of its first, of its second object [m])."""
         self.geometry: Any = geometry
         self.geometry_data: Any = pin.GeometryData(geometry)
         self._pin = pin
@@ -83,21 +133,23 @@ class SelfMeshes:
     def row(self, i: int, within_m: float) -> tuple[float, ...] | None:
         """`link_pairs[i]`'s nearest geometry pair as PyBullet sees it, if nearer than `within_m`
         [m]: (link a, link b, distance [m], point on a (3), point on b (3) [m], unit normal from b
-        to a (3)), world frame, at the last `update_placements`; None when farther."""
-        pin, geometry, geometry_data = self._pin, self.geometry, self.geometry_data
-        best: tuple[float, int, Any] | None = None
-        for p in self.pairs[i]:
-            result = pin.computeDistance(geometry, geometry_data, p)
-            pair = geometry.collisionPairs[p]
-            d = result.min_distance - self.margins_m[pair.first] - self.margins_m[pair.second]
-            if best is None or d < best[0]:
-                best = (d, p, result)
-        if best is None or best[0] >= within_m:
+        to a (3)), world frame, at the last `update_placements`; None when farther. The pair's
+        distance is kept in `last_distance_m[i]` either way (floats, not numpy: the same arithmetic,
+        elementwise)."""
+        compute, geometry, geometry_data = self._pin.computeDistance, self.geometry, self.geometry_data
+        best_d, best = math.inf, None
+        for p, margin_a, margin_b in self._pair_margins[i]:
+            result = compute(geometry, geometry_data, p)
+            d = result.min_distance - margin_a - margin_b
+            if best is None or d < best_d:
+                best_d, best = d, (result, margin_a, margin_b)
+        self.last_distance_m[i] = best_d
+        if best is None or best_d >= within_m:
             return None
-        d, p, result = best
-        pair = geometry.collisionPairs[p]
-        b_to_a = -np.asarray(result.normal, dtype=float)          # coal's normal points from a to b
-        on_a = np.asarray(result.getNearestPoint1(), dtype=float) - self.margins_m[pair.first] * b_to_a
-        on_b = np.asarray(result.getNearestPoint2(), dtype=float) + self.margins_m[pair.second] * b_to_a
+        result, margin_a, margin_b = best
+        n0, n1, n2 = result.normal.tolist()                       # coal's normal points from a to b
+        b_to_a = (-n0, -n1, -n2)
+        on_a = [p - margin_a * n for p, n in zip(result.getNearestPoint1().tolist(), b_to_a)]
+        on_b = [p + margin_b * n for p, n in zip(result.getNearestPoint2().tolist(), b_to_a)]
         a, b = self.link_pairs[i]
-        return (a, b, d, *on_a.tolist(), *on_b.tolist(), *b_to_a.tolist())
+        return (a, b, best_d, *on_a, *on_b, *b_to_a)

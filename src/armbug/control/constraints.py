@@ -405,12 +405,18 @@ class SelfClearance(Constraint):
     shrinks at most at the damper's rate. d_s = `self_clearance_m`, or for a pair already nearer at
     its first step, its distance then less SELF_START_MARGIN_M (it may not come nearer)."""
 
-    def __init__(self, self_clearance_m: float, influence_margin_m: float, approach_gain_m_s: float) -> None:
+    def __init__(self, self_clearance_m: float, influence_margin_m: float, approach_gain_m_s: float,
+                 link_joint_count: tuple[int, ...] | None = None) -> None:
         self.self_clearance_m = self_clearance_m
         self.influence_margin_m = influence_margin_m
         self.approach_gain_m_s = approach_gain_m_s
         self._floor_m: dict[tuple[int, int], float] = {}
         self._first = True
+        self._joints_moving: dict[int, int] | None = None
+        """Per link (-1 the root): how many joints move it (RobotSpec.link_joint_count), when given:
+        then mesh rows are built on floats from the EE's Jacobians (`_add_mesh_rows_on_floats`)."""
+        if link_joint_count is not None:
+            self._joints_moving = {-1: 0, **dict(enumerate(link_joint_count))}
 
     def radius_m(self) -> float:
         """Pairs nearer than this [m] must be in ControlInput.self_rows."""
@@ -432,6 +438,11 @@ class SelfClearance(Constraint):
                 keep.append((int(a), int(b), d, d_s, points))
         if not keep:
             return
+        if self._joints_moving is not None and inp.ee_angular_jacobian is not None \
+                and inp.ee_position_world is not None and all(len(k[4]) >= 9 for k in keep):
+            self._add_mesh_rows_on_floats(keep, inp.ee_jacobian, inp.ee_angular_jacobian, inp.ee_position_world,
+                                          rows)
+            return
         links = np.array([k[0] for k in keep] + [k[1] for k in keep])
         on_ab = np.array([k[4][:3] for k in keep] + [k[4][3:6] for k in keep])      # (2m, 3): on a, then on b
         jac = inp.point_jacobians(links, on_ab)                                # (2m, 3, n)
@@ -449,3 +460,37 @@ class SelfClearance(Constraint):
         g[:] = -np.einsum("ij,ijk->ik", normal, jac[:m] - jac[m:])
         gap = np.array([k[2] - k[3] for k in keep])
         h[:] = self.approach_gain_m_s * gap / self.influence_margin_m
+
+    def _add_mesh_rows_on_floats(self, keep: list[tuple[int, int, float, float, list[float]]], jac_ee: np.ndarray,
+                                 angular: np.ndarray, x_ee: np.ndarray, rows: RowBuffer) -> None:
+        """The kept mesh rows (a, b, d, d_s, [p_a (3), p_b (3), n_b->a (3)]) written with the point
+        Jacobians made from the EE's linear Jacobian J_ee (3, n), its joint axes A (3, n) and its
+        position x_ee (3,) [m]: J_p[:, j] = J_ee[:, j] + a_j x (p - x_ee) for the joints that move p's
+        link, else 0 (robots.iiwa / avoider.arm_model's `point_jacobians_at_world`). The same
+        arithmetic as the array path, operation by operation (the products in the same order,
+        the masks as x 1.0 and x 0.0), on Python floats: at one or two rows numpy's per-call cost
+        is most of the time."""
+        moving = self._joints_moving
+        assert moving is not None
+        j0, j1, j2 = jac_ee.tolist()
+        a0, a1, a2 = angular.tolist()
+        x0, x1, x2 = x_ee.tolist()
+        columns = list(zip(j0, j1, j2, a0, a1, a2))
+        g, h = rows.take(len(keep))
+        gain = self.approach_gain_m_s
+        margin = self.influence_margin_m
+        for i, (a, b, d, d_s, points) in enumerate(keep):
+            pa0, pa1, pa2, pb0, pb1, pb2, n0, n1, n2 = points[:9]
+            ra0, ra1, ra2 = pa0 - x0, pa1 - x1, pa2 - x2
+            rb0, rb1, rb2 = pb0 - x0, pb1 - x1, pb2 - x2
+            count_a, count_b = moving[a], moving[b]
+            row = []
+            for k, (e0, e1, e2, ax, ay, az) in enumerate(columns):
+                ma = 1.0 if k < count_a else 0.0
+                mb = 1.0 if k < count_b else 0.0
+                d0 = (e0 + (ay * ra2 - az * ra1)) * ma - (e0 + (ay * rb2 - az * rb1)) * mb
+                d1 = (e1 + (az * ra0 - ax * ra2)) * ma - (e1 + (az * rb0 - ax * rb2)) * mb
+                d2 = (e2 + (ax * ra1 - ay * ra0)) * ma - (e2 + (ax * rb1 - ay * rb0)) * mb
+                row.append(-(0.0 + n0 * d0 + n1 * d1 + n2 * d2))      # einsum sums from +0.0
+            g[i] = row
+            h[i] = gain * (d - d_s) / margin

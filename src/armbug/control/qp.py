@@ -221,7 +221,7 @@ class QpController(Controller):
         self._self_clearance: SelfClearance | None = None
         if p.self_collision and spec.self_row_pairs:
             d_self = spec.self_clearance_m if p.self_clearance == SELF_CLEARANCE_AUTO else float(p.self_clearance)
-            self._self_clearance = SelfClearance(d_self, p.self_influence, p.approach_gain)
+            self._self_clearance = SelfClearance(d_self, p.self_influence, p.approach_gain, spec.link_joint_count)
             self.clearance_constraints.append(self._self_clearance)
         self._joint_box = JointBox(JointSpeedLimit(spec), JointPositionLimit(spec))
         """The default bound constraints' intersection in one pass (used while `bound_constraints`
