@@ -22,6 +22,7 @@ import argparse
 import math
 import sqlite3
 import statistics
+import sys
 from contextlib import closing
 
 import numpy as np
@@ -174,7 +175,11 @@ def main() -> None:
         kinds = list(dict.fromkeys(str(r["kind"]) for r in rows))
     else:
         kinds = args.kinds.split(",")
-        rows = [check(kind, seed, args.sim) for kind in kinds for seed in range(args.seeds)]
+        rows = []
+        for kind in kinds:
+            for seed in range(args.seeds):
+                rows.append(check(kind, seed, args.sim))
+                print(f"{kind} {seed}: {rows[-1]}", file=sys.stderr, flush=True)   # progress
     print("| kind | maps | as expected | reached | loop | other | max dip [m] | min body [m] | ratio p50 | worst |")
     print("|---|---|---|---|---|---|---|---|---|---|")
     for kind in kinds:

@@ -110,20 +110,30 @@ def test_bug2_reports_the_u_trap_unreachable() -> None:
     assert result.status == "loop"
 
 
+L_CORNER_TIME_S = 9.0
+"""Simulated time of the L-corner trial [s]: the Husky passes the inner corner at ~7-8 s (the
+pre-issue-25 code at ~5 s); the rest of the way round is not needed."""
+
+
 def _l_corner() -> Scenario:
-    """An L whose inner corner the straight line runs into (concave-2d's L, smaller)."""
-    boxes = concave_shape("l", 1.2, 1.6, np.array([0.8, -0.55]), 0.1)
-    return Scenario(name="l-corner", seed=0, start=np.array([-2.5, 0.0]), target=np.array([3.5, 0.3]),
-                    d_min=0.6, obstacles=boxes)
+    """The issue's concave corner: concave-2d's L (d_min 0.64 m), its arm along the straight line
+    at d_min, so the line runs into the inner corner (the unseen L-corner map 0, nearer the L)."""
+    turn = 0.18
+    inward = np.array([-math.sin(turn), math.cos(turn)])
+    boxes = concave_shape("l", 1.21, 2.07, inward * (1.21 - 0.15 - 0.64), turn + math.pi)
+    return Scenario(name="l-corner", seed=0, start=np.array([3.2, 0.0]), target=np.array([-4.7, 0.0]),
+                    d_min=0.64, obstacles=boxes)
 
 
-@pytest.mark.slow
-@pytest.mark.parametrize("sim", ["kinematic", "dynamic"])
-def test_husky_corner_dip_on_an_l_is_within_2_cm_and_its_body_never_touches(sim: str) -> None:
+def test_husky_corner_dip_on_an_l_is_within_2_cm_and_its_body_never_touches() -> None:
+    # the pre-issue-25 code (ba98ded^) dips 11.4 cm inside d_min here, 8.7 cm of it with both of
+    # the L's boxes within d_min + 5 cm (the inner corner), its body 0.125 m from the wall
     scenario = _l_corner()
-    result = run_trial(scenario, sim=sim)
-    assert result.status == "reached"
-    assert _replay_clearance_m(scenario, result) >= scenario.d_min - DIP_TOLERANCE_M
+    result = run_trial(scenario, sim="dynamic", max_time=L_CORNER_TIME_S)
+    gaps = np.array([[o.surface_distance_m(p) for o in scenario.obstacles] for p in result.trajectory.x])
+    in_corner = np.sum(gaps < scenario.d_min + CORNER_BAND_M, axis=1) >= 2
+    assert np.count_nonzero(in_corner) > 0                    # it went through the inner corner
+    assert float(gaps.min()) >= scenario.d_min - DIP_TOLERANCE_M
     body = min(footprint_clearance_m(footprint_box(pose, HALF_LENGTH_M, HALF_WIDTH_M), o)
                for pose in result.trajectory.pose[::10] for o in scenario.obstacles)
     assert body > 0.0

@@ -43,9 +43,9 @@ PLANNER_SPEED_M_S = 0.5
 """Default speed cap of the reference point for the wheeled robots [m/s]: at this speed a
 sideways command needs PLANNER_SPEED_M_S / REFERENCE_AHEAD_M = 2 rad/s, the turn-rate limit."""
 TRACKING_MARGIN_M = 0.02
-"""The PyBullet Husky's controlled point lags and overshoots its commanded velocity (a commanded
-0.47 m/s, -0.76 rad/s turns it at 0.93 rad/s and 0.65 m/s: the skid-steer's slip): near a
-boundary its normal velocity runs ~0.15 m/s past the command, which the planner's barrier
-(rate 10/s) lets through as ~1.5-2.5 cm inside d_min on field-2d (seeds 1, 2, 11, 16). The
-planner therefore plans with d_min + this [m] for `--sim dynamic` (boundary following's
-`clearance_margin`); the kinematic unicycle tracks exactly and needs none."""
+"""The PyBullet Husky's controlled point lags its commanded velocity: open loop a yaw-rate step
+took 0.45 s to reach 63 % (benchmarks/husky_response.py) and a turn while driving overshot
+(commanded 0.47 m/s, -0.76 rad/s -> 0.65 m/s, -0.93 rad/s), ~1.5-2.6 cm inside d_min past the
+planner's barrier (rate 10/s). robots.husky's twist loop cuts the lag to 0.09 s (~ the barrier's
+0.1 s); the planner still plans with d_min + this [m] for `--sim dynamic` (boundary following's
+`clearance_margin`) for what remains; the kinematic unicycle tracks exactly and needs none."""

@@ -1,6 +1,15 @@
 """The Clearpath Husky in its own PyBullet client (`--sim dynamic`): skid-steer on a ground plane,
 four wheel velocity motors, gravity. Obstacles are 1 m tall bodies that are sensed, not felt: the
-body's clearance comes from PyBullet's closest points, and a touch is a collision."""
+body's clearance comes from PyBullet's closest points, and a touch is a collision.
+
+The base tracks its (forward speed, yaw rate) command with a PI loop on its measured twist (the
+base velocity PyBullet reports: what a real base reads from wheel odometry and its gyro), added
+to the wheel speeds the command maps to. Open loop the skid-steer does not do what it is told once
+it turns while driving: a yaw-rate step takes 0.45 s to reach 63 % (0.09 s with the loop,
+benchmarks/husky_response.py), and on the unseen wall map 3, commanded 0.48 m/s and 0.90-1.19
+rad/s, it went 0.74 m/s and turned at 0.44 rad/s, so its controlled point ran ~0.25 m/s faster
+towards the wall than the planner's barrier allowed and dipped 2.6 cm inside d_min (0.8 cm
+outside it with the loop)."""
 
 from __future__ import annotations
 
@@ -25,6 +34,18 @@ SETTLE_TIME_S = 0.5
 """The Husky is dropped from rest and settles on its wheels this long [s] before the trial starts."""
 BODY_QUERY_M = 20.0
 """Search radius of getClosestPoints [m]: beyond any 2-D scenario, so every obstacle answers."""
+TWIST_GAIN = 1.0
+"""Proportional gain of the twist loop: the wheels are driven for command + this x (command -
+measured twist) [1]. 1: a twist error is corrected at the rate it arises (the wheel motors'
+own velocity loop is stiff: 50 N m each)."""
+TWIST_INTEGRAL_RATE_1_S = 10.0
+"""Integral gain of the twist loop [1/s]: a steady error (the skid's slip while turning) is
+removed with a time constant of ~1 / this = 0.1 s, the planner's barrier time constant
+(boundary following's barrier_rate, 10/s), so the point follows the barrier's command."""
+TWIST_INTEGRAL_LIMIT = 1.0
+"""The integral term is held within this many times the Husky's speed and yaw-rate limits
+(anti-windup: a command the skid-steer cannot meet, e.g. at the turn-rate limit, does not wind
+the integral up) [1]."""
 BODY_REACH_SLACK_M = 0.05
 """Added to the collision shapes' measured horizontal reach from the base [m]: the base's pitch
 and roll while driving, the wheels' turning (the reach only screens which obstacles to query)."""
@@ -51,6 +72,8 @@ class HuskySimulation(WheeledSimulation):
     """The Husky of pybullet_data driven by wheel velocity motors from (v [m/s], w [rad/s])."""
 
     mode = "dynamic"
+    twist_feedback = True
+    """The PI loop on the measured twist (module docstring); False: the open-loop drive."""
 
     def __init__(self, obstacles: Sequence[Obstacle], start_world: NDArray[np.float64],
                  target_world: NDArray[np.float64], gui: bool = False) -> None:
@@ -79,6 +102,7 @@ class HuskySimulation(WheeledSimulation):
         for body in self.obstacle_ids:
             for link in range(-1, pb.getNumJoints(self.robot_id, physicsClientId=cid)):
                 pb.setCollisionFilterPair(self.robot_id, body, link, -1, 0, physicsClientId=cid)
+        self._twist_integral = np.zeros(2)   # time integral of (command - measured twist) [m, rad]
         self._drive(np.zeros(2))
         for _ in range(int(round(SETTLE_TIME_S / self.timestep_s))):
             pb.stepSimulation(physicsClientId=cid)
@@ -115,9 +139,25 @@ class HuskySimulation(WheeledSimulation):
                                      targetVelocities=speeds, forces=[husky.WHEEL_MOTOR_FORCE_N_M] * 4,
                                      physicsClientId=self._cid)
 
+    def measured_twist(self) -> NDArray[np.float64]:
+        """The base's forward speed [m/s] (along its heading) and yaw rate [rad/s], from PyBullet."""
+        linear, angular = pb.getBaseVelocity(self.robot_id, physicsClientId=self._cid)
+        yaw = float(self._pose[2])
+        return np.array([math.cos(yaw) * linear[0] + math.sin(yaw) * linear[1], angular[2]])
+
+    def _tracking_command(self, command: NDArray[np.float64]) -> NDArray[np.float64]:
+        """What the wheels are driven for: the command plus the twist loop's PI correction."""
+        if not self.twist_feedback:
+            return command
+        error = command - self.measured_twist()
+        limit = TWIST_INTEGRAL_LIMIT * np.array([husky.MAX_SPEED_M_S, husky.MAX_YAW_RATE_RAD_S])
+        self._twist_integral = np.clip(self._twist_integral + error * self.timestep_s,
+                                       -limit / TWIST_INTEGRAL_RATE_1_S, limit / TWIST_INTEGRAL_RATE_1_S)
+        return command + TWIST_GAIN * error + TWIST_INTEGRAL_RATE_1_S * self._twist_integral
+
     def step(self, command: NDArray[np.float64]) -> None:
-        """Set the wheel motors for (v [m/s], w [rad/s]) and advance one timestep."""
-        self._drive(command)
+        """Drive the wheels to track (v [m/s], w [rad/s]) (the twist loop) and advance one timestep."""
+        self._drive(self._tracking_command(np.asarray(command, dtype=float)))
         pb.stepSimulation(physicsClientId=self._cid)
         self._pose = self._read_pose()
         self.time_s += self.timestep_s
