@@ -10,6 +10,7 @@ from scipy.optimize import linprog
 import armbug.control.qp as qp
 from armbug.control.evasion import EvadingQp
 from armbug.control.solvers import make_qp_solver
+from armbug.control.swept import SWEPT_HORIZON_S
 from armbug.core.scenario import make_scenario
 from armbug.trial import run_trial
 
@@ -54,15 +55,16 @@ def test_the_evading_step_relaxes_only_the_moving_obstacles_rows():
     assert solved >= 10
 
 
-def _pinch_trial():
+def _pinch_trial(swept_horizon_s: float = 0.0):
     return run_trial(make_scenario("workcell-moving", 13), planner="go-to-goal", sim="kinematic", controller="qp",
-                     controller_params={"arm_clearance": ARM_CLEARANCE_M}, max_time=6.0)
+                     controller_params={"arm_clearance": ARM_CLEARANCE_M, "swept_horizon": swept_horizon_s},
+                     max_time=6.0)
 
 
 def test_a_link_pinched_between_a_moving_and_static_obstacles_stops_before_a_touch(monkeypatch):
-    """workcell-moving 13: the crosser sweeps the forearm towards two static boxes. The arm stops
-    (stopped_safe, every link clear); evading on instead, with the static rows kept, ends in a
-    collision with the moving sphere."""
+    """workcell-moving 13 without the swept rows (control.swept): the crosser sweeps the forearm
+    towards two static boxes. The arm stops (stopped_safe, every link clear); evading on instead,
+    with the static rows kept, ends in a collision with the moving sphere."""
     stopped = _pinch_trial()
     assert stopped.status == "stopped_safe"
     assert stopped.metrics["safe_stop_reason"] == qp.PINCH_REASON
@@ -71,3 +73,13 @@ def test_a_link_pinched_between_a_moving_and_static_obstacles_stops_before_a_tou
     monkeypatch.setattr(qp.QpController, "_pinched", lambda self, *args: False)
     evading = _pinch_trial()
     assert evading.status == "collision"
+
+
+def test_the_swept_rows_get_the_link_out_of_the_corridor_before_the_pinch():
+    """The same trial with the swept rows on (the default horizon): the forearm leaves the crosser's
+    corridor before it comes, so there is no pinch: no protective stop, no evading step, every link
+    >= clearance - 1 cm at the true positions. (Without the rows: the stop above.)"""
+    swept = _pinch_trial(SWEPT_HORIZON_S)
+    assert swept.status == "timeout"                    # go-to-goal holds at the boxes: no stop, no touch
+    assert swept.metrics["safe_stops"] == 0 and swept.metrics["evasions"] == 0
+    assert swept.metrics["min_clearance_arm"] >= ARM_CLEARANCE_M - TOLERANCE_M

@@ -21,8 +21,9 @@ import numpy as np
 from .actuation import VelocityActuator, make_actuator
 from .avoider import StopRules, arm_command, plan_step
 from .control import ControlInput, Controller, ControlOutput, make_controller
-from .control.base import ProximityArrays
+from .control.base import PairRow, ProximityArrays
 from .control.diff_drive import DiffDriveController
+from .control.swept import corridor_balls, swept_pair_rows
 from .core import husky, iiwa
 from .core.config import (
     AUTO_MAX_TIME_S,
@@ -36,7 +37,7 @@ from .core.config import (
 from .core.errors import InputError
 from .core.floatvec import FloatVec
 from .core.metrics import effort_metrics, straight_line_ratio, trial_metrics
-from .core.obstacles import Obstacle
+from .core.obstacles import Obstacle, SphereObstacle
 from .core.orientation import orientation_error_deg, rotation_error_world
 from .core.records import Trajectory, TrajectoryRecorder
 from .core.scenario import Scenario
@@ -334,6 +335,9 @@ class _TrialLoop:
         """The controller held the arm still for an outrun (ends the trial as stopped_safe)."""
         self.actuator = VelocityActuator(sim)
         """Turns the controller's joint velocities into the simulation's command (actuation)."""
+        self.swept_horizon_s = controller.swept_horizon_s() if controller.needs_proximity else 0.0
+        self.moving_balls = any(isinstance(o, SphereObstacle) and o.moving for o in sim.obstacles)
+        """Some obstacle has a corridor the controller's swept rows keep out of (control.swept)."""
 
     def run(self) -> tuple[str, Trajectory]:
         """Step until a stop; the status and the record."""
@@ -490,7 +494,18 @@ class _TrialLoop:
         return arm_command(self.controller, self.rec.q[i_rec].copy(), sim.ee_jacobian_world(), v_des_world, self.dt,
                            self._obstacle_velocities, ee_clearances, self.scenario.d_min, sim.point_jacobians_at_world,
                            angular, x, rows, proximities, qd_ref_rad_s=qd_ref_rad_s, orientation_error_world=turn,
-                           self_rows=near)
+                           self_rows=near, swept=self._swept_rows() if needs else None)
+
+    def _swept_rows(self) -> tuple[list[PairRow], list[np.ndarray]] | None:
+        """The links' capsules against each moving ball's corridor over the controller's swept
+        horizon (control.swept): its prescribed motion ahead (the scenario's), or with noisy sensing
+        its estimated velocity held from where it is now."""
+        arm = self.arm
+        if arm is None or not self.moving_balls or self.swept_horizon_s <= 0.0:
+            return None
+        estimates = self.sensor.obstacle_velocities() if self.sensor is not None else None
+        balls = corridor_balls(self.sim.obstacles, estimates, self.swept_horizon_s)
+        return swept_pair_rows(arm.link_capsules_world(), balls, self.proximity_radius_m)
 
     def _send(self, cmd: np.ndarray, i_rec: int) -> None:
         """Step the simulation with this step's command (an arm's through its actuator: joint

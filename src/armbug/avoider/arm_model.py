@@ -147,6 +147,22 @@ class PinocchioArm:
             pin.updateGeometryPlacements(model, data, self.geometry, self.geometry_data)
             pin.computeDistances(self.geometry, self.geometry_data)
 
+    def link_capsules_world(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """The links' capsules at the last `update`'s q in the world frame: link indices (k,), ends
+        a (k, 3) and b (k, 3) [m], radii (k,) [m] (control.swept's LinkCapsules)."""
+        k = len(self._capsules)
+        links = np.array([c[0] for c in self._capsules], dtype=np.intp)
+        radii = np.array([float(c[2].radius) for c in self._capsules])
+        ends_a, ends_b = np.zeros((k, 3)), np.zeros((k, 3))
+        if not self._pairs:                                   # no obstacle: placements not kept up
+            self._pin.updateGeometryPlacements(self.model, self.data, self.geometry, self.geometry_data)
+        for g, (_, _, shape) in enumerate(self._capsules):
+            placement = self.geometry_data.oMg[g]
+            half = float(shape.halfLength) * placement.rotation[:, 2]
+            ends_a[g] = placement.translation - half
+            ends_b[g] = placement.translation + half
+        return links, ends_a, ends_b, radii
+
     def ee_position_world(self) -> FloatArray:
         """The EE point [m] (3,) at the last `update`'s q (a copy)."""
         return np.array(self._ee_placement.translation)

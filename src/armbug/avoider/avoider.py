@@ -29,6 +29,8 @@ import numpy as np
 import numpy.typing as npt
 
 from ..control import Controller, make_controller
+from ..control.base import PairRow
+from ..control.swept import corridor_balls, swept_pair_rows
 from ..core.config import GOAL_TOLERANCE_M, SUPERVISED_PLANNERS
 from ..core.errors import InputError
 from ..core.obstacles import Obstacle
@@ -280,6 +282,18 @@ class Avoider:
         clearance rows' obstacle terms are then 0 either way)."""
         return [] if self._static_obstacles else [o.velocity_world for o in self.obstacles]
 
+    def _swept_rows(self) -> tuple[list[PairRow], list[FloatArray]] | None:
+        """The capsules against the moving balls' corridors over the controller's swept horizon
+        (control.swept: each ball's prescribed motion ahead of its own time, or its velocity held),
+        as the PyBullet trial gives them."""
+        horizon_s = self.controller.swept_horizon_s()
+        if horizon_s <= 0.0:
+            return None
+        balls = corridor_balls(self.obstacles, None, horizon_s)
+        if not balls:
+            return None
+        return swept_pair_rows(self.arm.link_capsules_world(), balls, self._radius_m)
+
     def _stopped(self, x: FloatArray, ee_clearance: float, status: str | None = None) -> AvoiderOutput:
         return AvoiderOutput(self._zeros.copy(), self._mode, status or self.status, ee_clearance,
                              self.arm.arm_clearance_m(), x, np.zeros(3))
@@ -296,7 +310,8 @@ class Avoider:
                               arm.proximity_rows(self._radius_m) if needs else None,
                               self_rows=arm.self_rows(self._self_radius_m) if needs and self._self_radius_m > 0.0
                               else None,
-                              ee_jacobian_6=arm.ee_jacobian_6_world())
+                              ee_jacobian_6=arm.ee_jacobian_6_world(),
+                              swept=self._swept_rows() if needs else None)
         self._last_outrun = control.outrun
         return AvoiderOutput(control.qd_rad_s, self._mode, None, ee_clearance, arm.arm_clearance_m(), x, v_des,
                              control.safe_stop, control.reason)

@@ -30,7 +30,8 @@ def arm_command(controller: Controller, q_rad: FloatArray, ee_jacobian: FloatArr
                 proximity_batch: ProximityArrays | None = None,
                 qd_ref_rad_s: FloatArray | None = None, orientation_error_world: FloatArray | None = None,
                 self_rows: list[tuple[float, ...]] | None = None,
-                ee_jacobian_6: FloatArray | None = None) -> ControlOutput:
+                ee_jacobian_6: FloatArray | None = None,
+                swept: tuple[list[PairRow], list[FloatArray]] | None = None) -> ControlOutput:
     """The controller's joint velocities [rad/s] for the desired EE velocity v_des [m/s] at q
     [rad]: J (3, n) the EE's linear Jacobian; a controller that needs the obstacles also gets
     the link-obstacle pairs (rows or arrays, world frame [m]), the point Jacobians, the
@@ -39,7 +40,8 @@ def arm_command(controller: Controller, q_rad: FloatArray, ee_jacobian: FloatArr
     and position [m]; `qd_ref_rad_s` (n,) a joint-velocity reference [rad/s] (a supervisor's
     tracked plan) for a controller that tracks joint references; `orientation_error_world` (3,)
     [rad] a pose target's error and `self_rows` the near non-adjacent link pairs (ControlInput);
-    `ee_jacobian_6` (6, n) the linear and angular Jacobians stacked, when the caller has them so."""
+    `ee_jacobian_6` (6, n) the linear and angular Jacobians stacked, when the caller has them so;
+    `swept` the links against the moving balls' corridors and the corridors' velocities (control.swept)."""
     inp = ControlInput(q_rad, ee_jacobian, v_des_world, timestep_s)
     inp.qd_ref_rad_s = qd_ref_rad_s
     if controller.needs_proximity:
@@ -55,4 +57,6 @@ def arm_command(controller: Controller, q_rad: FloatArray, ee_jacobian: FloatArr
             inp.ee_jacobian_6 = ee_jacobian_6
         inp.orientation_error_world = orientation_error_world
         inp.self_rows = self_rows
+        if swept is not None:
+            inp.swept_rows, inp.swept_velocities = swept
     return controller.compute(inp)

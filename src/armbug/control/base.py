@@ -58,6 +58,13 @@ class ControlInput:
     self_rows: list[tuple[float, ...]] | None = None
     """Non-adjacent link pairs nearer than the controller's `self_radius_m`: (link a, link b,
     distance [m], point on a (3), point on b (3) [m][, unit normal from b to a (3)]), world frame."""
+    swept_rows: list[PairRow] | None = None
+    """Each link capsule's closest pair with each moving ball's swept capsule over the controller's
+    `swept_horizon_s` (control.swept.swept_pair_rows), nearer than its `proximity_radius_m`: rows as
+    `proximity_rows`, the point on the obstacle side on the corridor, the second column an index into
+    `swept_velocities` (None: none asked)."""
+    swept_velocities: Sequence[np.ndarray] = ()
+    """(3,) each [m/s]: how fast the corridor of each swept row moves where it is nearest."""
 
     def proximity_arrays(self) -> ProximityArrays | None:
         """`proximity_rows`, `proximity_batch` or `proximities` as arrays; None when there are
@@ -160,6 +167,11 @@ class Controller(ABC):
     def ee_link_clearance_m(self, d_min_m: float | None) -> float | None:
         """The clearance [m] the end-effector link keeps at this d_min (None: not constrained)."""
         return None
+
+    def swept_horizon_s(self) -> float:
+        """How far ahead [s] the moving balls' corridors should be swept into ControlInput.swept_rows
+        (0: the controller takes none)."""
+        return 0.0
 
     def start_clearance_m(self) -> float | None:
         """Arm clearance [m] the start configuration should have (None: any IK answer)."""

@@ -282,7 +282,7 @@ class LinkClearance(Constraint):
         """The EE body's links (the EE link and what it carries rigidly): d_s = ee_link_clearance_m."""
 
     def add_rows(self, inp: ControlInput, rows: RowBuffer) -> None:
-        """Queue a point row per pair within its influence distance (`_queue_pair_rows`), or,
+        """Queue a point row per pair within its influence distance (`queue_pair_rows`), or,
         without the EE's angular Jacobian, write the rows from ControlInput.point_jacobians."""
         if inp.ee_angular_jacobian is None or inp.ee_position_world is None:
             arrays = inp.proximity_arrays()
@@ -294,9 +294,9 @@ class LinkClearance(Constraint):
             return
         velocities = [v.tolist() for v in inp.obstacle_velocities]
         rows.set_ee_jacobians(inp.ee_jacobian, inp.ee_angular_jacobian)
-        self._queue_pair_rows(pairs, inp.ee_position_world.tolist(), velocities, rows)
+        self.queue_pair_rows(pairs, inp.ee_position_world.tolist(), velocities, rows)
 
-    def _queue_pair_rows(self, pairs: list[PairRow], x_ee: list[float], velocities: list[list[float]],
+    def queue_pair_rows(self, pairs: list[PairRow], x_ee: list[float], velocities: list[list[float]],
                          rows: RowBuffer) -> None:
         """For every pair within its influence distance (the base and touching pairs left out),
         queue (n, (p - x_ee) x n) with n the unit normal obstacle -> link point p, the link, and

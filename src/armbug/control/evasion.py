@@ -23,13 +23,17 @@ class EvadingQp:
     """One evading solve for n joints (see the module docstring): its own workspace of n + 2
     variables, filled from the ordinary step's cost, rows and bounds."""
 
-    def __init__(self, num_joints: int, solver: QpSolver, slack_weight: float) -> None:
+    def __init__(self, num_joints: int, solver: QpSolver, slack_weight: float,
+                 moving_slack_weight: float | None = None) -> None:
         self._n = n = num_joints
         self._solver = solver
         self._workspace = QpWorkspace(n + 2)
         self._p_mat = np.zeros((n + 2, n + 2))                     # (n + 2, n + 2)
-        self._p_mat[n, n] = self._p_mat[n + 1, n + 1] = slack_weight
+        self._p_mat[n, n] = slack_weight
+        self._p_mat[n + 1, n + 1] = slack_weight if moving_slack_weight is None else moving_slack_weight
         self._q_vec = np.zeros(n + 2)                              # (n + 2,)
+        self.static_slack_m_s = 0.0
+        """The last feasible solve's sigma_static [m/s]."""
 
     def solve(self, p_qd: np.ndarray, q_qd: np.ndarray, g: np.ndarray, h_m_s: np.ndarray,
               moving: np.ndarray, lower_rad_s: np.ndarray, upper_rad_s: np.ndarray,
@@ -52,4 +56,5 @@ class EvadingQp:
         z, _ = self._solver.solve(self._p_mat, self._q_vec, ws, m)
         if z is None:
             return None, 0.0
+        self.static_slack_m_s = float(z[n])
         return z[:n], float(z[n + 1])

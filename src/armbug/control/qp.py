@@ -19,6 +19,10 @@ rate of change of d_k (velocity damper: the arm may approach at most at xi (d - 
 and never closer than d_s). The slack sigma keeps small violations (sensing noise, a link
 already inside d_s) solvable; beyond sigma_max the QP is infeasible and the controller
 commands a safe stop (qd = 0) and says why, it never raises.
+
+With moving balls in the scene the step is solved again with the swept rows (control.swept: the
+same dampers against each ball's corridor over the next `swept_horizon`), under a slack of their
+own, the rows above held to the slack the first solve needed (`_solve_swept`).
 """
 
 from __future__ import annotations
@@ -45,6 +49,7 @@ from .constraints import (
 )
 from .evasion import EvadingQp
 from .solvers import QpWorkspace, make_qp_solver
+from .swept import SWEPT_HORIZON_S
 
 ARM_CLEARANCE_M = 0.1
 """d_s: the distance every link keeps from every obstacle surface [m] (`--arm-clearance`)."""
@@ -125,6 +130,16 @@ ORIENTATION_GAIN_1_S = 3.0
 ORIENTATION_MAX_RAD_S = 0.5
 """|k e| is capped at this [rad/s]."""
 
+SWEPT_SLACK_MAX_M_S = 1.0
+"""The swept rows' own slack's bound [m/s] (control.swept): a link inside a ball's corridor gets out
+as fast as the true-position rows and the joint box allow, the rest of the damper is given up."""
+SWEPT_STATIC_SLACK_TOLERANCE_M_S = 1e-4
+"""The step with swept rows keeps the true-position rows' slack within the ordinary step's plus this [m/s]
+(a solver's tolerance)."""
+SWEPT_SLACK_WEIGHT = 1e3
+"""The swept rows' slack's weight (the true-position rows' is SLACK_WEIGHT): the corridor ahead
+of a ball yields to the task before the rows of where every obstacle is now do."""
+
 INITIAL_STACK_ROWS = 32
 """Point rows preallocated in the cost-and-rows stack; it doubles when a step needs more."""
 
@@ -157,6 +172,8 @@ class QpParams:
     self_influence: float = SELF_INFLUENCE_M
     orientation_weight: float = ORIENTATION_WEIGHT
     orientation_gain: float = ORIENTATION_GAIN_1_S
+    swept_horizon: float = SWEPT_HORIZON_S
+    swept_slack_weight: float = SWEPT_SLACK_WEIGHT
 
     def __post_init__(self) -> None:
         if not isinstance(self.self_collision, bool):
@@ -169,7 +186,7 @@ class QpParams:
         for name in ("arm_clearance", "influence_margin", "ee_influence",
                      "ee_hard_margin", "approach_gain", "regularisation",
                      "slack_weight", "slack_max", "self_influence", "orientation_weight",
-                     "orientation_gain"):
+                     "orientation_gain", "swept_horizon", "swept_slack_weight"):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) \
                     or value < 0.0:
@@ -232,6 +249,9 @@ class QpController(Controller):
         self._stack = CostAndRowStack(n)
         self._workspace = QpWorkspace(n + 1)
         self._evading = EvadingQp(n, self._solver, p.slack_weight)
+        self._swept_rows = RowBuffer(n, link_joint_count=spec.link_joint_count)
+        self._swept_qp = EvadingQp(n, self._solver, p.slack_weight, p.swept_slack_weight)
+        """The step with swept rows (control.swept): their own slack next to the clearance slack."""
         self._p_mat = np.zeros((n + 1, n + 1))                     # (n + 1, n + 1)
         self._p_mat[n, n] = p.slack_weight
         self._q_vec = np.zeros(n + 1)                              # (n + 1,)
@@ -267,6 +287,9 @@ class QpController(Controller):
 
     def start_clearance_m(self) -> float | None:
         return self.params.arm_clearance + START_CLEARANCE_MARGIN_M
+
+    def swept_horizon_s(self) -> float:
+        return float(self.params.swept_horizon)
 
     def constraint_rows(self, inp: ControlInput) -> tuple[np.ndarray, np.ndarray]:
         """G (m, n), h (m,) of the clearance constraints written G qd <= h (slack not
@@ -352,9 +375,38 @@ class QpController(Controller):
         if z is None:
             return self._infeasible(m, reason)
         slack = float(z[n])
+        if inp.swept_rows:
+            swept = self._solve_swept(inp, m, slack + SWEPT_STATIC_SLACK_TOLERANCE_M_S)
+            if swept is not None:
+                z = swept
         if slack > self.counters.max_slack_m_s:
             self.counters.max_slack_m_s = slack
         return ControlOutput(z[:n], slack=slack)
+
+    def _solve_swept(self, inp: ControlInput, m: int, static_slack_max_m_s: float) -> np.ndarray | None:
+        """The step again with the swept rows (ControlInput.swept_rows, d_s as the true-position
+        rows') under their own slack (<= SWEPT_SLACK_MAX_M_S, weight `swept_slack_weight`), the m
+        rows in the workspace held to the slack the ordinary step needed (static_slack_max [m/s]):
+        the corridors ahead never cost the true-position rows any slack. qd (n,) [rad/s], or None
+        (no swept row near, or infeasible: the ordinary step's qd stands)."""
+        rows, angular, x_ee = self._swept_rows, inp.ee_angular_jacobian, inp.ee_position_world
+        if angular is None or x_ee is None or inp.swept_rows is None:
+            return None
+        rows.clear()
+        rows.set_ee_jacobians(inp.ee_jacobian, angular)
+        self._link_clearance.queue_pair_rows(inp.swept_rows, x_ee.tolist(),
+                                             [v.tolist() for v in inp.swept_velocities], rows)
+        g_swept, h_swept = rows.rows()
+        if not h_swept.size:
+            return None
+        views, ws = self._workspace.views(m), self._workspace
+        g = np.vstack((views.g, g_swept))
+        h = np.concatenate((views.h, h_swept))
+        swept = np.zeros(h.size, dtype=bool)
+        swept[m:] = True
+        qd, _ = self._swept_qp.solve(self._p_qd, self._q_qd, g, h, swept, ws.lb_qd, ws.ub_qd, static_slack_max_m_s,
+                                     SWEPT_SLACK_MAX_M_S)
+        return qd
 
     def _infeasible(self, m: int, reason: str) -> ControlOutput:
         """The step's m rows admit no joint velocity within the slack. An outrun (`outrun_rows`,

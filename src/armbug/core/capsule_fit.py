@@ -201,6 +201,7 @@ def segment_closest_points(p1: np.ndarray, q1: np.ndarray, p2: np.ndarray,
     s = np.where(denom > SEGMENT_EPS, np.clip((b * f - c * e) / np.maximum(denom, SEGMENT_EPS), 0.0, 1.0), 0.0)
     t = np.where(e > SEGMENT_EPS, (b * s + f) / safe_e, 0.0)
     s = np.where(t < 0.0, np.clip(-c / safe_a, 0.0, 1.0), np.where(t > 1.0, np.clip((b - c) / safe_a, 0.0, 1.0), s))
+    s = np.where(e > SEGMENT_EPS, s, np.clip(-c / safe_a, 0.0, 1.0))     # second a point: its foot
     s = np.where(a > SEGMENT_EPS, s, 0.0)
     t = np.clip(t, 0.0, 1.0)
     return p1 + d1 * s[:, None], p2 + d2 * t[:, None]

@@ -137,6 +137,8 @@ class ArmSimulation(Simulation):
         self.capsule_backend_used: str | None = None
         self._capsule_backend: str | None = None
         self._self_screened: frozenset[tuple[int, int]] | None = None
+        self._world_capsules: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None
+        """`link_capsules_world`'s capsules in their links' frames (fitted on first use)."""
         """The self-row pairs the capsule model holds (both links have a capsule)."""
         """Which backend answered the capsule queries ("pinocchio" or "pybullet"; None: none asked)."""
         self.reset(spec.home_q_rad if q_init_rad is None else q_init_rad)
@@ -347,6 +349,30 @@ class ArmSimulation(Simulation):
                                                   fixed_link_capsules(self.spec)) if use_pinocchio
                               else CapsuleArm(self.obstacles, self.contact_distances_m, capsules, self.spec))
         return self._capsules
+
+    def link_capsules_world(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """The moving links' capsules (robots.link_capsules, the conservative model) at the current q
+        in the world frame: link indices (k,), ends a (k, 3) and b (k, 3) [m], radii (k,) [m]."""
+        if self._world_capsules is None:
+            fitted = link_capsules(self._cid, self.robot_id, self.spec)
+            found = [(link, a, b, r) for link, caps in enumerate(fitted) for a, b, r in caps]
+            self._world_capsules = (np.array([f[0] for f in found], dtype=np.intp),
+                                    np.array([f[1] for f in found], dtype=float).reshape(-1, 3),
+                                    np.array([f[2] for f in found], dtype=float).reshape(-1, 3),
+                                    np.array([f[3] for f in found], dtype=float))
+        links, a_link, b_link, radii = self._world_capsules
+        if links.size == 0:
+            return links, a_link, b_link, radii
+        states = pb.getLinkStates(self.robot_id, sorted(set(links.tolist())), computeForwardKinematics=True,
+                                  physicsClientId=self._cid)
+        frames = {link: state for link, state in zip(sorted(set(links.tolist())), states)}
+        a_world, b_world = np.empty_like(a_link), np.empty_like(b_link)
+        for i, link in enumerate(links.tolist()):
+            position, orientation = frames[link][4], frames[link][5]
+            rotation = np.array(pb.getMatrixFromQuaternion(orientation)).reshape(3, 3)
+            a_world[i] = position + rotation @ a_link[i]
+            b_world[i] = position + rotation @ b_link[i]
+        return links, a_world, b_world, radii
 
     def capsule_self_rows(self, within_m: float) -> list[tuple[float, ...]]:
         """The capsule model's link pairs (`RobotSpec.self_row_pairs`) nearer than `within_m` [m] at
