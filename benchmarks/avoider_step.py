@@ -19,7 +19,7 @@ distance and the self-row pairs' capsule screens), `planner`, `self_rows` (the Q
 rows: the screened pairs' link meshes, avoider.self_meshes), `controller` (input built, QP or DLS
 solved) and, for the QP,
 `qp_solve` (its daqp call alone, part of `controller`) and `daqp_internal` (daqp's own setup
-+ solve time from its `info`: the C part of `qp_solve`). For the QP, `step_no_self_rows_us`
++ solve time from its result: the C part of `qp_solve`). For the QP, `step_no_self_rows_us`
 times a third Avoider in the same run, `self_collision=false` (its own trajectory). --json prints
 one object: step_us, mink_step_us, ratio, step_no_self_rows_us, parts, steps, cores, loadavg_1min, and the setup.
 """
@@ -92,9 +92,21 @@ def instrument(parts: dict[str, list[int]]) -> Callable[[Avoider], None]:
         solver = getattr(av.controller, "_solver", None)
         if solver is not None:                     # the QP: its daqp call alone, inside `controller`
             solver.solve = timed("qp_solve", solver.solve)
-        if solver is not None and hasattr(solver, "_daqp"):
+        direct = getattr(solver, "_direct", None)
+        if direct is not None:                     # daqp's C entry point called directly: its result's times
+            solver.solve = _with_internal_time(solver.solve, direct, parts["daqp_internal"])
+        elif solver is not None and hasattr(solver, "_daqp"):
             solver._daqp = _DaqpInternal(solver._daqp, parts["daqp_internal"])
     return wrap
+
+
+def _with_internal_time(solve: Callable[..., Any], direct: Any, times: list[int]) -> Callable[..., Any]:
+    """solve, keeping daqp's own setup + solve time [ns] of each call (daqp_direct's result)."""
+    def call(*args: Any) -> Any:
+        out = solve(*args)
+        times.append(round(direct.last_times_s * 1e9))
+        return out
+    return call
 
 
 class _DaqpInternal:

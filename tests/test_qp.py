@@ -361,3 +361,54 @@ def test_self_rows_on_floats_equal_the_array_path_bit_for_bit() -> None:
         (g_arrays, h_arrays), (g_floats, h_floats) = written
         assert np.array_equal(g_arrays, g_floats) and np.array_equal(h_arrays, h_floats)
         assert np.array_equal(np.signbit(g_arrays), np.signbit(g_floats))
+
+
+def test_daqp_direct_equals_daqp_solve_bit_for_bit() -> None:
+    """daqp's C entry point through control.daqp_direct gives daqp.solve's x, exitflag and working
+    set (`sense`, which daqp keeps between calls) to the last bit, on random QPs of the controller's
+    shape (7 joints + the slack, 0-12 rows, some infeasible), called in sequence on one workspace
+    as the controller calls it."""
+    import daqp
+
+    from armbug.control.daqp_direct import DaqpDirect
+    from armbug.control.solvers import QpWorkspace
+
+    direct = DaqpDirect.load()
+    assert direct is not None, "the installed daqp's structs are the ones daqp_direct knows"
+    rng = np.random.default_rng(2)
+    n = 7
+    spaces = [QpWorkspace(n + 1), QpWorkspace(n + 1)]
+    p_mats, q_vecs = [np.zeros((n + 1, n + 1)) for _ in spaces], [np.zeros(n + 1) for _ in spaces]
+    flags = set()
+    for _ in range(400):
+        m = int(rng.integers(0, 13))
+        jac = rng.normal(size=(3, n))
+        g = rng.normal(size=(m, n))
+        h = rng.normal(scale=0.3, size=m)
+        limit = rng.uniform(0.5, 2.0, size=n)
+        answers = []
+        for space, p_mat, q_vec, solve in zip(spaces, p_mats, q_vecs, ("wrapper", "direct")):
+            p_mat[:n, :n] = jac.T @ jac + 1e-3 * np.eye(n)
+            p_mat[n, n] = 1e4
+            q_vec[:n] = -jac.T @ rng.normal(size=3) if solve == "wrapper" else q_vec[:n]
+            space.reserve(m)
+            views = space.views(m)
+            views.g[:], views.h[:] = g, h
+            space.lb_qd[:], space.ub_qd[:] = -limit, limit
+            space.lb[n], space.ub[n] = 0.0, 0.05
+            args = (p_mat, q_vec, views.a, views.upper, views.lower, views.sense)
+            if solve == "wrapper":
+                z, _, exitflag, _ = daqp.solve(*args)
+            else:
+                q_vec[:] = q_vecs[0]
+                found = direct.solve(*args)
+                assert found is not None
+                z, exitflag = found
+            answers.append((np.array(z), exitflag, views.sense.copy()))
+        (z_w, flag_w, sense_w), (z_d, flag_d, sense_d) = answers
+        assert flag_w == flag_d
+        assert np.array_equal(z_w, z_d, equal_nan=True) and np.array_equal(sense_w, sense_d)
+        flags.add(flag_w)
+    assert 1 in flags and any(f <= 0 for f in flags)           # solved and infeasible ones both met
+    strided = np.zeros((2 * (n + 1), n + 1))[::2]
+    assert direct.solve(strided, q_vecs[0], *args[2:]) is None  # not daqp's layout: left to daqp.solve

@@ -15,6 +15,7 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from ..core.errors import InputError
+from .daqp_direct import DaqpDirect
 
 INITIAL_ROWS = 32
 """General rows preallocated by a workspace; it doubles when a step needs more."""
@@ -96,18 +97,25 @@ class QpSolver(ABC):
 
 
 class DaqpSolver(QpSolver):
-    """daqp.solve on the workspace's arrays as they are."""
+    """daqp on the workspace's arrays as they are: its C entry point directly (daqp_direct) where
+    the installed daqp's structs are known, else daqp.solve (the same solver and settings)."""
 
     def __init__(self) -> None:
         import daqp  # type: ignore[import-not-found, unused-ignore]  # only the QP needs it
 
         self._daqp: Any = daqp
+        self._direct = DaqpDirect.load()
 
     def solve(self, p_mat: np.ndarray, q_vec: np.ndarray, workspace: QpWorkspace,
               m: int) -> tuple[np.ndarray | None, str]:
         views = workspace.views(m)
         try:
-            z, _, exitflag, _ = self._daqp.solve(p_mat, q_vec, views.a, views.upper, views.lower, views.sense)
+            found = None if self._direct is None else \
+                self._direct.solve(p_mat, q_vec, views.a, views.upper, views.lower, views.sense)
+            if found is not None:
+                z, exitflag = found
+            else:
+                z, _, exitflag, _ = self._daqp.solve(p_mat, q_vec, views.a, views.upper, views.lower, views.sense)
         except Exception as exc:  # noqa: BLE001 - a solver failure is a safe stop, not a crash
             return None, f"QP solver error: {type(exc).__name__}: {exc}"
         if exitflag <= 0 or not math.isfinite(sum(z.tolist())):     # any inf or nan: not finite
