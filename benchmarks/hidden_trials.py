@@ -7,8 +7,13 @@ of the line (BALL_OFFSET_M off it), clear of the arm at both configurations by t
 (`--turn-deg`), or the target configuration's own (`--target-pose`). tests/test_replay_hidden.py
 replays such trials; this script runs a few and prints each one's status and errors:
 
-    python benchmarks/hidden_trials.py --robot panda --seeds 9101,9102,9103,9104 [--turn-deg 30 | --target-pose]
-        [--planner boundary-following] [--max-time 12] [--orientation-weight W]
+    python benchmarks/hidden_trials.py --robot panda[,xarm6,iiwa] --seeds 9101,9102 | FIRST:COUNT
+        [--turn-deg 30 | --target-pose] [--planner boundary-following] [--sim kinematic] [--max-time 12]
+        [--orientation-weight W]
+
+Each trial's line, then per arm a summary: reached, reached with the final orientation error
+<= 1 deg replayed (PyBullet forward kinematics of the last recorded q in a fresh client, against
+the drawn quaternion), pose goals found, collisions, smallest link and self clearances.
 """
 
 from __future__ import annotations
@@ -88,29 +93,72 @@ def hidden_scenario(name: str, seed: int, turn_deg: float | None = None,
 
 
 
+def replayed_orientation_error_deg(name: str, q_rad: np.ndarray, target_xyzw: list[float]) -> float:
+    """The EE's orientation error [deg] at q [rad], from PyBullet's forward kinematics in a fresh
+    client (the replay check of a pose target: not the trial's own reading)."""
+    from armbug.core.orientation import orientation_error_deg
+
+    spec = named_robot(name)
+    cid = pb.connect(pb.DIRECT)
+    try:
+        body = pb.loadURDF(loadable_urdf(spec), useFixedBase=True, physicsClientId=cid)
+        for j, v in zip(spec.joint_indices, q_rad):
+            pb.resetJointState(body, j, float(v), physicsClientId=cid)
+        state = pb.getLinkState(body, spec.ee_link_index, computeForwardKinematics=True, physicsClientId=cid)
+        return orientation_error_deg(np.array(state[5]), np.array(target_xyzw))
+    finally:
+        pb.disconnect(physicsClientId=cid)
+
+
+def seed_list(text: str) -> list[int]:
+    """"9101,9102" or "FIRST:COUNT"."""
+    if ":" in text:
+        first, count = (int(v) for v in text.split(":"))
+        return list(range(first, first + count))
+    return [int(s) for s in text.split(",")]
+
+
 def main() -> None:
     from armbug.trial import run_trial
 
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--robot", default="panda")
-    parser.add_argument("--seeds", default="9101,9102,9103,9104")
+    parser.add_argument("--robot", default="panda", help="one arm or a comma-separated list")
+    parser.add_argument("--seeds", default="9101,9102,9103,9104", help="S1,S2,... or FIRST:COUNT")
     parser.add_argument("--turn-deg", type=float, default=None)
     parser.add_argument("--target-pose", action="store_true")
     parser.add_argument("--planner", default="boundary-following")
+    parser.add_argument("--sim", default="kinematic")
     parser.add_argument("--max-time", type=float, default=12.0)
     parser.add_argument("--orientation-weight", type=float, default=None)
     args = parser.parse_args()
     params: dict[str, object] = {"arm_clearance": ARM_CLEARANCE_M}
     if args.orientation_weight is not None:
         params["orientation_weight"] = args.orientation_weight
-    for seed in (int(s) for s in args.seeds.split(",")):
-        scenario = Scenario.from_dict(hidden_scenario(args.robot, seed, args.turn_deg, args.target_pose))
-        result = run_trial(scenario, planner=args.planner, controller="qp", sim="kinematic", robot=args.robot,
-                           controller_params=params, max_time=args.max_time)
-        m = result.metrics
-        print(json.dumps({"seed": seed, "status": result.status, "final_error_m": m.get("final_error"),
-                          "final_orientation_error_deg": m.get("final_orientation_error_deg"),
-                          "min_clearance_arm": m["min_clearance_arm"], "min_self_clearance": m["min_self_clearance"]}))
+    for robot in args.robot.split(","):
+        rows = []
+        for seed in seed_list(args.seeds):
+            drawn = hidden_scenario(robot, seed, args.turn_deg, args.target_pose)
+            scenario = Scenario.from_dict(drawn)
+            result = run_trial(scenario, planner=args.planner, controller="qp", sim=args.sim, robot=robot,
+                               controller_params=params, max_time=args.max_time)
+            m = result.metrics
+            row = {"robot": robot, "seed": seed, "status": result.status, "final_error_m": m.get("final_error"),
+                   "final_orientation_error_deg": m.get("final_orientation_error_deg"),
+                   "pose_goal_found": m.get("pose_goal_found"),
+                   "min_clearance_arm": m["min_clearance_arm"], "min_self_clearance": m["min_self_clearance"]}
+            if "target_orientation" in drawn:
+                row["replayed_orientation_error_deg"] = replayed_orientation_error_deg(
+                    robot, result.trajectory.q[-1], drawn["target_orientation"])        # type: ignore[arg-type]
+            rows.append(row)
+            print(json.dumps(row), flush=True)
+        within = [r for r in rows if (r.get("replayed_orientation_error_deg") or 0.0) <= 1.0
+                  and r["status"] == "reached"]
+        print(json.dumps({"robot": robot, "planner": args.planner, "trials": len(rows), "reached": sum(
+            r["status"] == "reached" for r in rows), "reached_and_orientation_le_1deg_replayed": len(within),
+            "pose_goal_found": sum(bool(r["pose_goal_found"]) for r in rows),
+            "collisions": sum(r["status"] == "collision" for r in rows),
+            "min_clearance_arm": min(r["min_clearance_arm"] for r in rows),
+            "min_self_clearance": min(r["min_self_clearance"] for r in rows)}), flush=True)
 
 
 if __name__ == "__main__":

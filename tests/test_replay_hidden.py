@@ -7,10 +7,11 @@ the arm at both configurations.
 `armbug run --scenario FILE --robot R --controller qp --out DIR` runs it; replay_check then
 rebuilds the arm from result.json's `robot` object alone and checks FK(q) against the recorded x,
 the URDF's and the datasheet's limits, every link's clearance and the self-clearance (the arm's
-1 cm, the QP's self rows). A pose target (`turn_deg`: the start's EE orientation turned about z)
-is drawn the same way, but on hidden Panda draws the QP's orientation task does not reach 1 deg
-(1 of 4 with a 30 deg turn; docs/results/arms.md), so these trials carry none; replay_check's
-orientation check runs on a run that has one."""
+1 cm, the QP's self rows). The Panda's trial carries a pose target, the orientation of the drawn
+target configuration (clear of the ball, so reachable), run with `--planner arm-aware` (a clear
+pose-IK goal configuration, joint-space plans to it); replay_check then also checks the final
+orientation error <= 1 deg against the quaternion (docs/results/arms.md: the hidden draws'
+statistics)."""
 
 from __future__ import annotations
 
@@ -42,18 +43,20 @@ def _load(path: Path, name: str) -> ModuleType:
     return module
 
 
-def _hidden_scenario(name: str, seed: int, turn_deg: float | None) -> dict[str, object]:
-    return _load(HIDDEN, "hidden_trials").hidden_scenario(name, seed, turn_deg)  # type: ignore[no-any-return]
+def _hidden_scenario(name: str, seed: int, target_pose: bool) -> dict[str, object]:
+    return _load(HIDDEN, "hidden_trials").hidden_scenario(  # type: ignore[no-any-return]
+        name, seed, target_pose=target_pose)
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize(("name", "seed", "turn_deg"), [("panda", 9101, None), ("xarm6", 9202, None)])
-def test_hidden_trial_replays_in_its_own_pybullet(tmp_path: Path, name: str, seed: int,
-                                                  turn_deg: float | None) -> None:
+@pytest.mark.parametrize(("name", "seed", "planner", "target_pose"),
+                         [("panda", 9105, "arm-aware", True), ("xarm6", 9202, "boundary-following", False)])
+def test_hidden_trial_replays_in_its_own_pybullet(tmp_path: Path, name: str, seed: int, planner: str,
+                                                  target_pose: bool) -> None:
     scenario_file = tmp_path / "hidden.json"
-    scenario_file.write_text(json.dumps(_hidden_scenario(name, seed, turn_deg)))
+    scenario_file.write_text(json.dumps(_hidden_scenario(name, seed, target_pose)))
     out = tmp_path / "run"
-    code = main(["run", "--scenario", str(scenario_file), "--robot", name, "--controller", "qp",
+    code = main(["run", "--scenario", str(scenario_file), "--robot", name, "--controller", "qp", "--planner", planner,
                  "--arm-clearance", str(ARM_CLEARANCE_M), "--sim", "kinematic", "--max-time", "12",
                  "--out", str(out)])
     assert code == 0
@@ -68,6 +71,7 @@ def test_hidden_trial_replays_in_its_own_pybullet(tmp_path: Path, name: str, see
     assert report["link_clearance_as_claimed"]
     assert report["min_link_clearance_m"] >= min(ARM_CLEARANCE_M, result["ee_link_clearance"]) - 0.01
     assert report["self_clearance_kept"]
-    if turn_deg is not None:
+    if target_pose:
         assert report["orientation"] and report["final_orientation_error_deg"] <= 1.0
+        assert result["pose_goal_found"]
     assert report["ok"]

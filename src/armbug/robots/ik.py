@@ -198,7 +198,7 @@ def solve_clear_ik(sim: ArmSimulation, x_world: NDArray[np.float64], arm_clearan
     best = math.inf
     try:
         q = raise_arm_clearance(sim, solve_position_ik(sim, x_world, field), x_world, arm_clearance_m)
-        best = _clear_ik_shortfall_m(sim, arm_clearance_m, ee_link_clearance_m)
+        best = clear_ik_shortfall_m(sim, arm_clearance_m, ee_link_clearance_m)
     except UnreachableError:
         pass                                         # the home-seeded IK missed: the restarts may not
     for _ in range(CLEAR_IK_RESTARTS):
@@ -211,7 +211,7 @@ def solve_clear_ik(sim: ArmSimulation, x_world: NDArray[np.float64], arm_clearan
         candidate = raise_arm_clearance(sim, candidate, x_world, arm_clearance_m)
         if float(np.linalg.norm(x_world - sim.ee_position_world())) > IK_TOLERANCE_M:
             continue
-        shortfall = _clear_ik_shortfall_m(sim, arm_clearance_m, ee_link_clearance_m)
+        shortfall = clear_ik_shortfall_m(sim, arm_clearance_m, ee_link_clearance_m)
         if shortfall < best:
             q, best = candidate, shortfall
     if best <= CLEAR_IK_TOLERANCE_M:
@@ -221,7 +221,7 @@ def solve_clear_ik(sim: ArmSimulation, x_world: NDArray[np.float64], arm_clearan
                             f"link {arm_clearance_m:.3f} m from the obstacles (best: {best * 1000:.0f} mm short)")
 
 
-def _clear_ik_shortfall_m(sim: ArmSimulation, arm_clearance_m: float, ee_link_clearance_m: float) -> float:
+def clear_ik_shortfall_m(sim: ArmSimulation, arm_clearance_m: float, ee_link_clearance_m: float) -> float:
     """clearance_shortfall_m, or the self shortfall where two links are too near (it then dominates)."""
     shortfall = clearance_shortfall_m(sim, arm_clearance_m, ee_link_clearance_m)
     self_short = self_shortfall_m(sim)
