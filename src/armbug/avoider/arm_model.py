@@ -83,6 +83,10 @@ class PinocchioArm:
         """q [rad] at the last `self_rows` call."""
         self._self_measured_at: list[float] = []
         """Per self-row pair: `_self_motion_rad` when its meshes were last measured."""
+        self._self_due: list[float] = []
+        """Per self-row pair: measure it again once `_self_motion_rad` passes this [rad]."""
+        self._self_floor_m = math.nan
+        """The radius plus tolerance [m] the dues were computed for."""
         self.obstacles: list[Obstacle] = []
         self._shape_keys: list[tuple[Any, ...]] | None = None     # None: no geometry built yet
         self._pairs: list[tuple[int, int, float, Any]] = []
@@ -220,34 +224,53 @@ class PinocchioArm:
 
         A pair's meshes are measured only when they may have come within `within_m`: since its
         last measurement (distance d_0) the joints moved by M [rad] (the sum of |dq|, summed over
-        the calls), and its distance is at least d_0 - lever M - SELF_BOUND_TOLERANCE_M
-        (SelfMeshes.lever_m), so while that is >= within_m its row would be None anyway."""
+        the calls), and its distance is at least d_0 - lever M (SelfMeshes.lever_m), so while that
+        is >= within_m + SELF_BOUND_TOLERANCE_M its row would be None anyway (`_self_due_at`: the
+        motion up to which that holds)."""
         if self._self_meshes is None:
             self._self_meshes = SelfMeshes(self._pin, self._coal, self.model, self.robot)
         meshes = self._self_meshes
         q = self._q.tolist()
-        if self._self_q is None or len(self._self_measured_at) != len(meshes.link_pairs):
-            self._self_measured_at = [0.0] * len(meshes.link_pairs)
-            meshes.last_distance_m = [-math.inf] * len(meshes.link_pairs)
+        count = len(meshes.link_pairs)
+        if self._self_q is None or len(self._self_due) != count:
+            self._self_measured_at = [0.0] * count
+            self._self_due = [-math.inf] * count
+            meshes.last_distance_m = [-math.inf] * count
         else:
             self._self_motion_rad += sum([abs(a - b) for a, b in zip(q, self._self_q)])
         self._self_q = q
-        motion, measured_at, levers, last = self._self_motion_rad, self._self_measured_at, meshes.lever_m, \
-            meshes.last_distance_m
         floor_m = within_m + SELF_BOUND_TOLERANCE_M
+        due = self._self_due
+        if floor_m != self._self_floor_m:                       # another radius: the bounds anew
+            self._self_floor_m = floor_m
+            for i in range(count):
+                due[i] = self._self_due_at(i, floor_m)
+        motion = self._self_motion_rad
         placed = False
         rows: list[tuple[float, ...]] = []
-        for i, lever in enumerate(levers):
-            if last[i] - lever * (motion - measured_at[i]) >= floor_m:
+        for i, due_rad in enumerate(due):
+            if motion <= due_rad:
                 continue
             if not placed:
                 meshes.update_placements(self.model, self.data)
                 placed = True
             row = meshes.row(i, within_m)
-            measured_at[i] = motion
+            self._self_measured_at[i] = motion
+            due[i] = self._self_due_at(i, floor_m)
             if row is not None:
                 rows.append(row)
         return rows
+
+    def _self_due_at(self, i: int, floor_m: float) -> float:
+        """The joints' summed motion [rad] up to which self-row pair i cannot come within floor_m
+        [m] of the other link: its last distance less lever x the motion since stays >= floor_m
+        (-inf: measure it at the next call)."""
+        assert self._self_meshes is not None
+        slack_m = self._self_meshes.last_distance_m[i] - floor_m
+        lever = self._self_meshes.lever_m[i]
+        if not slack_m >= 0.0 or not math.isfinite(lever):
+            return -math.inf
+        return math.inf if lever == 0.0 else self._self_measured_at[i] + slack_m / lever
 
     def arm_clearance_m(self) -> float:
         """The smallest capsule-obstacle surface distance [m] at the last `update` (inf: no obstacle)."""

@@ -33,7 +33,7 @@ from ..control.base import PairRow
 from ..control.swept import corridor_balls, swept_pair_rows
 from ..core.config import GOAL_TOLERANCE_M, SUPERVISED_PLANNERS
 from ..core.errors import InputError
-from ..core.obstacles import Obstacle
+from ..core.obstacles import Obstacle, SphereObstacle
 from ..core.robot_spec import RobotSpec
 from ..planners import MODE_NAMES, make_planner, planner_class
 from .arm_model import PinocchioArm
@@ -157,6 +157,8 @@ class Avoider:
         self._q_high = (spec.joint_upper_rad + JOINT_LIMIT_TOLERANCE_RAD).tolist()
         self._static_obstacles = True
         """No obstacle has a velocity: the controller is given none (they would all be zero)."""
+        self._moving_balls = False
+        """Some obstacle is a moving sphere (control.swept's corridors: none otherwise)."""
         self._target: list[float] = []
         self._planner: Any = None
         self.obstacles: list[Obstacle] = []
@@ -225,6 +227,7 @@ class Avoider:
         self.obstacles = _obstacles(obstacles)
         self.arm.set_obstacles(self.obstacles)
         self._static_obstacles = not any(o.velocity_world.any() for o in self.obstacles)
+        self._moving_balls = any(isinstance(o, SphereObstacle) and o.moving for o in self.obstacles)
 
     # -- one control period -----------------------------------------------------------------
     def step(self, q: Any, obstacles: Sequence[Obstacle] | None = None) -> AvoiderOutput:
@@ -287,7 +290,7 @@ class Avoider:
         (control.swept: each ball's prescribed motion ahead of its own time, or its velocity held),
         as the PyBullet trial gives them."""
         horizon_s = self.controller.swept_horizon_s()
-        if horizon_s <= 0.0:
+        if horizon_s <= 0.0 or not self._moving_balls:            # no corridor to sweep
             return None
         balls = corridor_balls(self.obstacles, None, horizon_s)
         if not balls:

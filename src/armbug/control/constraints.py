@@ -484,8 +484,14 @@ class SelfClearance(Constraint):
             ra0, ra1, ra2 = pa0 - x0, pa1 - x1, pa2 - x2
             rb0, rb1, rb2 = pb0 - x0, pb1 - x1, pb2 - x2
             count_a, count_b = moving[a], moving[b]
+            both = min(count_a, count_b)
             row = []
-            for k, (e0, e1, e2, ax, ay, az) in enumerate(columns):
+            for e0, e1, e2, ax, ay, az in columns[:both]:          # both points move: x 1.0 is exact
+                d0 = (e0 + (ay * ra2 - az * ra1)) - (e0 + (ay * rb2 - az * rb1))
+                d1 = (e1 + (az * ra0 - ax * ra2)) - (e1 + (az * rb0 - ax * rb2))
+                d2 = (e2 + (ax * ra1 - ay * ra0)) - (e2 + (ax * rb1 - ay * rb0))
+                row.append(-(0.0 + n0 * d0 + n1 * d1 + n2 * d2))   # einsum sums from +0.0
+            for k, (e0, e1, e2, ax, ay, az) in enumerate(columns[both:], both):
                 ma = 1.0 if k < count_a else 0.0
                 mb = 1.0 if k < count_b else 0.0
                 d0 = (e0 + (ay * ra2 - az * ra1)) * ma - (e0 + (ay * rb2 - az * rb1)) * mb
