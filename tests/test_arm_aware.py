@@ -299,6 +299,7 @@ def test_a_plan_from_a_backoff_configuration_retraces_the_recorded_path(monkeypa
 
     monkeypatch.setattr(arm_aware, "plan_joint_path", fake_plan)
     monkeypatch.setattr(arm_aware.ArmAwareSupervisor, "_task_plan", lambda self, q: None)   # no EE-line stage
+    monkeypatch.setattr(arm_aware.ArmAwareSupervisor, "_direct_plan", lambda self, q: None)  # nor direct one
     planner = make_planner("arm-aware", np.array([0.5, 0.0, 0.5]), 0.1)
     planner.reset(np.random.default_rng(0))
     checker = ArmClearanceChecker([], 0.1, ARM_CLEARANCE_M, 0.04)
@@ -321,6 +322,48 @@ def test_a_plan_from_a_backoff_configuration_retraces_the_recorded_path(monkeypa
     along = (path - q_now) @ (plan_path[-1] - q_now) / np.sum((plan_path[-1] - q_now) ** 2)
     np.testing.assert_allclose(path, q_now + along[:, None] * (plan_path[-1] - q_now), atol=1e-12)
     assert np.all(np.diff(along) >= 0.0)
+
+
+def test_the_direct_stage_takes_the_cheapest_valid_straight_joint_motion(monkeypatch: pytest.MonkeyPatch) -> None:
+    """From a stall, straight joint segments to the target configuration are tried from the
+    stall, the backoff configurations and the oldest recorded one, cheapest EE first: here the
+    segments from the last 2 s cross a (fake) forbidden region, the one from 2 s back does not,
+    and it wins over the one from 3 s back (a shorter retrace of the EE's swing round the base);
+    the plan starts where the arm is."""
+    from armbug.planners import make_planner
+
+    dt_s = 0.1
+    bent = np.array([0.0, 0.5, 0.0, -1.0, 0.0, 0.5, 0.0])         # joint 0 swings the EE round the base
+    q_target = bent + np.array([0.0, 0.5, 0.0, 0.0, 0.0, 0.0, 0.0])
+
+    calls = [0]
+
+    def forbidden(checker: object, ends: object) -> Any:
+        def valid(q: np.ndarray) -> bool:
+            calls[0] += 1
+            return not (q[0] > 0.105 and q[1] > bent[1] + 0.05)        # the retrace itself passes
+        return valid
+
+    monkeypatch.setattr(arm_aware, "relaxed_validity", forbidden)
+    planner = make_planner("arm-aware", np.array([0.5, 0.0, 0.5]), 0.1)
+    planner.reset(np.random.default_rng(0))
+    checker = ArmClearanceChecker([], 0.1, 0.05, 0.04)
+    try:
+        supervisor = arm_aware.ArmAwareSupervisor(planner, checker, q_target, dt_s, plan_at_start=False)
+        for k in range(31):                                        # 3 s of history, q_0 = 0.01 k
+            supervisor._history.append(bent + np.array([0.01 * k, 0, 0, 0, 0, 0, 0]))
+        q_now = supervisor._history[-1]
+        plan = supervisor._direct_plan(q_now)
+    finally:
+        checker.close()
+    assert plan is not None and plan.vertices_rad is not None
+    vertices = plan.vertices_rad
+    np.testing.assert_allclose(vertices[0], q_now)
+    np.testing.assert_allclose(vertices[-1], q_target)
+    np.testing.assert_allclose(vertices[-2], bent + [0.1, 0, 0, 0, 0, 0, 0], atol=1e-12)   # from 2 s back
+    assert np.all(vertices[:-1, 1:] == bent[1:])                 # the knots are the recorded path
+    assert 0 < calls[0] <= arm_aware.DIRECT_STAGE_CHECKS
+    assert plan.path_rad is not None and float(np.max(np.abs(np.diff(plan.path_rad, axis=0)))) <= 0.0100001
 
 
 @pytest.mark.slow

@@ -124,6 +124,36 @@ def test_ee_line_follows_the_straight_line_and_stops_at_an_invalid_state() -> No
     assert all(ball.segment_clearance_m(a, b) >= 0.1 for line in lines for a, b in zip(line[:-1], line[1:]))
 
 
+def test_ee_line_candidates_match_the_exact_clearances_of_every_segment() -> None:
+    """The bounding-sphere shortcut of `candidate_polylines` keeps exactly the polylines whose
+    every segment keeps d_min + EE_LINE_MARGIN_M from every obstacle by the obstacles' own
+    clearances (random balls and rotated boxes near the line)."""
+    from armbug.supervisors.ee_line import EE_LINE_MARGIN_M, VIA_DIRECTIONS, VIA_OFFSETS_M
+
+    rng = np.random.default_rng(24)
+    start, goal, d_min = np.array([0.5, -0.3, 0.4]), np.array([0.4, 0.35, 0.5]), 0.1
+    kept_total = 0
+    for _ in range(12):
+        obstacles: list[SphereObstacle | BoxObstacle] = []
+        for _ in range(4):
+            centre = start + rng.uniform(0.0, 1.0) * (goal - start) + rng.normal(0.0, 0.2, 3)
+            if rng.uniform() < 0.5:
+                obstacles.append(SphereObstacle(center_world=centre, radius_m=float(rng.uniform(0.02, 0.1))))
+            else:
+                quat = rng.normal(size=4)
+                obstacles.append(BoxObstacle(center_world=centre, half_extents_m=rng.uniform(0.02, 0.1, 3),
+                                             quat_xyzw=quat / np.linalg.norm(quat)))
+        kept = candidate_polylines(start, goal, obstacles, d_min)
+        need = d_min + EE_LINE_MARGIN_M
+        line = np.linalg.norm(goal - start)
+        exact = [c for c in candidate_polylines(start, goal, [], d_min)
+                 if all(o.segment_clearance_m(a, b) >= need for a, b in zip(c[:-1], c[1:]) for o in obstacles)]
+        assert len(exact) <= 1 + len(VIA_OFFSETS_M) * VIA_DIRECTIONS and line > 0.0
+        assert [c.tolist() for c in kept] == [c.tolist() for c in exact]
+        kept_total += len(kept)
+    assert kept_total > 0
+
+
 def test_random_shortcut_never_lengthens_the_ee_path_and_repeats_with_the_seed() -> None:
     """A detour through a far joint configuration: the shortcut's EE path is shorter, its every
     new segment valid, and the same generator seed gives the same path."""
@@ -250,7 +280,8 @@ def test_planning_capped_when_the_wall_time_cap_ends_an_attempt(monkeypatch: pyt
     finally:
         checker.close()
     monkeypatch.setattr(arm_aware, "PLANNING_TIME_CAP_S", 0.0)
-    monkeypatch.setattr(arm_aware.ArmAwareSupervisor.__init__, "__defaults__", (0.0,))
+    defaults = arm_aware.ArmAwareSupervisor.__init__.__defaults__ or ()
+    monkeypatch.setattr(arm_aware.ArmAwareSupervisor.__init__, "__defaults__", (0.0, *defaults[1:]))
     result = run_trial(scenario, planner="rrt-connect", controller="qp", sim="kinematic", max_time=1.0,
                        controller_params={"arm_clearance": D_M})
     assert result.metrics["planning_capped"] is True

@@ -21,7 +21,7 @@ from .clearance import ArmClearanceChecker
 
 SUPERVISOR_METRICS = ("fallback_count", "fallback_time", "planning_time", "planning_attempts", "rechoices", "handbacks",
                       "replans", "planning_capped", "planning_checks", "time_law_time",
-                      "planning_cpu_time")
+                      "planning_cpu_time", "planned_at_start")
 """The supervisor's result.json metrics (None for unsupervised trials, but `planning_capped`: false)."""
 UNSUPERVISED_METRICS = {**dict.fromkeys(SUPERVISOR_METRICS), "planning_capped": False}
 """result.json's supervisor metrics of a trial without a supervisor."""
@@ -40,13 +40,17 @@ def supervision_clearances(controller: Controller, d_min_m: float) -> tuple[floa
 
 def make_supervisor(planner: Planner, obstacles: Sequence[Obstacle], d_min_m: float, arm_clearance_m: float,
                     ee_link_clearance_m: float, q_target_rad: np.ndarray, dt_s: float,
-                    spec: RobotSpec | None = None) -> ArmAwareSupervisor:
+                    spec: RobotSpec | None = None, arm_clearance_rows: bool = False) -> ArmAwareSupervisor:
     """The supervisor of an `arm-aware` or `rrt-connect` trial (the latter plans at once);
-    clearances [m] as the controller keeps them, the target configuration q [rad] clear."""
+    clearances [m] as the controller keeps them, the target configuration q [rad] clear.
+    `arm_clearance_rows`: the controller keeps every link clear (the QP) -- then `arm-aware`
+    looks at the start for a wedge (the QP's clearance rows pin a link against a joint limit;
+    DLS has no such rows)."""
     import toppra  # noqa: F401  (the time law's library: its import, seconds, is not a plan's)
 
     checker = ArmClearanceChecker(obstacles, d_min_m, arm_clearance_m, ee_link_clearance_m, spec=spec)
-    return ArmAwareSupervisor(planner, checker, q_target_rad, dt_s, plan_at_start=planner.name == "rrt-connect")
+    return ArmAwareSupervisor(planner, checker, q_target_rad, dt_s, plan_at_start=planner.name == "rrt-connect",
+                              look_at_start=arm_clearance_rows and planner.name == "arm-aware")
 
 
 __all__ = ["SUPERVISOR_METRICS", "UNSUPERVISED_METRICS", "ArmAwareSupervisor", "ArmClearanceChecker",

@@ -19,7 +19,14 @@ d_min + HANDBACK_LINE_MARGIN_M, and every link keeps HANDBACK_ARM_MARGIN_M beyon
 clearance), at most MAX_HANDBACKS times per trial (then plans are tracked to their end).
 Issue 24: states are checked on the links' convex hulls first (supervisors/clearance.py); an
 attempt first tries to move the EE straight to the goal or through one via point by
-differential IK (supervisors/ee_line.py, `arm-aware` only); a joint-space plan's vertices are
+differential IK (supervisors/ee_line.py, `arm-aware` only), then one straight joint motion to
+the clear target configuration from where the arm is, from a backoff configuration or from the
+oldest recorded one (after a retrace; the cheapest for the EE first, `_direct_plan`), then the
+RRT-Connect stages. At the trial's first step `arm-aware` with the QP in a static scene looks
+ahead (`_look_at_start`): when no EE line holds from the start configuration but the straight
+joint segment to the clear target configuration does, with an EE path at most
+START_PLAN_MAX_RATIO times the straight line, that segment is tracked at once (the arm would
+likely wedge; `planned_at_start`). A joint-space plan's vertices are
 shortened for the EE's path (greedy vertex removal, then SHORTCUT_ATTEMPTS random shortcuts
 seeded from the trial) and its corners rounded (supervisors/smoothing.py),
 timed by TOPP-RA within the joint speed and acceleration limits and the EE speed cap
@@ -43,7 +50,7 @@ from __future__ import annotations
 import math
 import time
 from collections import deque
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -56,7 +63,7 @@ from .ee_line import candidate_polylines, follow_polyline
 from .ompl_fallback import STATE_RESOLUTION, JointPlan, densify, plan_joint_path, relaxed_validity
 from .plan_tracking import ObstaclesAt, PlanTracker, PlanValidity
 from .plan_watch import WATCH_HORIZON_S, WatchClock
-from .smoothing import ee_shortcut, random_ee_shortcut, round_corners
+from .smoothing import ee_length_m, ee_shortcut, motion_valid, random_ee_shortcut, round_corners
 from .time_law import TimedPlan, time_plan
 from .tracking import StallDetector
 
@@ -132,8 +139,24 @@ iiwa's datasheet gives no acceleration figure)."""
 COMMAND_SPEED_FRACTION = 0.95
 """A tracked plan's command keeps the EE within this fraction of the speed cap (the dynamic
 simulation's motors overshoot a command by a little)."""
+START_PLAN_MAX_RATIO = 2.0
+"""The look at the trial's start (`arm-aware`): when no EE line holds from the start
+configuration but the straight joint segment from it to the clear target configuration is
+valid, that segment is tracked at once if its EE path is at most this times the straight line
+(else the reactive layer goes on, and the fallback plans where it stalls)."""
+DIRECT_STAGE_CHECKS = 400
+"""Validity checks of an attempt's direct stage: straight joint segments to the clear target
+configuration from the stall, the backoff configurations or the oldest recorded one."""
+DIRECT_EE_SAMPLES = 9
+"""States along a direct segment whose EE chords estimate its EE length (only to order the candidates)."""
 SEED_BOUND = 2 ** 31
 """OMPL's seed is drawn from [0, SEED_BOUND) by the trial's generator."""
+
+
+def _chord_length_m(states_rad: np.ndarray, ee_position: Callable[[np.ndarray], np.ndarray]) -> float:
+    """The EE's polyline length [m] through the joint states (k, n) [rad] (chords only)."""
+    x = np.array([ee_position(q) for q in states_rad])
+    return float(np.sum(np.linalg.norm(np.diff(x, axis=0), axis=1)))
 
 
 @dataclass
@@ -156,13 +179,14 @@ class SupervisorCounters:
     planning_checks: int = 0
     time_law_time_s: float = 0.0
     planning_cpu_time_s: float = 0.0
+    planned_at_start: bool = False
 
 
 class ArmAwareSupervisor:
     """See the module docstring. `planner` is the trial's (arm-aware or rrt-connect) planner."""
 
     def __init__(self, planner: Planner, checker: ArmClearanceChecker, q_target_rad: np.ndarray, dt_s: float,
-                 plan_at_start: bool, time_cap_s: float = PLANNING_TIME_CAP_S) -> None:
+                 plan_at_start: bool, time_cap_s: float = PLANNING_TIME_CAP_S, look_at_start: bool = False) -> None:
         self.planner, self.checker = planner, checker
         self.q_target_rad = np.array(q_target_rad, dtype=float)
         self.dt_s, self.time_cap_s = dt_s, time_cap_s
@@ -178,6 +202,9 @@ class ArmAwareSupervisor:
         self.world: Sequence[Obstacle] | None = None
         """The obstacles as the robot knows them now (the trial's `observe`; else the planner's)."""
         self.pending_plan = plan_at_start
+        self.pending_look = look_at_start and not plan_at_start
+        """Look at the first step whether a joint plan from the start should replace the
+        reactive layer (`_look_at_start`)."""
         self.status: str | None = None
         self.counters = SupervisorCounters()
         self._rechoices_in_row = 0
@@ -207,6 +234,11 @@ class ArmAwareSupervisor:
             return self._track(self.tracker, q_rad)
         self._history.append(np.array(q_rad, dtype=float))
         goal_m = float(np.linalg.norm(self.planner.goal_world - x_world))
+        if self.pending_look:
+            self.pending_look = False
+            self._look_at_start(x_world, q_rad, goal_m)
+            if self.tracker is not None:
+                return self._track(self.tracker, q_rad)
         if self.pending_plan or self.stall.update(x_world, goal_m):
             self.pending_plan = False
             self._stalled_goal_m = goal_m
@@ -313,6 +345,11 @@ class ArmAwareSupervisor:
             if self._failures >= MAX_PLAN_FAILURES or self.planner.name == "rrt-connect":
                 self.status = "no_path"
             return
+        self._adopt(path)
+
+    def _adopt(self, path: np.ndarray) -> None:
+        """Track the dense joint path (k, n) [rad]: its time law, then the tracker (a plan that a
+        moving obstacle already invalidates is dropped at once)."""
         self.counters.fallback_count += 1
         self._rechoices_in_row = 0
         self._plan_from = 0.0
@@ -329,6 +366,84 @@ class ArmAwareSupervisor:
         self._watch.restart()
         if not self._plan_clear():
             self._drop_plan()
+
+    def _look_at_start(self, x_world: np.ndarray, q_rad: np.ndarray, goal_m: float) -> None:
+        """At the trial's first step (`arm-aware`): when no EE line (straight or through one via
+        point, `_task_plan`) holds from the start configuration q [rad], the reactive layer is
+        likely to wedge the arm; a joint plan from q (`_start_plan`) whose EE path is at most
+        START_PLAN_MAX_RATIO times the straight line to the goal (EE at x [m], goal_m away) is
+        then tracked at once. Its work is counted as planning; only an adopted plan as an attempt.
+        Not in a scene with moving obstacles (there the reactive layer is what dodges them)."""
+        world = self._world() or self.checker.obstacles
+        if any(o.moving for o in [*world, *self.checker.obstacles]):
+            return
+        self._sync_obstacles()
+        started, checks, cpu_started = time.perf_counter(), self.checker.counters.checks, time.process_time()
+        plan = None if self._task_plan(q_rad) is not None else self._start_plan(q_rad)
+        path = None
+        if plan is not None and plan.vertices_rad is not None:
+            path = self._shorten(plan, [q_rad, self.q_target_rad])
+            ratio = ee_length_m(plan.vertices_rad, self._ee_position) / max(goal_m, 1e-9)
+            if ratio > START_PLAN_MAX_RATIO:
+                path = None
+        self.counters.planning_time_s += time.perf_counter() - started
+        self.counters.planning_cpu_time_s += time.process_time() - cpu_started
+        self.counters.planning_checks += self.checker.counters.checks - checks
+        if plan is not None and plan.capped:
+            self.counters.planning_capped = True
+        if path is None:
+            return
+        self.counters.planning_attempts += 1
+        self.counters.planned_at_start = True
+        self._stalled_goal_m = goal_m
+        self._adopt(path)
+
+    def _start_plan(self, q_rad: np.ndarray) -> JointPlan | None:
+        """The straight joint segment from q [rad] to the clear target configuration, when every
+        state of it is valid (checked at the planner's resolution); else None (no search: a plan
+        that needs one is left to the fallback, where the reactive layer stalls)."""
+        checker = self.checker
+        checker.relax_for(q_rad)
+        valid = relaxed_validity(checker, [q_rad, self.q_target_rad])
+        first = checker.counters.checks
+        if not motion_valid(q_rad, self.q_target_rad, valid, self._resolution_rad()):
+            return None
+        vertices = np.array([q_rad, self.q_target_rad])
+        return JointPlan(densify(vertices), 0.0, 0, checker.counters.checks - first, vertices_rad=vertices)
+
+    def _resolution_rad(self) -> float:
+        """The planner's motion-check resolution [rad]: STATE_RESOLUTION of the joint box's diagonal."""
+        spec = self.checker.sim.spec
+        return STATE_RESOLUTION * float(np.linalg.norm(spec.joint_upper_rad - spec.joint_lower_rad))
+
+    def _direct_plan(self, q_rad: np.ndarray) -> JointPlan | None:
+        """From the stall at q [rad]: the straight joint segment to the clear target configuration
+        from q, from a backoff configuration or from the oldest recorded one (after retracing the
+        recorded path back to it, knots every RETRACE_KNOT_S), the cheapest for the EE first --
+        the estimate is the retrace's EE length plus the segment's (chords, DIRECT_EE_SAMPLES) --
+        and the first whose states are all valid is the plan; None after DIRECT_STAGE_CHECKS checks
+        or when none is."""
+        checker, history = self.checker, self._history
+        last = len(history) - 1
+        every = max(1, int(round(RETRACE_KNOT_S / self.dt_s)))
+        candidates = []
+        for stop in sorted({last, *self._backoff_indices(), 0}, reverse=True):
+            knots = [history[i] for i in range(last, stop, -every)] + [history[stop]]
+            cost = (_chord_length_m(np.array(knots), self._ee_position)
+                    + _chord_length_m(np.linspace(history[stop], self.q_target_rad, DIRECT_EE_SAMPLES),
+                                      self._ee_position))
+            candidates.append((cost, stop, knots))
+        checker.relax_for(q_rad)
+        first, resolution = checker.counters.checks, self._resolution_rad()
+        for _, stop, knots in sorted(candidates, key=lambda c: c[0]):
+            if checker.counters.checks - first >= DIRECT_STAGE_CHECKS:
+                break
+            q_from = history[stop]
+            valid = relaxed_validity(checker, [q_rad, q_from, self.q_target_rad])
+            if valid(q_from) and motion_valid(q_from, self.q_target_rad, valid, resolution):
+                vertices = np.array([*knots[:-1], q_from, self.q_target_rad])
+                return JointPlan(densify(vertices), 0.0, 0, checker.counters.checks - first, vertices_rad=vertices)
+        return None
 
     def _prepend_retrace(self, plan: JointPlan, stop: int) -> None:
         """A plan from the backoff configuration at history index `stop` starts from where the arm
@@ -375,9 +490,10 @@ class ArmAwareSupervisor:
         return hulls.ee_position_world()
 
     def _plan(self, q_rad: np.ndarray, backoff_rad: list[np.ndarray]) -> JointPlan:
-        """One planning attempt in up to four stages, within the attempt's time cap in all:
+        """One planning attempt in up to five stages, within the attempt's time cap in all:
         -. (`arm-aware` only) the EE from where it is straight to the goal, or through one via
-           point beside the line (`_task_plan`), in TASK_STAGE_CHECKS checks;
+           point beside the line (`_task_plan`), in TASK_STAGE_CHECKS checks; then one straight
+           joint motion to the clear target configuration (`_direct_plan`), in DIRECT_STAGE_CHECKS;
         0. from q [rad] alone (no retrace) to the target's clear IK solution seeded from q (the
            arm's own branch, near in joint space), in OWN_STAGE_CHECKS checks;
         1. from q or the backoff configurations to the clear target configuration, in
@@ -388,6 +504,9 @@ class ArmAwareSupervisor:
         task = self._task_plan(q_rad) if self.planner.name == "arm-aware" else None
         if task is not None:                             # the EE straight, or through one via point
             return task
+        direct = self._direct_plan(q_rad) if self.planner.name == "arm-aware" else None
+        if direct is not None:                           # one straight joint motion, maybe after a retrace
+            return direct
         seed = None if self._seed is None else self._seed + self.counters.planning_attempts
         own = self._own_goal(q_rad)                      # the target on the arm's own IK branch
         plan = plan_joint_path(self.checker, q_rad, self.q_target_rad, self.time_cap_s, seed=seed, backoff_rad=(),
@@ -539,13 +658,15 @@ class ArmAwareSupervisor:
     def metrics(self) -> dict[str, float | int]:
         """result.json's supervisor metrics: fallback_count, fallback_time [s], planning_time [s]
         (wall time, summed), planning_attempts, rechoices, handbacks, replans, planning_capped,
-        planning_checks, time_law_time [s], planning_cpu_time [s] (process CPU time, summed)."""
+        planning_checks, time_law_time [s], planning_cpu_time [s] (process CPU time, summed),
+        planned_at_start (the look at the start adopted a plan)."""
         c = self.counters
         return {"fallback_count": c.fallback_count, "fallback_time": c.fallback_time_s,
                 "planning_time": c.planning_time_s, "planning_attempts": c.planning_attempts,
                 "rechoices": c.rechoices, "handbacks": c.handbacks, "replans": c.replans,
                 "planning_capped": c.planning_capped, "planning_checks": c.planning_checks,
-                "time_law_time": c.time_law_time_s, "planning_cpu_time": c.planning_cpu_time_s}
+                "time_law_time": c.time_law_time_s, "planning_cpu_time": c.planning_cpu_time_s,
+                "planned_at_start": c.planned_at_start}
 
     def close(self) -> None:
         """Release the checker's PyBullet client."""

@@ -67,14 +67,39 @@ def candidate_polylines(start_world: np.ndarray, goal_world: np.ndarray, obstacl
             via = middle + offset * (math.cos(angle) * u + math.sin(angle) * w)
             candidates.append(np.array([start_world, via, goal_world]))
     need = d_min_m + EE_LINE_MARGIN_M
+    far = _far_pairs(candidates, obstacles, need)
 
-    def clear(polyline: np.ndarray) -> bool:
-        return all(o.segment_clearance_m(a, b) >= need for a, b in zip(polyline[:-1], polyline[1:]) for o in obstacles)
+    def clear(k: int, polyline: np.ndarray) -> bool:
+        return all(far[k][i, j] or o.segment_clearance_m(a, b) >= need
+                   for i, (a, b) in enumerate(zip(polyline[:-1], polyline[1:])) for j, o in enumerate(obstacles))
 
     def length_m(polyline: np.ndarray) -> float:
         return float(np.sum(np.linalg.norm(np.diff(polyline, axis=0), axis=1)))
 
-    return sorted((c for c in candidates if clear(c)), key=length_m)
+    return sorted((c for k, c in enumerate(candidates) if clear(k, c)), key=length_m)
+
+
+BOUND_SLACK_M = 1e-9
+"""A bounding-sphere bound must clear the requirement by this [m] to stand for the exact clearance."""
+
+
+def _far_pairs(candidates: Sequence[np.ndarray], obstacles: Sequence[Obstacle], need_m: float) -> list[np.ndarray]:
+    """Per candidate polyline (k, 3), a (k - 1, m) mask of the (segment, obstacle) pairs whose
+    segment clears the obstacle's bounding sphere by need_m [m] (plus BOUND_SLACK_M): those
+    keep need_m from the obstacle itself, without its exact (or sampled) clearance."""
+    if not obstacles:
+        return [np.ones((len(c) - 1, 0), dtype=bool) for c in candidates]
+    centres = np.array([o.center_world for o in obstacles], dtype=float)          # (m, 3)
+    radii = np.array([o.bounding_radius_m for o in obstacles], dtype=float)       # (m,)
+    out = []
+    for polyline in candidates:
+        a, b = polyline[:-1, None, :], polyline[1:, None, :]                     # (k - 1, 1, 3)
+        ab = b - a
+        denom = np.maximum(np.sum(ab * ab, axis=2), 1e-300)
+        s = np.clip(np.sum((centres[None] - a) * ab, axis=2) / denom, 0.0, 1.0)   # (k - 1, m)
+        gap = np.linalg.norm(a + s[..., None] * ab - centres[None], axis=2) - radii[None]
+        out.append(gap >= need_m + BOUND_SLACK_M)
+    return out
 
 
 def _step(jac: np.ndarray, error_m: np.ndarray, null_rad: np.ndarray) -> np.ndarray:

@@ -52,6 +52,13 @@ def ee_length_m(states: np.ndarray, ee_position: EePosition) -> float:
     return float(np.sum(np.linalg.norm(np.diff(x, axis=0), axis=1)))
 
 
+def _chord_m(a: np.ndarray, b: np.ndarray, ee_position: EePosition) -> float:
+    """The EE's straight distance [m] between joint states a and b: a lower bound of
+    `ee_length_m` of the segment (a sampled path is never shorter than its chord), so a test
+    it fails the sampled length fails too (the same decisions, fewer kinematics)."""
+    return float(np.linalg.norm(ee_position(b) - ee_position(a)))
+
+
 def motion_valid(a: np.ndarray, b: np.ndarray, valid: Valid, resolution_rad: float) -> bool:
     """Every state from a to b at resolution_rad [rad] (largest joint) valid (the ends excluded)."""
     return all(valid(q) for q in _segment(a, b, resolution_rad)[1:-1])
@@ -65,8 +72,9 @@ def ee_shortcut(vertices: np.ndarray, valid: Valid, ee_position: EePosition, res
     while i < len(vertices) - 1:
         nxt = i + 1
         for j in range(len(vertices) - 1, i + 1, -1):
-            if (ee_length_m(np.array([vertices[i], vertices[j]]), ee_position)
-                    < ee_length_m(vertices[i:j + 1], ee_position)
+            along_m = ee_length_m(vertices[i:j + 1], ee_position)
+            if (_chord_m(vertices[i], vertices[j], ee_position) < along_m
+                    and ee_length_m(np.array([vertices[i], vertices[j]]), ee_position) < along_m
                     and motion_valid(vertices[i], vertices[j], valid, resolution_rad)):
                 nxt = j
                 break
@@ -112,7 +120,8 @@ def random_ee_shortcut(vertices: np.ndarray, valid: Valid, ee_position: EePositi
             continue                                         # one straight segment already
         a, b = _at(path, float(s_a)), _at(path, float(s_b))
         along_m = float(np.interp(s_b, params, cumulative) - np.interp(s_a, params, cumulative))
-        if ee_length_m(np.array([a, b]), ee_position) > (1.0 - SHORTCUT_GAIN) * along_m:
+        wanted_m = (1.0 - SHORTCUT_GAIN) * along_m
+        if _chord_m(a, b, ee_position) > wanted_m or ee_length_m(np.array([a, b]), ee_position) > wanted_m:
             continue
         if not motion_valid(a, b, valid, resolution_rad) or not valid(a) or not valid(b):
             continue
