@@ -1,6 +1,5 @@
-"""A pose target's goal configuration (robots.pose_ik) and the joint reference towards it
-(control.pose_reference, the QP's null-space reference), checked against independent readings:
-PyBullet's forward kinematics and mesh distances in a fresh client, the Jacobian's null space."""
+"""A pose target's goal configuration (robots.pose_ik), checked against independent readings:
+PyBullet's forward kinematics and mesh distances in a fresh client."""
 
 from __future__ import annotations
 
@@ -8,9 +7,6 @@ import numpy as np
 import pybullet as pb
 import pytest
 
-from armbug.control import ControlInput
-from armbug.control.pose_reference import POSE_REFERENCE_SPEED_FRACTION, RAMP_FULL_M, RAMP_START_M, PoseReference
-from armbug.control.qp import QpController, QpParams
 from armbug.core.obstacles import SphereObstacle
 from armbug.core.orientation import orientation_error_deg
 from armbug.core.robot_spec import named_robot
@@ -63,36 +59,3 @@ def test_clear_pose_ik_replays_in_a_fresh_client(name: str, seed: int) -> None:
         assert arm_clearance(center) >= CLEARANCE_M - 0.002
     finally:
         pb.disconnect(physicsClientId=cid)
-
-
-def test_reference_ramps_in_and_keeps_a_fraction_of_the_speed_limits() -> None:
-    limits = np.array([2.0, 1.0, 3.0])
-    ref = PoseReference(np.array([1.0, -2.0, 0.5]), limits)
-    assert ref.weight(RAMP_START_M + 0.01) == 0.0
-    assert ref.weight(RAMP_FULL_M) == pytest.approx(1.0) and ref.weight(0.0) == pytest.approx(1.0)
-    assert 0.0 < ref.weight(0.5 * (RAMP_START_M + RAMP_FULL_M)) < 1.0
-    qd = ref.reference(np.zeros(3))
-    assert np.max(np.abs(qd) / limits) == pytest.approx(POSE_REFERENCE_SPEED_FRACTION)
-    assert np.allclose(qd / np.linalg.norm(qd), np.array([1.0, -2.0, 0.5]) / np.linalg.norm([1.0, -2.0, 0.5]))
-
-
-def test_null_space_reference_moves_the_posture_not_the_ee() -> None:
-    """The Panda at home, no obstacle: a joint reference in the EE task's null space leaves the EE
-    velocity as it was (to 1 mm/s) and moves the joints towards the reference's null-space part."""
-    spec = named_robot("panda")
-    controller = QpController(QpParams(self_collision=False), spec)
-    with ArmSimulation([], "kinematic", spec=spec) as sim:
-        sim.reset(spec.home_q_rad)
-        jac = sim.ee_jacobian_world()
-
-        def solve(reference: np.ndarray | None) -> np.ndarray:
-            inp = ControlInput(spec.home_q_rad, jac, np.array([0.05, 0.0, 0.0]), sim.timestep_s, (),
-                               sim.point_jacobians_at_world, [])
-            inp.qd_ref_rad_s, inp.qd_ref_weight, inp.qd_ref_in_nullspace = reference, 1.0, True
-            return controller.compute(inp).qd_rad_s
-
-        free, ref = solve(None), np.linspace(-0.3, 0.3, spec.num_joints)
-        held = solve(ref)
-    nullspace = np.eye(spec.num_joints) - np.linalg.pinv(jac) @ jac
-    assert np.linalg.norm(jac @ (held - free)) <= 1e-3
-    assert np.linalg.norm(nullspace @ (held - ref)) < 0.5 * np.linalg.norm(nullspace @ (free - ref))

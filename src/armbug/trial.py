@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Sequence
-from dataclasses import asdict, dataclass, fields, is_dataclass, replace
+from dataclasses import asdict, dataclass, fields, is_dataclass
 from typing import Any, Protocol
 
 import numpy as np
@@ -23,7 +23,6 @@ from .avoider import StopRules, arm_command, plan_step
 from .control import ControlInput, Controller, ControlOutput, make_controller
 from .control.base import PairRow, ProximityArrays
 from .control.diff_drive import DiffDriveController
-from .control.pose_reference import PoseReference
 from .control.swept import corridor_balls, swept_pair_rows
 from .core import husky, iiwa
 from .core.config import (
@@ -132,11 +131,6 @@ ORIENTATION_TOLERANCE_DEG = 0.5
 """With a target orientation, a trial is reached when the EE is also within this [deg] of it."""
 
 
-POSE_SEARCH_PERIOD_STEPS = 60
-"""Steps (0.25 s at 240 Hz) between a pose target's searches for a goal configuration on the arm's
-own branch, while none has been found (robots.pose_ik.PoseGoalSearch.near)."""
-
-
 RUN_TRIAL_ARGS = frozenset({"seed", "gui", "on_step", "observers"})
 """run_trial's own keywords beside TrialConfig's fields."""
 
@@ -200,15 +194,15 @@ def run_trial_config(scenario: Scenario, config: TrialConfig, seed: int | None =
                                               None if clearances is None else (*clearances, ik_rng), arm)
     supervisor = None
     pose_search = None
+    q_pose = None
     try:
-        q_pose = None
         if scenario.target_orientation is not None and arm is not None and q_start is not None:
             pose_search = PoseGoalSearch(scenario.obstacles, arm, scenario.target, scenario.target_orientation,
                                          clearances or supervision_clearances(ctrl, scenario.d_min), ik_rng,
                                          ctrl.needs_proximity and ctrl.proximity_model() == "capsules")
             q_pose = pose_search.first([q for q in (q_target, q_start, arm.home_q_rad) if q is not None])
         if q_pose is not None:
-            q_target = q_pose                       # the goal configuration: a plan's, and the reference's
+            q_target = q_pose                       # the goal configuration: arm-aware's plans end there
         base_world = simulation.base_world if simulation.base_world.shape == scenario.target.shape else None
         plan = make_planner(config.planner, scenario.target, scenario.d_min, planner_params,
                             robot_base_world=base_world)
@@ -225,9 +219,6 @@ def run_trial_config(scenario: Scenario, config: TrialConfig, seed: int | None =
                   if config.noise > 0.0 else None)
         loop = _TrialLoop(simulation, plan, ctrl, scenario, config, sensor, watchers, supervisor)
         loop.actuator = make_actuator(config, simulation, q_start)
-        if q_pose is not None and arm is not None:
-            loop.pose_reference = PoseReference(q_pose, arm.joint_speed_limit_rad_s)
-            loop.pose_search = pose_search
         status, traj = loop.run()
         if loop.arm is not None:
             if loop.orientation_target is not None:
@@ -243,6 +234,8 @@ def run_trial_config(scenario: Scenario, config: TrialConfig, seed: int | None =
             if pose_search is not None:
                 pose_search.close()
     metrics = _trial_metrics(loop, traj, supervisor)
+    if scenario.target_orientation is not None:
+        metrics["pose_goal_found"] = q_pose is not None        # a clear configuration at the pose exists
     return TrialResult(status=status, metrics=metrics, trajectory=traj, scenario=scenario,
                        config=config, seed=trial_seed, q_start=q_start, q_target=q_target,
                        planner_params_used=asdict(plan.params),
@@ -267,7 +260,6 @@ def _trial_metrics(loop: _TrialLoop, traj: Trajectory, supervisor: ArmAwareSuper
     metrics["min_self_clearance"] = loop.self_clearance_m
     if scenario.target_orientation is not None:
         metrics["final_orientation_error_deg"] = loop.final_orientation_error_deg
-        metrics["pose_goal_found"] = loop.pose_reference is not None
     metrics["time_limit"] = loop.time_limit_s
     metrics.update(_body_metrics(loop.sim, traj, metrics))
     metrics["straight_ratio"] = straight_line_ratio(metrics["path_length"], scenario)
@@ -345,13 +337,6 @@ class _TrialLoop:
         """The PyBullet arm's array fast paths (None: another simulation, through the protocol)."""
         self.orientation_target = scenario.target_orientation if self.arm is not None else None
         """The EE's target orientation [x, y, z, w] (None: free)."""
-        self.pose_reference: PoseReference | None = None
-        """A pose target's joint reference into its clear goal configuration (None: none found, or
-        no pose target): the QP's, near the target (control.pose_reference)."""
-        self.pose_search: PoseGoalSearch | None = None
-        """Asked again from the arm's q once the EE is within the reference's ramp, every
-        POSE_SEARCH_PERIOD_STEPS steps until it gives a goal on the arm's branch (then None)."""
-        self._pose_search_due = 0
         self.capsules = (self.arm is not None and controller.needs_proximity
                          and controller.proximity_model() == "capsules")
         """The controller's proximities come from the capsule model; the record's from the mesh."""
@@ -474,31 +459,12 @@ class _TrialLoop:
         rec.tangent[i_rec] = out.tangent_world if out.tangent_world is not None else 0.0
         cmd = out.v_des_world
         if self.is_arm:
-            cmd = self._control(x, i_rec, out.v_des_world, ee_clearances, proximities, *self._pose_reference(x, i_rec))
+            cmd = self._control(x, i_rec, out.v_des_world, ee_clearances, proximities)
         if self.drive is not None:
             cmd = rec.u[i_rec] = self.drive.command(rec.pose[i_rec], out.v_des_world)
         for observer in self.observers:
             observer.on_step(sim.time_s, x, out)
         self._send(cmd, i_rec)
-
-    def _pose_reference(self, x: np.ndarray, i_rec: int) -> tuple[np.ndarray | None, float | None]:
-        """A pose target's joint reference [rad/s] and its weight at this step (None, None: none)."""
-        reference = self.pose_reference
-        if reference is None:
-            return None, None
-        weight = reference.weight(float(np.linalg.norm(self.scenario.target - x)))
-        if weight <= 0.0:
-            return None, None
-        q = self.rec.q[i_rec]
-        if self.pose_search is not None and self._pose_search_due <= i_rec:   # a goal on the arm's branch
-            q_near = self.pose_search.near(q)
-            self._pose_search_due = i_rec + POSE_SEARCH_PERIOD_STEPS
-            if q_near is not None:
-                self.pose_search = None
-                reference = self.pose_reference = replace(reference, q_goal_rad=q_near)
-        if self.pose_search is not None:            # no goal on the arm's branch yet: the orientation task alone
-            return None, None
-        return reference.reference(q), weight
 
     def _world_now(self, x: np.ndarray) -> list[Obstacle]:
         """The obstacles as the robot knows them this step: the simulation's (true), or the
@@ -516,11 +482,10 @@ class _TrialLoop:
 
     def _control(self, x: np.ndarray, i_rec: int, v_des_world: np.ndarray,
                  ee_clearances: list[tuple[float, FloatVec]], proximities: ProximityArrays | None,
-                 qd_ref_rad_s: np.ndarray | None = None, qd_ref_weight: float | None = None) -> np.ndarray:
+                 qd_ref_rad_s: np.ndarray | None = None) -> np.ndarray:
         """The controller's joint velocities [rad/s] for this step's v_des [m/s] (and a
-        supervisor's or a pose target's joint reference [rad/s] and its weight, if any); a safe
-        stop (and an outrun) is recorded."""
-        control = self._arm_command(x, v_des_world, ee_clearances, proximities, i_rec, qd_ref_rad_s, qd_ref_weight)
+        supervisor's joint reference [rad/s], if any); a safe stop (and an outrun) is recorded."""
+        control = self._arm_command(x, v_des_world, ee_clearances, proximities, i_rec, qd_ref_rad_s)
         if control.safe_stop:
             self.rec.safe_stop[i_rec] = True
             self.safe_stop_reason = self.safe_stop_reason or control.reason
@@ -529,7 +494,7 @@ class _TrialLoop:
 
     def _arm_command(self, x: np.ndarray, v_des_world: np.ndarray, ee_clearances: list[tuple[float, FloatVec]],
                      proximities: ProximityArrays | None, i_rec: int,
-                     qd_ref_rad_s: np.ndarray | None = None, qd_ref_weight: float | None = None) -> ControlOutput:
+                     qd_ref_rad_s: np.ndarray | None = None) -> ControlOutput:
         """The controller's command from PyBullet's measurements, through the Avoider's one
         input path (avoider.arm_command): the capsule pairs or the mesh arrays, the EE's angular
         Jacobian from the PyBullet arm."""
@@ -543,8 +508,7 @@ class _TrialLoop:
         return arm_command(self.controller, self.rec.q[i_rec].copy(), sim.ee_jacobian_world(), v_des_world, self.dt,
                            self._obstacle_velocities, ee_clearances, self.scenario.d_min, sim.point_jacobians_at_world,
                            angular, x, rows, proximities, qd_ref_rad_s=qd_ref_rad_s, orientation_error_world=turn,
-                           self_rows=near, swept=self._swept_rows() if needs else None,
-                           qd_ref_weight=qd_ref_weight, qd_ref_in_nullspace=qd_ref_weight is not None)
+                           self_rows=near, swept=self._swept_rows() if needs else None)
 
     def _swept_rows(self) -> tuple[list[PairRow], list[np.ndarray]] | None:
         """The links' capsules against each moving ball's corridor over the controller's swept

@@ -31,8 +31,7 @@ def arm_command(controller: Controller, q_rad: FloatArray, ee_jacobian: FloatArr
                 qd_ref_rad_s: FloatArray | None = None, orientation_error_world: FloatArray | None = None,
                 self_rows: list[tuple[float, ...]] | None = None,
                 ee_jacobian_6: FloatArray | None = None,
-                swept: tuple[list[PairRow], list[FloatArray]] | None = None, qd_ref_weight: float | None = None,
-                qd_ref_in_nullspace: bool = False) -> ControlOutput:
+                swept: tuple[list[PairRow], list[FloatArray]] | None = None) -> ControlOutput:
     """The controller's joint velocities [rad/s] for the desired EE velocity v_des [m/s] at q
     [rad]: J (3, n) the EE's linear Jacobian; a controller that needs the obstacles also gets
     the link-obstacle pairs (rows or arrays, world frame [m]), the point Jacobians, the
@@ -42,13 +41,9 @@ def arm_command(controller: Controller, q_rad: FloatArray, ee_jacobian: FloatArr
     tracked plan) for a controller that tracks joint references; `orientation_error_world` (3,)
     [rad] a pose target's error and `self_rows` the near non-adjacent link pairs (ControlInput);
     `ee_jacobian_6` (6, n) the linear and angular Jacobians stacked, when the caller has them so;
-    `swept` the links against the moving balls' corridors and the corridors' velocities (control.swept);
-    `qd_ref_weight` the reference's weight (None: the controller's own) and `qd_ref_in_nullspace`
-    whether it acts only in the EE position task's null space (a pose target's posture)."""
+    `swept` the links against the moving balls' corridors and the corridors' velocities (control.swept)."""
     inp = ControlInput(q_rad, ee_jacobian, v_des_world, timestep_s)
     inp.qd_ref_rad_s = qd_ref_rad_s
-    inp.qd_ref_weight = qd_ref_weight
-    inp.qd_ref_in_nullspace = qd_ref_in_nullspace
     if controller.needs_proximity:
         inp.proximity_batch = proximity_batch
         inp.proximity_rows = proximity_rows

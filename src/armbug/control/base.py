@@ -49,12 +49,6 @@ class ControlInput:
     qd_ref_rad_s: np.ndarray | None = None
     """(n,) a joint-velocity reference [rad/s] (a supervisor's tracked plan) that a controller
     with `tracks_joint_reference` follows in joint space (v_des is then J qd_ref)."""
-    qd_ref_weight: float | None = None
-    """The reference's weight w in 1/2 w |qd - qd_ref|^2 [m^2/rad^2] (None: the controller's own;
-    a pose target's reference ramps it, control.pose_reference)."""
-    qd_ref_in_nullspace: bool = False
-    """The reference acts only in the null space of the EE position task (it moves the posture,
-    not the EE: a pose target's); False: in every joint (a tracked plan's)."""
     orientation_error_world: np.ndarray | None = None
     """(3,) rotation vector [rad] from the EE's orientation to the target's (world frame; None:
     the orientation is free). A controller that supports pose targets turns it into a secondary task."""

@@ -325,12 +325,9 @@ class QpController(Controller):
                                       rows.point_terms, inp.ee_jacobian_6)
         np.add(product[:n], self._regularisation, out=self._p_qd)
         self._q_qd[:] = product[n]
-        if inp.qd_ref_rad_s is not None and inp.qd_ref_in_nullspace:   # 1/2 w |N (qd - qd_ref)|^2
-            self._add_nullspace_reference(inp)
-        elif inp.qd_ref_rad_s is not None:               # 1/2 w |qd - qd_ref|^2
-            weight = JOINT_REFERENCE_WEIGHT if inp.qd_ref_weight is None else inp.qd_ref_weight
-            self._p_qd[np.diag_indices(n)] += weight
-            self._q_qd -= weight * inp.qd_ref_rad_s
+        if inp.qd_ref_rad_s is not None:                 # 1/2 w |qd - qd_ref|^2
+            self._p_qd[np.diag_indices(n)] += JOINT_REFERENCE_WEIGHT
+            self._q_qd -= JOINT_REFERENCE_WEIGHT * inp.qd_ref_rad_s
         if inp.orientation_error_world is not None and inp.ee_angular_jacobian is not None:
             self._add_orientation_task(inp.ee_angular_jacobian, inp.orientation_error_world)
         views = ws.views(m)
@@ -341,17 +338,6 @@ class QpController(Controller):
             np.multiply(product[n + 1:], rows.point_masks(), out=g[generic:])
             h[generic:] = rows.point_h
         return m
-
-    def _add_nullspace_reference(self, inp: ControlInput) -> None:
-        """1/2 w |N (qd - qd_ref)|^2 into the cost, N = I - J^+ J the EE position task's null space
-        (N symmetric and idempotent: w N in P, -w N qd_ref in q): the reference moves the arm's
-        posture, not its EE."""
-        assert inp.qd_ref_rad_s is not None
-        weight = JOINT_REFERENCE_WEIGHT if inp.qd_ref_weight is None else inp.qd_ref_weight
-        jac = inp.ee_jacobian
-        nullspace = np.eye(self._n) - np.linalg.pinv(jac) @ jac
-        self._p_qd += weight * nullspace
-        self._q_qd -= weight * (nullspace @ inp.qd_ref_rad_s)
 
     def _add_orientation_task(self, angular: np.ndarray, error_world: np.ndarray) -> None:
         """1/2 w_o |A qd - omega|^2 into the cost (A the EE's angular Jacobian (3, n), omega = k e

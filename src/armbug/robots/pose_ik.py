@@ -4,10 +4,10 @@ Damped Newton iterations on the 6-D error [position (m); rotation vector (rad)] 
 linear and angular Jacobians (PyBullet's, the simulated arm's own), inside the joint limits,
 from given seeds (the position IK's target configuration, the start's, home) and then random
 restarts. A solution counts only when every link keeps its clearance from the obstacles and the
-non-adjacent links their self clearance (ik.clear_ik_shortfall_m): the goal the trial's joint
-reference leads to must itself be clear. None when no seed or restart gives one.
-`PoseGoalSearch` runs it on a kinematic copy of the arm (its own PyBullet client), so a trial can
-ask again mid-run, seeded from where the arm is, without moving the simulated arm.
+non-adjacent links their self clearance (ik.clear_ik_shortfall_m): the goal a joint-space plan
+ends at must itself be clear. None when no seed or restart gives one.
+`PoseGoalSearch` runs it on a kinematic copy of the arm (its own PyBullet client), so the
+simulated arm is not moved.
 """
 
 from __future__ import annotations
@@ -116,13 +116,6 @@ class PoseGoalSearch:
         """From the seeds, then the random restarts (solve_clear_pose_ik)."""
         return solve_clear_pose_ik(self._sim, self._x, self._quat, *self._clearances, self._rng, seeds_rad,
                                    self._capsules)
-
-    def near(self, q_rad: NDArray[np.float64]) -> NDArray[np.float64] | None:
-        """From q [rad] alone (its branch: a goal near the arm), no restarts."""
-        q, position, angle = refine_pose(self._sim, self._x, self._quat, q_rad)
-        if position > IK_TOLERANCE_M or angle > POSE_IK_TOLERANCE_RAD:
-            return None
-        return q if pose_shortfall_m(self._sim, *self._clearances, self._capsules) <= CLEAR_IK_TOLERANCE_M else None
 
     def close(self) -> None:
         self._sim.close()
