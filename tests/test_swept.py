@@ -5,7 +5,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from armbug.control.swept import predicted_path, swept_pair_rows
+from armbug.control.swept import corridor_balls, predicted_path, swept_pair_rows
+from armbug.core.motion import SweepMotion
+from armbug.core.obstacles import BoxObstacle, SphereObstacle
 
 SAMPLES = 200
 """Points along each segment of the brute-force check."""
@@ -59,3 +61,25 @@ def test_only_pairs_within_reach_are_rows_and_a_still_ball_sweeps_a_point():
     still, still_v = predicted_path(np.array([0.5, 0.0, 0.1]), np.zeros(3), 1.0, 5)
     rows, _ = swept_pair_rows((np.array([2]), a, b, np.array([0.05])), [(still, 0.1, still_v)], 1.0)
     assert abs(rows[0][2] - (0.5 - 0.15)) < 1e-9
+
+
+def test_corridor_balls_follow_the_prescribed_sweep_or_the_estimate_held():
+    """A sweeping sphere's corridor: its own sweep ahead of its time (the closed form, not
+    `position_at`), or the sensor's velocity estimate held; a box and a still sphere sweep none."""
+    sweep = SweepMotion(axis_world=np.array([0.0, 1.0, 0.0]), amplitude_m=0.3, period_s=4.0, phase_rad=0.5)
+    ball = SphereObstacle(np.array([-0.4, 0.0, 0.5]), radius_m=0.08, motion=sweep)
+    ball.advance(1.3)
+    still = SphereObstacle(np.array([0.3, 0.3, 0.3]), radius_m=0.05)
+    tray = BoxObstacle(np.array([0.0, 0.0, 0.2]), half_extents_m=np.array([0.1, 0.1, 0.01]),
+                       velocity_world=np.array([0.1, 0.0, 0.0]))
+    [(path, radius, path_v)] = corridor_balls([still, ball, tray], None, 1.0, 4)
+    w = 2.0 * np.pi / 4.0
+    for i, t in enumerate(1.3 + np.linspace(0.0, 1.0, 5)):
+        expected_y = 0.3 * (np.sin(w * t + 0.5) - np.sin(0.5))
+        np.testing.assert_allclose(path[i], [-0.4, expected_y, 0.5], atol=1e-12)
+        np.testing.assert_allclose(path_v[i], [0.0, 0.3 * w * np.cos(w * t + 0.5), 0.0], atol=1e-12)
+    assert radius == 0.08
+    estimate = np.array([0.0, 0.2, -0.1])
+    [(held, _, held_v)] = corridor_balls([still, ball, tray], [np.zeros(3), estimate, np.zeros(3)], 1.0, 4)
+    np.testing.assert_allclose(held[-1], ball.center_world + estimate)
+    np.testing.assert_allclose(held_v, np.tile(estimate, (5, 1)))
