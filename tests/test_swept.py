@@ -83,3 +83,23 @@ def test_corridor_balls_follow_the_prescribed_sweep_or_the_estimate_held():
     [(held, _, held_v)] = corridor_balls([still, ball, tray], [np.zeros(3), estimate, np.zeros(3)], 1.0, 4)
     np.testing.assert_allclose(held[-1], ball.center_world + estimate)
     np.testing.assert_allclose(held_v, np.tile(estimate, (5, 1)))
+
+
+def test_the_corridor_velocity_is_continuous_where_two_segments_meet():
+    """A bent corridor (a ball turning from +x to +y, velocities changing along it) and a link
+    beside the bend's centre, moved by +-1e-9 m: the row's velocity is the bend's velocity whichever
+    segment argmin picks (before: either segment's start velocity, a 0.3 m/s jump between calls),
+    and halfway along a segment it is the mean of the segment's end velocities."""
+    path = np.array([[0.0, 0.0, 0.0], [0.2, 0.0, 0.0], [0.2, 0.2, 0.0]])
+    path_v = np.array([[0.3, 0.0, 0.0], [0.15, 0.15, 0.0], [0.0, 0.3, 0.0]])
+    bend_out = np.array([1.0, -1.0, 0.0]) / np.sqrt(2.0)                   # outside the bend, off both segments
+    for nudge in (-1e-9, 0.0, 1e-9):
+        tip = path[1] + 0.3 * bend_out + nudge * np.array([1.0, 1.0, 0.0])
+        rows, velocities = swept_pair_rows((np.array([3]), tip[None, :], tip[None, :] + [0.0, 0.0, 0.1],
+                                            np.array([0.02])), [(path, 0.05, path_v)], 1.0)
+        assert len(rows) == 1
+        np.testing.assert_allclose(velocities[0], path_v[1], atol=1e-6)
+    beside = np.array([[0.1, -0.3, 0.0]])                                  # beside segment 0's middle
+    _, velocities = swept_pair_rows((np.array([3]), beside, beside + [0.0, 0.0, 0.1], np.array([0.02])),
+                                    [(path, 0.05, path_v)], 1.0)
+    np.testing.assert_allclose(velocities[0], 0.5 * (path_v[0] + path_v[1]), atol=1e-9)

@@ -42,7 +42,7 @@ def swept_pair_rows(capsules: LinkCapsules, balls: Sequence[MovingBall],
     [m], point on the link's capsule (3), point on the corridor (3) [m]), as ControlInput's
     proximity rows but with the second column the row's own index into the velocities returned
     beside them: the predicted velocity [m/s] (3,) where the corridor is nearest (how fast that
-    part of it closes in)."""
+    part of it closes in), interpolated along the nearest segment (`_velocity_along`)."""
     links, ends_a, ends_b, radii = capsules
     if not balls or links.size == 0:
         return [], []
@@ -61,8 +61,21 @@ def swept_pair_rows(capsules: LinkCapsules, balls: Sequence[MovingBall],
             j = i * segments + int(nearest[i])
             rows.append((float(links[i]), float(len(velocities)), float(distance[j]), *on_link[j].tolist(),
                          *on_ball[j].tolist()))
-            velocities.append(path_v[int(nearest[i])])
+            velocities.append(_velocity_along(path, path_v, int(nearest[i]), on_ball[j]))
     return rows, velocities
+
+
+def _velocity_along(path: np.ndarray, path_v: np.ndarray, segment: int, on_ball: np.ndarray) -> np.ndarray:
+    """The predicted velocity (3,) [m/s] at the corridor point on_ball (3,) [m] of `segment`: the
+    segment's end velocities interpolated at on_ball's projection on its axis. Two segments that tie
+    at their shared centre give that centre's velocity either way (the row does not jump with which
+    of them argmin picks)."""
+    start, end = path[segment], path[segment + 1]
+    axis = end - start
+    length_sq = float(axis @ axis)
+    s = 0.0 if length_sq <= 0.0 else min(max(float((on_ball - start) @ axis) / length_sq, 0.0), 1.0)
+    velocity: np.ndarray = (1.0 - s) * path_v[segment] + s * path_v[segment + 1]
+    return velocity
 
 
 def predicted_path(centre_m: np.ndarray, velocity_m_s: np.ndarray, horizon_s: float = SWEPT_HORIZON_S,
