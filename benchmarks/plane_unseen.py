@@ -166,6 +166,7 @@ def replay(out_dir: str) -> list[dict[str, float | str | None]]:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--seeds", type=int, default=10, help="maps of each kind (default 10)")
+    parser.add_argument("--first-seed", type=int, default=0, help="the first map seed of each kind (default 0)")
     parser.add_argument("--sim", default="point", choices=("point", "kinematic", "dynamic"))
     parser.add_argument("--kinds", default=",".join(KINDS), help=f"comma-separated, of {', '.join(KINDS)}")
     parser.add_argument("--replay", metavar="OUT", help="check a bench --out's saved 2-D trajectories instead")
@@ -177,7 +178,7 @@ def main() -> None:
         kinds = args.kinds.split(",")
         rows = []
         for kind in kinds:
-            for seed in range(args.seeds):
+            for seed in range(args.first_seed, args.first_seed + args.seeds):
                 rows.append(check(kind, seed, args.sim))
                 print(f"{kind} {seed}: {rows[-1]}", file=sys.stderr, flush=True)   # progress
     print("| kind | maps | as expected | reached | loop | other | max dip [m] | min body [m] | ratio p50 | worst |")
