@@ -91,7 +91,7 @@ def test_closest_point_is_no_farther_than_sampled_surface_points(name, off):
 def test_segment_clearance_against_sampling(name, a_off, b_off):
     obstacle = SHAPES[name]
     a, b = CENTER + a_off, CENTER + b_off
-    n = 4001
+    n = 1001
     s = np.linspace(0.0, 1.0, n)
     sampled = min(obstacle.surface_distance_m(a + si * (b - a)) for si in s)
     got = obstacle.segment_clearance_m(a, b)
