@@ -57,7 +57,7 @@ class ControlInput:
     them so (a controller then needs no copy to stack them)."""
     self_rows: list[tuple[float, ...]] | None = None
     """Non-adjacent link pairs nearer than the controller's `self_radius_m`: (link a, link b,
-    distance [m], point on a (3), point on b (3) [m][, unit normal from b to a (3)]), world frame."""
+    distance [m], point on a (3), point on b (3) [m], and optionally the unit normal from b to a (3)), world frame."""
     swept_rows: list[PairRow] | None = None
     """Each link capsule's closest pair with each moving ball's swept capsule over the controller's
     `swept_horizon_s` (control.swept.swept_pair_rows), nearer than its `proximity_radius_m`: rows as

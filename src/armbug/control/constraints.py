@@ -243,7 +243,7 @@ class JointBox:
         self._room = np.zeros_like(self._limits_rad)                               # (2, n) scratch
 
     def fill_bounds(self, q_rad: np.ndarray, timestep_s: float, bounds: np.ndarray) -> None:
-        """Write the intersected bounds at q [rad] into bounds (2, n) = [lower; upper] [rad/s] in
+        """Write the intersected bounds at q [rad] into bounds (2, n) = (lower; upper) [rad/s] in
         place (the same arithmetic as `fill`: four operations on a contiguous scratch array, then
         one copy, cheaper than four on a strided view)."""
         room = self._room

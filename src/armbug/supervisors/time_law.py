@@ -34,7 +34,7 @@ MIN_LENGTH_RAD = 1e-6
 
 @dataclass
 class TimedPlan:
-    """q(t) [rad] and q̇(t) [rad/s] of a timed joint path, t in [0, duration_s] [s]."""
+    """q(t) [rad] and q̇(t) [rad/s] of a timed joint path, t from 0 to duration_s [s]."""
 
     trajectory: Any
     duration_s: float
