@@ -11,7 +11,8 @@ the URDF's and the datasheet's limits, every link's clearance and the self-clear
 target configuration (clear of the ball, so reachable), run with `--planner arm-aware` (a clear
 pose-IK goal configuration, joint-space plans to it); replay_check then also checks the final
 orientation error <= 1 deg against the quaternion (docs/results/arms.md: the hidden draws'
-statistics)."""
+statistics). xArm6 7205 with a pose target: the arm reaches the position on another IK branch,
+66 deg off, unless the supervisor plans to the pose goal only and tracks the plan to its end."""
 
 from __future__ import annotations
 
@@ -49,15 +50,16 @@ def _hidden_scenario(name: str, seed: int, target_pose: bool) -> dict[str, objec
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize(("name", "seed", "planner", "target_pose"),
-                         [("panda", 9105, "arm-aware", True), ("xarm6", 9202, "boundary-following", False)])
+@pytest.mark.parametrize(("name", "seed", "planner", "target_pose", "max_time_s"),
+                         [("panda", 9105, "arm-aware", True, 12.0), ("xarm6", 9202, "boundary-following", False, 12.0),
+                          ("xarm6", 7205, "arm-aware", True, 20.0)])
 def test_hidden_trial_replays_in_its_own_pybullet(tmp_path: Path, name: str, seed: int, planner: str,
-                                                  target_pose: bool) -> None:
+                                                  target_pose: bool, max_time_s: float) -> None:
     scenario_file = tmp_path / "hidden.json"
     scenario_file.write_text(json.dumps(_hidden_scenario(name, seed, target_pose)))
     out = tmp_path / "run"
     code = main(["run", "--scenario", str(scenario_file), "--robot", name, "--controller", "qp", "--planner", planner,
-                 "--arm-clearance", str(ARM_CLEARANCE_M), "--sim", "kinematic", "--max-time", "12",
+                 "--arm-clearance", str(ARM_CLEARANCE_M), "--sim", "kinematic", "--max-time", str(max_time_s),
                  "--out", str(out)])
     assert code == 0
     result = json.loads((out / "result.json").read_text())

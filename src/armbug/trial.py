@@ -209,7 +209,8 @@ def run_trial_config(scenario: Scenario, config: TrialConfig, seed: int | None =
         plan.reset(planner_rng)
         if clearances is not None and q_target is not None:
             supervisor = make_supervisor(plan, scenario.obstacles, scenario.d_min, *clearances, q_target,
-                                         simulation.timestep_s, arm, arm_clearance_rows=config.controller == "qp")
+                                         simulation.timestep_s, arm, arm_clearance_rows=config.controller == "qp",
+                                         pose_goal=q_pose is not None)
         watchers: list[TrialObserver] = list(observers)
         if on_step is not None:
             watchers.append(_CallbackObserver(on_step))

@@ -40,17 +40,19 @@ def supervision_clearances(controller: Controller, d_min_m: float) -> tuple[floa
 
 def make_supervisor(planner: Planner, obstacles: Sequence[Obstacle], d_min_m: float, arm_clearance_m: float,
                     ee_link_clearance_m: float, q_target_rad: np.ndarray, dt_s: float,
-                    spec: RobotSpec | None = None, arm_clearance_rows: bool = False) -> ArmAwareSupervisor:
+                    spec: RobotSpec | None = None, arm_clearance_rows: bool = False,
+                    pose_goal: bool = False) -> ArmAwareSupervisor:
     """The supervisor of an `arm-aware` or `rrt-connect` trial (the latter plans at once);
     clearances [m] as the controller keeps them, the target configuration q [rad] clear.
     `arm_clearance_rows`: the controller keeps every link clear (the QP) -- then `arm-aware`
     looks at the start for a wedge (the QP's clearance rows pin a link against a joint limit;
-    DLS has no such rows)."""
+    DLS has no such rows). `pose_goal`: q_target is a pose target's goal configuration (plans
+    end there only and are tracked to their end)."""
     import toppra  # noqa: F401  (the time law's library: its import, seconds, is not a plan's)
 
     checker = ArmClearanceChecker(obstacles, d_min_m, arm_clearance_m, ee_link_clearance_m, spec=spec)
     return ArmAwareSupervisor(planner, checker, q_target_rad, dt_s, plan_at_start=planner.name == "rrt-connect",
-                              look_at_start=arm_clearance_rows and planner.name == "arm-aware")
+                              look_at_start=arm_clearance_rows and planner.name == "arm-aware", pose_goal=pose_goal)
 
 
 __all__ = ["SUPERVISOR_METRICS", "UNSUPERVISED_METRICS", "ArmAwareSupervisor", "ArmClearanceChecker",

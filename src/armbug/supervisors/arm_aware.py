@@ -55,6 +55,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..core.config import GOAL_TOLERANCE_M
 from ..core.obstacles import Obstacle
 from ..planners import Mode, Planner
 from ..robots.ik import clear_ik_near, position_ik_near
@@ -186,9 +187,14 @@ class ArmAwareSupervisor:
     """See the module docstring. `planner` is the trial's (arm-aware or rrt-connect) planner."""
 
     def __init__(self, planner: Planner, checker: ArmClearanceChecker, q_target_rad: np.ndarray, dt_s: float,
-                 plan_at_start: bool, time_cap_s: float = PLANNING_TIME_CAP_S, look_at_start: bool = False) -> None:
+                 plan_at_start: bool, time_cap_s: float = PLANNING_TIME_CAP_S, look_at_start: bool = False,
+                 pose_goal: bool = False) -> None:
         self.planner, self.checker = planner, checker
         self.q_target_rad = np.array(q_target_rad, dtype=float)
+        self.pose_goal = pose_goal
+        """q_target is a pose target's goal configuration (position and orientation): plans end there
+        only (the position IK's other solutions have other orientations) and are tracked to their
+        end (the reactive layer steers the position only)."""
         self.dt_s, self.time_cap_s = dt_s, time_cap_s
         self.stall = StallDetector(dt_s)
         self.tracker: PlanTracker | None = None
@@ -239,7 +245,8 @@ class ArmAwareSupervisor:
             self._look_at_start(x_world, q_rad, goal_m)
             if self.tracker is not None:
                 return self._track(self.tracker, q_rad)
-        if self.pending_plan or self.stall.update(x_world, goal_m):
+        turning = self.pose_goal and goal_m <= GOAL_TOLERANCE_M     # at the position, the QP turns the EE: no stall
+        if self.pending_plan or (self.stall.update(x_world, goal_m) and not turning):
             self.pending_plan = False
             self._stalled_goal_m = goal_m
             if self._rechoose(x_world, q_rad):
@@ -308,7 +315,7 @@ class ArmAwareSupervisor:
         only, fewer than MAX_HANDBACKS so far, HANDBACK_PROGRESS_M past the stall, the line to
         the goal clear by HANDBACK_LINE_MARGIN_M, every link HANDBACK_ARM_MARGIN_M clear."""
         planner = self.planner
-        if planner.name != "arm-aware" or self.counters.handbacks >= MAX_HANDBACKS:
+        if planner.name != "arm-aware" or self.pose_goal or self.counters.handbacks >= MAX_HANDBACKS:
             return False
         goal = planner.goal_world
         tracker = self.tracker
@@ -508,7 +515,7 @@ class ArmAwareSupervisor:
         if direct is not None:                           # one straight joint motion, maybe after a retrace
             return direct
         seed = None if self._seed is None else self._seed + self.counters.planning_attempts
-        own = self._own_goal(q_rad)                      # the target on the arm's own IK branch
+        own = None if self.pose_goal else self._own_goal(q_rad)   # the target on the arm's own IK branch
         plan = plan_joint_path(self.checker, q_rad, self.q_target_rad, self.time_cap_s, seed=seed, backoff_rad=(),
                                check_budget=OWN_STAGE_CHECKS, goals_rad=[] if own is None else [own])
         if plan.path_rad is not None:                    # from the wedge itself: no retrace
@@ -520,6 +527,8 @@ class ArmAwareSupervisor:
         if plan.path_rad is not None:
             return plan
         capped = plan.capped
+        if self.pose_goal:                               # no other goal has the target's orientation
+            return plan
         branch = []
         for g in [q_rad, *backoff_rad][:GOAL_SEEDS]:
             if self._left_s(started) <= 0.0:
