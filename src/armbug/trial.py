@@ -23,7 +23,7 @@ from .avoider import StopRules, arm_command, plan_step
 from .control import ControlInput, Controller, ControlOutput, make_controller
 from .control.base import PairRow, ProximityArrays
 from .control.diff_drive import DiffDriveController
-from .control.swept import corridor_balls, swept_pair_rows
+from .control.swept import corridor_rows, has_moving_ball
 from .core import husky, iiwa
 from .core.config import (
     AUTO_MAX_TIME_S,
@@ -37,7 +37,7 @@ from .core.config import (
 from .core.errors import InputError
 from .core.floatvec import FloatVec
 from .core.metrics import effort_metrics, straight_line_ratio, trial_metrics
-from .core.obstacles import Obstacle, SphereObstacle
+from .core.obstacles import Obstacle
 from .core.orientation import orientation_error_deg, rotation_error_world
 from .core.records import Trajectory, TrajectoryRecorder
 from .core.scenario import Scenario
@@ -351,7 +351,7 @@ class _TrialLoop:
         self.actuator = VelocityActuator(sim)
         """Turns the controller's joint velocities into the simulation's command (actuation)."""
         self.swept_horizon_s = controller.swept_horizon_s() if controller.needs_proximity else 0.0
-        self.moving_balls = any(isinstance(o, SphereObstacle) and o.moving for o in sim.obstacles)
+        self.moving_balls = has_moving_ball(sim.obstacles)
         """Some obstacle has a corridor the controller's swept rows keep out of (control.swept)."""
 
     def run(self) -> tuple[str, Trajectory]:
@@ -516,11 +516,11 @@ class _TrialLoop:
         horizon (control.swept): its prescribed motion ahead (the scenario's), or with noisy sensing
         its estimated velocity held from where it is now."""
         arm = self.arm
-        if arm is None or not self.moving_balls or self.swept_horizon_s <= 0.0:
+        if arm is None or not self.moving_balls:
             return None
         estimates = self.sensor.obstacle_velocities() if self.sensor is not None else None
-        balls = corridor_balls(self.sim.obstacles, estimates, self.swept_horizon_s)
-        return swept_pair_rows(arm.link_capsules_world(), balls, self.proximity_radius_m)
+        return corridor_rows(arm.link_capsules_world, self.sim.obstacles, estimates, self.swept_horizon_s,
+                             self.proximity_radius_m)
 
     def _send(self, cmd: np.ndarray, i_rec: int) -> None:
         """Step the simulation with this step's command (an arm's through its actuator: joint

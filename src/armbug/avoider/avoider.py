@@ -30,10 +30,10 @@ import numpy.typing as npt
 
 from ..control import Controller, make_controller
 from ..control.base import PairRow
-from ..control.swept import corridor_balls, swept_pair_rows
+from ..control.swept import corridor_rows, has_moving_ball
 from ..core.config import GOAL_TOLERANCE_M, SUPERVISED_PLANNERS
 from ..core.errors import InputError
-from ..core.obstacles import Obstacle, SphereObstacle
+from ..core.obstacles import Obstacle
 from ..core.robot_spec import RobotSpec
 from ..planners import MODE_NAMES, make_planner, planner_class
 from .arm_model import PinocchioArm
@@ -227,7 +227,7 @@ class Avoider:
         self.obstacles = _obstacles(obstacles)
         self.arm.set_obstacles(self.obstacles)
         self._static_obstacles = not any(o.velocity_world.any() for o in self.obstacles)
-        self._moving_balls = any(isinstance(o, SphereObstacle) and o.moving for o in self.obstacles)
+        self._moving_balls = has_moving_ball(self.obstacles)
 
     # -- one control period -----------------------------------------------------------------
     def step(self, q: Any, obstacles: Sequence[Obstacle] | None = None) -> AvoiderOutput:
@@ -289,13 +289,10 @@ class Avoider:
         """The capsules against the moving balls' corridors over the controller's swept horizon
         (control.swept: each ball's prescribed motion ahead of its own time, or its velocity held),
         as the PyBullet trial gives them."""
-        horizon_s = self.controller.swept_horizon_s()
-        if horizon_s <= 0.0 or not self._moving_balls:            # no corridor to sweep
+        if not self._moving_balls:                                # no corridor to sweep
             return None
-        balls = corridor_balls(self.obstacles, None, horizon_s)
-        if not balls:
-            return None
-        return swept_pair_rows(self.arm.link_capsules_world(), balls, self._radius_m)
+        return corridor_rows(self.arm.link_capsules_world, self.obstacles, None, self.controller.swept_horizon_s(),
+                             self._radius_m)
 
     def _stopped(self, x: FloatArray, ee_clearance: float, status: str | None = None) -> AvoiderOutput:
         return AvoiderOutput(self._zeros.copy(), self._mode, status or self.status, ee_clearance,

@@ -15,7 +15,7 @@ them.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 import numpy as np
 
@@ -105,3 +105,19 @@ def corridor_balls(obstacles: Sequence[Obstacle], estimates_m_s: Sequence[np.nda
                                           segments)
         balls.append((path, o.radius_m, path_v))
     return balls
+
+
+def has_moving_ball(obstacles: Sequence[Obstacle]) -> bool:
+    """Some obstacle is a moving sphere: a corridor for the swept rows (none for boxes or still ones)."""
+    return any(isinstance(o, SphereObstacle) and o.moving for o in obstacles)
+
+
+def corridor_rows(capsules: Callable[[], LinkCapsules], obstacles: Sequence[Obstacle],
+                  estimates_m_s: Sequence[np.ndarray] | None, horizon_s: float,
+                  within_m: float) -> tuple[list[PairRow], list[np.ndarray]] | None:
+    """The swept rows of one control step (`swept_pair_rows` on `corridor_balls`), or None when the
+    horizon [s] is 0 or no obstacle is a moving sphere; `capsules` gives the links' capsules in the
+    world frame (called only when there is a corridor). The PyBullet trial and the Avoider call it."""
+    if horizon_s <= 0.0 or not has_moving_ball(obstacles):
+        return None
+    return swept_pair_rows(capsules(), corridor_balls(obstacles, estimates_m_s, horizon_s), within_m)
