@@ -172,15 +172,17 @@ def test_rows_and_arrays_give_the_same_constraint_rows() -> None:
 
 
 def test_joint_box_is_the_intersection_of_the_speed_and_position_bounds() -> None:
-    """At random configurations, inside and beyond the limits: JointBox's one pass gives exactly
-    the generic intersection of JointSpeedLimit's and JointPositionLimit's bounds."""
+    """At random configurations, inside and beyond the limits (and exactly at the dampers'
+    margins): JointBox's one pass, on arrays and on floats, gives exactly the generic
+    intersection of JointSpeedLimit's and JointPositionLimit's bounds, signs of zero included."""
     speed, position = JointSpeedLimit(), JointPositionLimit()
     box = JointBox(speed, position)
     rng = np.random.default_rng(1)
     n = iiwa.NUM_JOINTS
+    at_margins = [position.limits_rad[0].copy(), position.limits_rad[1].copy()]
     for timestep_s in (1.0 / 240.0, 0.5):
-        for _ in range(200):
-            q = rng.uniform(iiwa.JOINT_LOWER_RAD - 0.2, iiwa.JOINT_UPPER_RAD + 0.2)
+        for q in [*at_margins, *(rng.uniform(iiwa.JOINT_LOWER_RAD - 0.2, iiwa.JOINT_UPPER_RAD + 0.2)
+                                 for _ in range(200))]:
             inp = ControlInput(q, np.zeros((3, n)), np.zeros(3), timestep_s)
             lower, upper = np.full(n, -np.inf), np.full(n, np.inf)
             for constraint in (speed, position):
@@ -189,6 +191,9 @@ def test_joint_box_is_the_intersection_of_the_speed_and_position_bounds() -> Non
             box.fill(q, timestep_s, fast_lower, fast_upper)
             np.testing.assert_array_equal(fast_lower, lower)
             np.testing.assert_array_equal(fast_upper, upper)
+            bounds = np.empty((2, n))
+            box.fill_bounds(q, timestep_s, bounds)
+            assert bounds.tobytes() == np.vstack([fast_lower, fast_upper]).tobytes()
 
 
 def test_qp_bounds_follow_its_bound_constraints() -> None:

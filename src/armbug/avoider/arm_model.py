@@ -93,6 +93,8 @@ class PinocchioArm:
         self._q = np.zeros(self.num_joints)
         self._q_floats: list[float] | None = None
         """The q [rad] of the last `update` while it still holds (None: the obstacles moved since)."""
+        self._q_list: list[float] = self._q.tolist()
+        """The q [rad] of the last `update` (`_q`'s floats)."""
         self._jac_6: FloatArray = np.zeros((6, self.num_joints))
         self._nearest_m: float | None = None
         self.set_obstacles([])
@@ -134,13 +136,15 @@ class PinocchioArm:
         self._pairs = [(link, k, offset, result) for (link, k, offset), result in zip(pairs, results)]
 
     # -- one control step -------------------------------------------------------------------
-    def update(self, q_rad: FloatArray) -> None:
+    def update(self, q_rad: FloatArray, q_floats: list[float] | None = None) -> None:
         """Kinematics, the EE Jacobian and every capsule-obstacle distance at q [rad] (n,) (nothing
-        to do when q and the obstacles are those of the last call)."""
-        q_floats = q_rad.tolist()
+        to do when q and the obstacles are those of the last call); q_floats, when given, is
+        q_rad.tolist()."""
+        if q_floats is None:
+            q_floats = q_rad.tolist()
         if q_floats == self._q_floats:
             return
-        self._q_floats = q_floats
+        self._q_floats = self._q_list = q_floats
         pin, model, data = self._pin, self.model, self.data
         self._q[:] = q_rad
         self._nearest_m = None
@@ -230,7 +234,7 @@ class PinocchioArm:
         if self._self_meshes is None:
             self._self_meshes = SelfMeshes(self._pin, self._coal, self.model, self.robot)
         meshes = self._self_meshes
-        q = self._q.tolist()
+        q = self._q_list
         count = len(meshes.link_pairs)
         if self._self_q is None or len(self._self_due) != count:
             self._self_measured_at = [0.0] * count

@@ -149,6 +149,7 @@ class Avoider:
         """The QP's self-clearance rows want the link pairs nearer than this [m] (0: no rows)."""
         self.arm = PinocchioArm(self.robot, self_rows=self._self_radius_m > 0.0)
         self.num_joints = self.arm.num_joints
+        self._q_shape = (self.num_joints,)
         self._radius_m = self.controller.proximity_radius_m()
         self._needs_proximity = self.controller.needs_proximity
         self._zeros = np.zeros(self.num_joints)
@@ -212,15 +213,18 @@ class Avoider:
                                             f"rad (tolerance {JOINT_LIMIT_TOLERANCE_RAD} rad)")
         return q_rad
 
-    def _fast_q(self, q: Any) -> FloatArray:
+    def _fast_q(self, q: Any) -> tuple[FloatArray, list[float]]:
         """`_check_q` without its copy for a float64 array (n,) that is within the limits (the
-        comparisons are False for nan, so a non-finite q takes the checked path)."""
-        if isinstance(q, np.ndarray) and q.dtype == np.float64 and q.shape == (self.num_joints,):
-            for v, low, high in zip(q.tolist(), self._q_low, self._q_high):
+        comparisons are False for nan, so a non-finite q takes the checked path); and q's floats."""
+        if type(q) is np.ndarray and q.dtype == np.float64 and q.shape == self._q_shape:
+            floats = q.tolist()
+            for v, low, high in zip(floats, self._q_low, self._q_high):
                 if not low <= v <= high:
-                    return self._check_q(q)
-            return q
-        return self._check_q(q)
+                    break
+            else:
+                return q, floats
+        q_rad = self._check_q(q)
+        return q_rad, q_rad.tolist()
 
     def _set_obstacles(self, obstacles: Sequence[Obstacle]) -> None:
         """Copies of the obstacles from now on (InputError when one is not a 3-D shape)."""
@@ -271,10 +275,10 @@ class Avoider:
         each obstacle's EE distance [m] and normal, the smallest of those distances [m]."""
         if self._planner is None:
             raise InputError("reset", "call reset(target, obstacles, q) before step")
-        q_rad = self._fast_q(q)
+        q_rad, q_floats = self._fast_q(q)
         if obstacles is not None:
             self._set_obstacles(obstacles)
-        self.arm.update(q_rad)
+        self.arm.update(q_rad, q_floats)
         x = self.arm.ee_position_world()
         x_floats = x.tolist()
         ee_clearances = [o.distance_and_normal_floats(x_floats) for o in self.obstacles]

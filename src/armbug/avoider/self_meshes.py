@@ -137,19 +137,29 @@ class SelfMeshes:
         distance is kept in `last_distance_m[i]` either way (floats, not numpy: the same arithmetic,
         elementwise)."""
         compute, geometry, geometry_data = self._pin.computeDistance, self.geometry, self.geometry_data
-        best_d, best = math.inf, None
-        for p, margin_a, margin_b in self._pair_margins[i]:
+        pair_margins = self._pair_margins[i]
+        if len(pair_margins) == 1:                                # one geometry pair: it is the nearest
+            p, margin_a, margin_b = pair_margins[0]
             result = compute(geometry, geometry_data, p)
-            d = result.min_distance - margin_a - margin_b
-            if best is None or d < best_d:
-                best_d, best = d, (result, margin_a, margin_b)
+            best_d = result.min_distance - margin_a - margin_b
+        else:
+            best_d, best = math.inf, None
+            for p, margin_a, margin_b in pair_margins:
+                found = compute(geometry, geometry_data, p)
+                d = found.min_distance - margin_a - margin_b
+                if best is None or d < best_d:
+                    best_d, best = d, (found, margin_a, margin_b)
+            if best is None:
+                self.last_distance_m[i] = best_d
+                return None
+            result, margin_a, margin_b = best
         self.last_distance_m[i] = best_d
-        if best is None or best_d >= within_m:
+        if best_d >= within_m:
             return None
-        result, margin_a, margin_b = best
         n0, n1, n2 = result.normal.tolist()                       # coal's normal points from a to b
-        b_to_a = (-n0, -n1, -n2)
-        on_a = [p - margin_a * n for p, n in zip(result.getNearestPoint1().tolist(), b_to_a)]
-        on_b = [p + margin_b * n for p, n in zip(result.getNearestPoint2().tolist(), b_to_a)]
+        m0, m1, m2 = -n0, -n1, -n2                                # b to a
+        a0, a1, a2 = result.getNearestPoint1().tolist()
+        b0, b1, b2 = result.getNearestPoint2().tolist()
         a, b = self.link_pairs[i]
-        return (a, b, best_d, *on_a, *on_b, *b_to_a)
+        return (a, b, best_d, a0 - margin_a * m0, a1 - margin_a * m1, a2 - margin_a * m2,
+                b0 + margin_b * m0, b1 + margin_b * m1, b2 + margin_b * m2, m0, m1, m2)

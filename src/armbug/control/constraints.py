@@ -23,8 +23,6 @@ INITIAL_ROWS = 32
 """Rows preallocated by a RowBuffer; it doubles when a step needs more."""
 MASK_CACHE_SIZE = 256
 """At most this many link sequences' masks are kept by a RowBuffer (then it starts afresh)."""
-ZERO_VELOCITY = (0.0, 0.0, 0.0)
-"""An obstacle's velocity [m/s] when none is given."""
 TOUCH_EPS_M = 1e-9
 """Closer than this [m] a link touches the obstacle: no normal direction, the slack takes it."""
 
@@ -241,17 +239,24 @@ class JointBox:
         self._clip_low = np.vstack([-speed_rad_s, zeros])                           # (2, n)
         self._clip_high = np.vstack([zeros, speed_rad_s])                           # (2, n)
         self._room = np.zeros_like(self._limits_rad)                               # (2, n) scratch
+        self._box = list(zip(*self._limits_rad.tolist(), speed_rad_s.tolist()))
+        """Per joint (damper's low, high [rad], speed limit [rad/s]) as floats (`fill_bounds`)."""
 
     def fill_bounds(self, q_rad: np.ndarray, timestep_s: float, bounds: np.ndarray) -> None:
         """Write the intersected bounds at q [rad] into bounds (2, n) = (lower; upper) [rad/s] in
-        place (the same arithmetic as `fill`: four operations on a contiguous scratch array, then
-        one copy, cheaper than four on a strided view)."""
-        room = self._room
-        np.subtract(self._limits_rad, q_rad, out=room)
-        np.multiply(room, min(self._position.gain_1_s, 1.0 / timestep_s), out=room)
-        np.maximum(room, self._clip_low, out=room)
-        np.minimum(room, self._clip_high, out=room)
-        bounds[:] = room
+        place: per joint the arithmetic of `fill` (room = limit - q, times the rate, clipped to
+        the speed box) on Python floats, two row writes (at n = 7 numpy's per-call cost is most
+        of the time). Clipping by comparisons gives np.maximum/np.minimum's values: room is never
+        nan (q is finite), and the clip values' zeros are +0.0 as a room of exactly 0 is."""
+        rate = min(self._position.gain_1_s, 1.0 / timestep_s)
+        lower, upper = [], []
+        for q, (low, high, speed) in zip(q_rad.tolist(), self._box):
+            a = (low - q) * rate
+            lower.append(0.0 if a > 0.0 else (a if a > -speed else -speed))
+            b = (high - q) * rate
+            upper.append(speed if b > speed else (b if b > 0.0 else 0.0))
+        bounds[0] = lower
+        bounds[1] = upper
 
     def fill(self, q_rad: np.ndarray, timestep_s: float, lower: np.ndarray, upper: np.ndarray) -> None:
         """Write the intersected bounds at q [rad] into lower (n,), upper (n,) [rad/s] (the
@@ -308,24 +313,39 @@ class LinkClearance(Constraint):
         x0, x1, x2 = x_ee
         gain = self.approach_gain_m_s / self.influence_margin_m
         ee_links, margin = self.ee_links, self.influence_margin_m
-        terms, links, h_rows, v_rows = rows.point_terms, rows.point_links, rows.point_h, rows.point_v_obs
+        reach_ee, reach_arm = self.ee_link_clearance_m + margin, self.arm_clearance_m + margin
+        d_s_ee, d_s_arm = self.ee_link_clearance_m, self.arm_clearance_m
+        extend, links_append = rows.point_terms.extend, rows.point_links.append
+        h_append, v_append = rows.point_h.append, rows.point_v_obs.append
+        sqrt = math.sqrt
         for link_index, obstacle_index, d, p0, p1, p2, o0, o1, o2 in pairs:
             link = int(link_index)
-            d_s = self.ee_link_clearance_m if link in ee_links else self.arm_clearance_m
-            if link < 0 or d >= d_s + margin:
+            if link in ee_links:
+                if d >= reach_ee:
+                    continue
+                d_s = d_s_ee
+            else:
+                if d >= reach_arm:
+                    continue
+                d_s = d_s_arm
+            if link < 0:
                 continue
             n0, n1, n2 = p0 - o0, p1 - o1, p2 - o2
-            length = math.sqrt(n0 * n0 + n1 * n1 + n2 * n2)
+            length = sqrt(n0 * n0 + n1 * n1 + n2 * n2)
             if length <= TOUCH_EPS_M:
                 continue
             n0, n1, n2 = n0 / length, n1 / length, n2 / length
             r0, r1, r2 = p0 - x0, p1 - x1, p2 - x2
-            v0, v1, v2 = velocities[int(obstacle_index)] if velocities else ZERO_VELOCITY
-            terms.extend((n0, n1, n2, r1 * n2 - r2 * n1, r2 * n0 - r0 * n2, r0 * n1 - r1 * n0))
-            links.append(link)
-            closing = n0 * v0 + n1 * v1 + n2 * v2
-            h_rows.append(gain * (d - d_s) - closing)
-            v_rows.append(closing)
+            extend((n0, n1, n2, r1 * n2 - r2 * n1, r2 * n0 - r0 * n2, r0 * n1 - r1 * n0))
+            links_append(link)
+            if velocities:
+                v0, v1, v2 = velocities[int(obstacle_index)]
+                closing = n0 * v0 + n1 * v1 + n2 * v2
+                h_append(gain * (d - d_s) - closing)
+                v_append(closing)
+            else:                  # still obstacles: closing is a zero (either sign), h the same value
+                h_append(gain * (d - d_s))
+                v_append(0.0)
 
     def _add_rows_from_point_jacobians(self, inp: ControlInput, arrays: ProximityArrays,
                                        rows: RowBuffer) -> None:
@@ -432,16 +452,20 @@ class SelfClearance(Constraint):
         if not pairs or inp.point_jacobians is None:
             return
         keep = []
+        reach, floors = self.self_clearance_m + self.influence_margin_m, self._floor_m
         for a, b, d, *points in pairs:
-            d_s = min(self.self_clearance_m, self._floor_m.get((int(a), int(b)), math.inf))
-            if d < d_s + self.influence_margin_m:
-                keep.append((int(a), int(b), d, d_s, points))
+            if floors:
+                d_s = min(self.self_clearance_m, floors.get((int(a), int(b)), math.inf))
+                if d < d_s + self.influence_margin_m:
+                    keep.append((int(a), int(b), d, d_s, points))
+            elif d < reach:
+                keep.append((int(a), int(b), d, self.self_clearance_m, points))
         if not keep:
             return
         if self._joints_moving is not None and inp.ee_angular_jacobian is not None \
                 and inp.ee_position_world is not None and all(len(k[4]) >= 9 for k in keep):
             self._add_mesh_rows_on_floats(keep, inp.ee_jacobian, inp.ee_angular_jacobian, inp.ee_position_world,
-                                          rows)
+                                          rows, inp.ee_jacobian_6)
             return
         links = np.array([k[0] for k in keep] + [k[1] for k in keep])
         on_ab = np.array([k[4][:3] for k in keep] + [k[4][3:6] for k in keep])      # (2m, 3): on a, then on b
@@ -462,18 +486,22 @@ class SelfClearance(Constraint):
         h[:] = self.approach_gain_m_s * gap / self.influence_margin_m
 
     def _add_mesh_rows_on_floats(self, keep: list[tuple[int, int, float, float, list[float]]], jac_ee: np.ndarray,
-                                 angular: np.ndarray, x_ee: np.ndarray, rows: RowBuffer) -> None:
+                                 angular: np.ndarray, x_ee: np.ndarray, rows: RowBuffer,
+                                 jac_6: np.ndarray | None = None) -> None:
         """The kept mesh rows (a, b, d, d_s, [p_a (3), p_b (3), n_b->a (3)]) written with the point
         Jacobians made from the EE's linear Jacobian J_ee (3, n), its joint axes A (3, n) and its
-        position x_ee (3,) [m]: J_p[:, j] = J_ee[:, j] + a_j x (p - x_ee) for the joints that move p's
-        link, else 0 (robots.iiwa / avoider.arm_model's `point_jacobians_at_world`). The same
-        arithmetic as the array path, operation by operation (the products in the same order,
-        the masks as x 1.0 and x 0.0), on Python floats: at one or two rows numpy's per-call cost
-        is most of the time."""
+        position x_ee (3,) [m] (jac_6, when given, is [J_ee; A] (6, n)): J_p[:, j] = J_ee[:, j] +
+        a_j x (p - x_ee) for the joints that move p's link, else 0 (robots.iiwa / avoider.arm_model's
+        `point_jacobians_at_world`). The same arithmetic as the array path, operation by operation
+        (the products in the same order, the masks as x 1.0 and x 0.0: for the joints that move
+        both points they are left out, x 1.0 being exact), on Python floats: at one or two rows
+        numpy's per-call cost is most of the time."""
         moving = self._joints_moving
         assert moving is not None
-        j0, j1, j2 = jac_ee.tolist()
-        a0, a1, a2 = angular.tolist()
+        if jac_6 is not None:
+            j0, j1, j2, a0, a1, a2 = jac_6.tolist()
+        else:
+            (j0, j1, j2), (a0, a1, a2) = jac_ee.tolist(), angular.tolist()
         x0, x1, x2 = x_ee.tolist()
         columns = list(zip(j0, j1, j2, a0, a1, a2))
         g, h = rows.take(len(keep))
@@ -485,12 +513,11 @@ class SelfClearance(Constraint):
             rb0, rb1, rb2 = pb0 - x0, pb1 - x1, pb2 - x2
             count_a, count_b = moving[a], moving[b]
             both = min(count_a, count_b)
-            row = []
-            for e0, e1, e2, ax, ay, az in columns[:both]:          # both points move: x 1.0 is exact
-                d0 = (e0 + (ay * ra2 - az * ra1)) - (e0 + (ay * rb2 - az * rb1))
-                d1 = (e1 + (az * ra0 - ax * ra2)) - (e1 + (az * rb0 - ax * rb2))
-                d2 = (e2 + (ax * ra1 - ay * ra0)) - (e2 + (ax * rb1 - ay * rb0))
-                row.append(-(0.0 + n0 * d0 + n1 * d1 + n2 * d2))   # einsum sums from +0.0
+            # both points move: the difference of the two columns (einsum sums from +0.0)
+            row = [-(0.0 + n0 * ((e0 + (ay * ra2 - az * ra1)) - (e0 + (ay * rb2 - az * rb1)))
+                     + n1 * ((e1 + (az * ra0 - ax * ra2)) - (e1 + (az * rb0 - ax * rb2)))
+                     + n2 * ((e2 + (ax * ra1 - ay * ra0)) - (e2 + (ax * rb1 - ay * rb0))))
+                   for e0, e1, e2, ax, ay, az in columns[:both]]
             for k, (e0, e1, e2, ax, ay, az) in enumerate(columns[both:], both):
                 ma = 1.0 if k < count_a else 0.0
                 mb = 1.0 if k < count_b else 0.0

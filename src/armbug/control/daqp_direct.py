@@ -86,8 +86,7 @@ class DaqpDirect:
             quadprog, defaults = library.daqp_quadprog, library.daqp_default_settings
         except (ImportError, OSError, AttributeError, importlib.metadata.PackageNotFoundError):
             return None
-        quadprog.restype = None
-        quadprog.argtypes = (ctypes.POINTER(_Result), ctypes.POINTER(_Problem), ctypes.POINTER(_Settings))
+        quadprog.restype = None             # no argtypes: its one call passes the three prebuilt byrefs
         defaults.restype = None
         defaults.argtypes = (ctypes.POINTER(_Settings),)
         settings = _Settings()

@@ -34,6 +34,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..core.errors import InputError
+from ..core.float_buffer import FloatBuffer
 from ..core.iiwa import IIWA14, RobotSpec
 from ..core.proximity import CAPSULE_BACKENDS
 from .base import ControlInput, Controller, ControlOutput
@@ -336,7 +337,7 @@ class QpController(Controller):
             g[:generic], h[:generic] = rows.g[:generic], rows.h[:generic]
         if points:
             np.multiply(product[n + 1:], rows.point_masks(), out=g[generic:])
-            h[generic:] = rows.point_h
+            ws.write_h(generic, rows.point_h)
         return m
 
     def _add_orientation_task(self, angular: np.ndarray, error_world: np.ndarray) -> None:
@@ -486,6 +487,8 @@ class CostAndRowStack:
         self._flat = self._stack.reshape(-1)                      # a view: the point rows' floats go here
         self._jac_t = self._stack[:n, :3]                         # J_ee^T's place (n, 3)
         self._minus_v = self._stack[n, :3]                        # -v_des's place (3,)
+        self._buffer = FloatBuffer(self._stack)
+        """The stack's memory: -v_des and the point rows' floats are written there in one call."""
 
     def product(self, jac: np.ndarray, angular: np.ndarray | None, v_des_m_s: np.ndarray,
                 terms: list[float], jac_6: np.ndarray | None = None) -> np.ndarray:
@@ -500,9 +503,11 @@ class CostAndRowStack:
             self._allocate(max(k, 2 * (self._stack.shape[0] - n - 1)))
             self._stack[:n + 1] = old
         self._jac_t[:] = jac.T
-        np.negative(v_des_m_s, out=self._minus_v)
-        if k:
-            self._flat[6 * (n + 1):6 * (n + 1 + k)] = terms
+        if k:                     # -v_des, the row's zeros, then the point rows (np.negative's values)
+            v0, v1, v2 = v_des_m_s.tolist()
+            self._buffer.write(6 * n, [-v0, -v1, -v2, 0.0, 0.0, 0.0, *terms])
+        else:
+            np.negative(v_des_m_s, out=self._minus_v)
         if jac_6 is None:
             jac_6 = self._jac_6
             np.concatenate((jac, self._no_angular if angular is None else angular), out=jac_6)

@@ -10,11 +10,13 @@ from __future__ import annotations
 
 import math
 from abc import ABC, abstractmethod
+from collections.abc import Sequence
 from typing import Any, NamedTuple
 
 import numpy as np
 
 from ..core.errors import InputError
+from ..core.float_buffer import FloatBuffer
 from .daqp_direct import DaqpDirect
 
 INITIAL_ROWS = 32
@@ -47,6 +49,9 @@ class QpWorkspace:
         self.lb_qd, self.ub_qd = self.lower[:n - 1], self.upper[:n - 1]     # without the slack's
         self.bounds_qd = self._bounds[:, :n - 1]
         """[lb_qd; ub_qd] (2, n) [rad/s] (a view)."""
+        self._bounds_buffer = FloatBuffer(self._bounds)
+        self._h_start = n + capacity + n
+        """Where h (the upper bounds past the variables') starts in `_bounds`' flat memory."""
         self._views: dict[int, WorkspaceViews] = {}
 
     def reserve(self, m: int) -> None:
@@ -65,6 +70,10 @@ class QpWorkspace:
                                    self.lower[:end], self.sense[:end])
             self._views[m] = found
         return found
+
+    def write_h(self, start: int, values: Sequence[float]) -> None:
+        """h[start:start + len(values)] = values [m/s] (floats, one call; rows within `reserve`'s)."""
+        self._bounds_buffer.write(self._h_start + start, values)
 
     def g(self, m: int) -> np.ndarray:
         """The first m rows' G block (m, n) (view; the slack column is fixed at -1)."""
