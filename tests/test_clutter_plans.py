@@ -97,6 +97,38 @@ def test_margin_levels_agree_with_hull_distances_and_the_ee_point_distance() -> 
     assert near > 10
 
 
+def test_batched_checks_answer_and_count_as_one_check_at_a_time() -> None:
+    """`first_invalid` on a motion's states gives the index and the counters that `valid` called
+    on each state in turn gives (segments through free space, the margins' band, collisions and
+    past a joint limit; strict and relaxed states mixed; after the relaxed level has moved)."""
+    scenario = make_scenario("clutter-hard", 9)
+    batched, single = (ArmClearanceChecker(scenario.obstacles, scenario.d_min, D_M, 0.044) for _ in range(2))
+    rng = np.random.default_rng(11)
+    middle = 0.5 * (iiwa.JOINT_LOWER_RAD + iiwa.JOINT_UPPER_RAD)
+    outcomes = set()
+    try:
+        for trial in range(60):
+            if trial == 30:                  # the relaxed level moves (in place in the batch pools)
+                q_relax = next(q for q in middle + rng.normal(0.0, 0.8, (200, 7)) if single.margin_m(q, 0.004) < -0.01)
+                batched.relax_for(q_relax)
+                single.relax_for(q_relax)
+                assert batched.relaxed_shift_m < -0.01
+            a = middle + rng.normal(0.0, 0.8, 7)
+            b = a + rng.normal(0.0, 0.6, 7)
+            states = a + (b - a) * np.linspace(0.0, 1.0, int(rng.integers(2, 40)))[:, None]
+            relaxed = rng.random(len(states)) < 0.3
+            index = batched.first_invalid(states, relaxed)
+            expected = next((i for i, (q, r) in enumerate(zip(states, relaxed)) if not single.valid(q, bool(r))),
+                            len(states))
+            assert index == expected
+            assert batched.counters == single.counters
+            outcomes.add(min(index, 1) if index < len(states) else 2)
+    finally:
+        batched.close()
+        single.close()
+    assert outcomes == {0, 1, 2}                     # failing at once, later, and never all seen
+
+
 def test_ee_line_follows_the_straight_line_and_stops_at_an_invalid_state() -> None:
     """Free space: the path's EE is on the straight line (within the step's chord error) and at the
     goal; a validity that refuses states past the line's middle ends the candidate."""

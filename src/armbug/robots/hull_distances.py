@@ -28,6 +28,9 @@ HULL_EXCESS_M = 0.0015
 """coal's hull distance is at most this much [m] above PyBullet's mesh distance of the same
 pair (measured: 0.2-1.0 mm): a hull distance this far beyond a requirement proves the mesh clear."""
 
+EE_MEMO_SIZE = 200_000
+"""Configurations whose EE point `HullArm.ee_position_at` remembers (then it starts afresh)."""
+
 _hull_cache: dict[str, tuple[Any, list[tuple[int, Any, Any, np.ndarray, float]]]] = {}
 """Per URDF path: the Pinocchio model and each collision object's (joint, placement, hull,
 bounding-sphere centre (3,) in the joint frame [m], radius [m]); built once per process."""
@@ -74,6 +77,7 @@ class HullArm:
         self.ee_joint = self.model.njoints - 1
         self._request = coal.DistanceRequest()
         self._result = coal.DistanceResult()
+        self._ee_memo: dict[bytes, np.ndarray] = {}
         self.set_obstacles(obstacles)
 
     def set_obstacles(self, obstacles: Sequence[Obstacle]) -> None:
@@ -94,6 +98,22 @@ class HullArm:
     def ee_position_world(self) -> np.ndarray:
         """The EE point [m] (3,): the last joint's frame (PyBullet's last link frame) after `place`."""
         out: np.ndarray = self.data.oMi[self.ee_joint].translation.copy()
+        return out
+
+    def ee_position_at(self, q_rad: np.ndarray) -> np.ndarray:
+        """The EE point [m] (3,) at q [rad] (n,), read-only: `place` then `ee_position_world`,
+        remembered per configuration (the same bits give the same point; planning asks for the
+        same states' EE points again and again). Up to EE_MEMO_SIZE configurations are kept."""
+        q = np.asarray(q_rad, dtype=float)
+        key = q.tobytes()
+        out = self._ee_memo.get(key)
+        if out is None:
+            if len(self._ee_memo) >= EE_MEMO_SIZE:
+                self._ee_memo.clear()
+            self.place(q)
+            out = self.ee_position_world()
+            out.flags.writeable = False
+            self._ee_memo[key] = out
         return out
 
     def ee_point_and_jacobian(self, q_rad: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

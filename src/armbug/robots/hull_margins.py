@@ -43,6 +43,8 @@ class HullMargins:
         self._links = [(joint, placement, hull) for joint, placement, hull, *_ in parts if joint > 0]
         self.num_links = len(self._links)
         self._levels: list[tuple[Any, Any, np.ndarray, float]] = []
+        self._pools: dict[int, Any] = {}
+        """Per level, its one-manager broadphase pool for `clear_batch` (built when first asked)."""
         self.set_obstacles(obstacles)
 
     def set_obstacles(self, obstacles: Sequence[Obstacle]) -> None:
@@ -65,6 +67,7 @@ class HullMargins:
                 geometry.addCollisionPair(pin.CollisionPair(k, first + j))
                 self._pair_keys.append((k if k < self.num_links else -1, contact_distance_m(obstacle)))
         self.geometry = geometry
+        self._pools = {}
         levels, self._levels = self._levels, []
         for *_, link_margins_m, ee_point_margin_m in levels:
             self._levels.append(self._make_level(link_margins_m, ee_point_margin_m))
@@ -77,12 +80,16 @@ class HullMargins:
 
     def _geometry_data(self, link_margins_m: np.ndarray, ee_point_margin_m: float) -> Any:
         data = self._pin.GeometryData(self.geometry)
+        self._set_margins(data, link_margins_m, ee_point_margin_m)
+        return data
+
+    def _set_margins(self, data: Any, link_margins_m: np.ndarray, ee_point_margin_m: float) -> None:
+        """Every pair's security margin in `data` (a GeometryData of self.geometry) for a level's margins [m]."""
         for request, (link, offset) in zip(data.collisionRequests, self._pair_keys):
             need = ee_point_margin_m + EE_POINT_RADIUS_M if link < 0 else float(link_margins_m[link])
             request.security_margin = need - offset
             request.num_max_contacts = 1
             request.enable_contact = False
-        return data
 
     def level(self, link_margins_m: np.ndarray, ee_point_margin_m: float) -> int:
         """A new margin level: per link (num_links,) [m], and the EE point's [m]; its index."""
@@ -94,8 +101,33 @@ class HullMargins:
         """Change level `index`'s margins [m]."""
         margins = np.array(link_margins_m, dtype=float).reshape(self.num_links)
         self._levels[index] = self._make_level(margins, float(ee_point_margin_m))
+        pool = self._pools.get(index)
+        if pool is not None:                 # the pool's broadphase reads the margins at each query
+            for data in pool.getGeometryDatas():
+                self._set_margins(data, margins, float(ee_point_margin_m))
 
     def clear(self, index: int, q_rad: np.ndarray) -> bool:
         """Whether at q [rad] (n,) every link hull and the EE point keep level `index`'s margins."""
         manager = self._levels[index][1]
         return not self._pin.computeCollisions(self.model, self.data, manager, q_rad, True)
+
+    def prepare_batch(self, index: int) -> None:
+        """Build level `index`'s broadphase pool for `clear_batch` now (a scene's setup, like the
+        levels themselves; it is kept when the level's margins change)."""
+        if index not in self._pools:
+            pool = self._pin.BroadPhaseManagerPool_DynamicAABBTreeCollisionManager(self.model, self.geometry, 1)
+            _, _, link_margins_m, ee_point_margin_m = self._levels[index]
+            for data in pool.getGeometryDatas():
+                self._set_margins(data, link_margins_m, ee_point_margin_m)
+            self._pools[index] = pool
+
+    def clear_batch(self, index: int, q_rad: np.ndarray) -> np.ndarray:
+        """`clear(index, q)` of every row of q [rad] (k, n), (k,) bool: one C++ call for the batch
+        (`pinocchio.computeCollisionsInParallel` on one thread through a broadphase pool whose
+        pairs carry the level's margins: the same pairs, margins and GJK, so the same answers,
+        without a Python round trip per configuration)."""
+        self.prepare_batch(index)
+        batch = np.asfortranarray(np.asarray(q_rad, dtype=float).T)
+        collides = self._pin.computeCollisionsInParallel(1, self._pools[index], batch, True, False)
+        out: np.ndarray = ~np.asarray(collides, dtype=bool)
+        return out

@@ -60,7 +60,7 @@ from ..core.obstacles import Obstacle
 from ..planners import Mode, Planner
 from ..robots.ik import clear_ik_near, position_ik_near
 from .clearance import ArmClearanceChecker
-from .ee_line import candidate_polylines, follow_polyline
+from .ee_line import follow_polyline, iter_candidate_polylines
 from .ompl_fallback import STATE_RESOLUTION, JointPlan, densify, plan_joint_path, relaxed_validity
 from .plan_tracking import ObstaclesAt, PlanTracker, PlanValidity
 from .plan_watch import WATCH_HORIZON_S, WatchClock
@@ -491,10 +491,8 @@ class ArmAwareSupervisor:
         return time_plan(path_rad, limits, limits / ACCEL_TIME_S, self._ee_position, self.ee_speed_cap_m_s)
 
     def _ee_position(self, q_rad: np.ndarray) -> np.ndarray:
-        """The EE point [m] (3,) at q [rad] (the checker's hull model: no PyBullet)."""
-        hulls = self.checker.hulls
-        hulls.place(q_rad)
-        return hulls.ee_position_world()
+        """The EE point [m] (3,) at q [rad] (the checker's hull model: no PyBullet; read-only, remembered)."""
+        return self.checker.hulls.ee_position_at(q_rad)
 
     def _plan(self, q_rad: np.ndarray, backoff_rad: list[np.ndarray]) -> JointPlan:
         """One planning attempt in up to five stages, within the attempt's time cap in all:
@@ -555,8 +553,8 @@ class ArmAwareSupervisor:
         lower, upper = spec.joint_lower_rad, spec.joint_upper_rad
         resolution = STATE_RESOLUTION * float(np.linalg.norm(upper - lower))
         hulls = checker.hulls
-        for polyline in candidate_polylines(self._ee_position(q_rad), self.planner.goal_world, checker.obstacles,
-                                            checker.d_min_m):
+        for polyline in iter_candidate_polylines(self._ee_position(q_rad), self.planner.goal_world,
+                                                 checker.obstacles, checker.d_min_m):
             if checker.counters.checks - first >= TASK_STAGE_CHECKS:
                 break
             path = follow_polyline(q_rad, polyline, self.q_target_rad, valid, hulls.ee_point_and_jacobian,

@@ -11,7 +11,9 @@ clearance plus HULL_EXCESS_M, then the clearance itself, the EE point in the sam
 checker owns its own kinematic ArmSimulation (its own PyBullet client) for the mesh queries:
 checking never moves the trial's arm. Obstacles are taken as they are when the checker is
 built; `sync(obstacles)` takes them where they are now (a plan is for the scene now: the moving
-suite's obstacles have moved since t = 0).
+suite's obstacles have moved since t = 0). `first_invalid(states, relaxed)` checks a motion's
+states in order with the same answers and counters as `valid` on each, the outer level of
+whole batches in one C++ call (`HullMargins.clear_batch`).
 """
 
 from __future__ import annotations
@@ -40,6 +42,8 @@ RELAXED_EE_POINT_M = 0.006
 """In the relaxed zone the EE point may come this much [m] inside d_min."""
 RECHECK_SLACK_M = 0.001
 """A re-checked state may come this much [m] deeper than the relaxed zone allows."""
+FIRST_BATCH = 4
+"""`first_invalid` asks the hulls for this many states first, then twice as many each time."""
 EE_POINT_MARGIN_M = 0.003
 """The EE point may come this much [m] inside d_min (the QP's hard margin, control/qp.py)."""
 
@@ -70,6 +74,8 @@ class ArmClearanceChecker:
         self.ee_link_clearance_m = ee_link_clearance_m
         self.inflation_m = inflation_m
         self.relaxed_shift_m = -RELAXED_BELOW_M
+        self._relaxed_for = b""
+        """q's bytes the relaxed zone was last set for (empty: none since the obstacles were set)."""
         self.counters = CheckCounters()
         self._lower = self.sim.spec.joint_lower_rad
         self._upper = self.sim.spec.joint_upper_rad
@@ -78,6 +84,8 @@ class ArmClearanceChecker:
             self.margins.level(np.zeros(self.margins.num_links), 0.0)
         self._set_levels(relaxed=False)
         self._set_levels(relaxed=True)
+        for level in (0, 2):                 # the outer levels, asked in batches by `first_invalid`
+            self.margins.prepare_batch(level)
 
     def _needs(self, relaxed: bool) -> tuple[float, float]:
         """The arm's and the EE link's clearance [m] a state must keep (`relaxed`: near a plan's ends)."""
@@ -99,10 +107,16 @@ class ArmClearanceChecker:
         return bool(np.all(distance[keep] >= need))
 
     def relax_for(self, q_rad: np.ndarray) -> None:
-        """Set the relaxed zone's depth so that q [rad] (where the arm is) passes it."""
-        margin = self.margin_m(q_rad, RELAXED_BELOW_M)
-        self.relaxed_shift_m = min(-RELAXED_BELOW_M, margin - RELAXED_EXTRA_M)
-        self._set_levels(relaxed=True)
+        """Set the relaxed zone's depth so that q [rad] (where the arm is) passes it (the mesh
+        query once per configuration and obstacle set: planning stages relax for the same q)."""
+        key = np.asarray(q_rad, dtype=float).tobytes()
+        if key != self._relaxed_for:
+            margin = self.margin_m(q_rad, RELAXED_BELOW_M)
+            self._relaxed_for = key
+            shift = min(-RELAXED_BELOW_M, margin - RELAXED_EXTRA_M)
+            if shift != self.relaxed_shift_m:
+                self.relaxed_shift_m = shift
+                self._set_levels(relaxed=True)
 
     def valid(self, q_rad: np.ndarray, relaxed: bool = False) -> bool:
         """Whether q [rad] (n,) keeps every clearance plus the inflation (`relaxed`: less
@@ -112,10 +126,51 @@ class ArmClearanceChecker:
         if np.any(q_rad < self._lower) or np.any(q_rad > self._upper):
             return False
         self.counters.hull_checks += 1
-        first = 2 if relaxed else 0
-        if self.margins.clear(first, q_rad):
+        if self.margins.clear(2 if relaxed else 0, q_rad):
             return True
-        if not self.margins.clear(first + 1, q_rad):
+        return self._valid_near(q_rad, relaxed)
+
+    def first_invalid(self, states_rad: np.ndarray, relaxed: np.ndarray) -> int:
+        """The index of the first row of states [rad] (k, n) that `valid` (relaxed per `relaxed`
+        (k,) bool) rejects, k when none: the same answers and counters as `valid` called on each
+        row in turn until it rejects one, the outer hull level asked for the whole batch in one
+        call (HullMargins.clear_batch)."""
+        states = np.asarray(states_rad, dtype=float).reshape(-1, len(self._lower))
+        k, start, size = len(states), 0, FIRST_BATCH
+        while start < k:                     # batches of doubling size: an early failure wastes little
+            stop = min(k, start + size)
+            bad = self._first_invalid_in(states[start:stop], relaxed[start:stop])
+            if bad < stop - start:
+                return start + bad
+            start, size = stop, 2 * size
+        return k
+
+    def _first_invalid_in(self, states: np.ndarray, relaxed: np.ndarray) -> int:
+        """`first_invalid` of one batch (k, n), the outer level in one call per relaxation."""
+        k = len(states)
+        inside = ~(np.any(states < self._lower, axis=1) | np.any(states > self._upper, axis=1))   # (k,)
+        clear = np.zeros(k, dtype=bool)
+        for level, wanted in ((0, False), (2, True)):
+            rows = np.flatnonzero(inside & (relaxed == wanted))
+            if len(rows) == 1:               # one state: the single query is cheaper than a batch
+                clear[rows[0]] = self.margins.clear(level, states[rows[0]])
+            elif len(rows) > 1:
+                clear[rows] = self.margins.clear_batch(level, states[rows])
+        done = 0
+        for i in np.flatnonzero(~clear).tolist():
+            self.counters.checks += i - done + 1
+            self.counters.hull_checks += i - done + (1 if inside[i] else 0)
+            done = i + 1
+            if not inside[i] or not self._valid_near(states[i], bool(relaxed[i])):
+                return int(i)
+        self.counters.checks += k - done
+        self.counters.hull_checks += k - done
+        return k
+
+    def _valid_near(self, q_rad: np.ndarray, relaxed: bool) -> bool:
+        """`valid` of q [rad] inside the joint limits whose hulls do not clear the outer level:
+        the inner level, then the mesh in the band between them."""
+        if not self.margins.clear(3 if relaxed else 1, q_rad):
             return False
         self.counters.mesh_checks += 1
         arm_m, ee_m = self._needs(relaxed)
@@ -162,6 +217,7 @@ class ArmClearanceChecker:
         self.sim = ArmSimulation(self.obstacles, "kinematic")
         self.hulls.set_obstacles(self.obstacles)
         self.margins.set_obstacles(self.obstacles)
+        self._relaxed_for = b""
 
     def close(self) -> None:
         """Disconnect the checker's PyBullet client."""

@@ -7,15 +7,15 @@ first. A candidate whose EE polyline comes within d_min of an obstacle is droppe
 obstacles' exact distances, no arm check). Otherwise the arm follows the polyline in
 STEP_M steps of damped least squares (position only, DAMPING_M), its null space drawn
 NULL_GAIN per step towards the clear target configuration, every state checked by the
-planner's validity (every RESOLUTION of joint motion, as OMPL checks a motion); the first
-invalid state ends the candidate. A path has EE path / straight of its polyline's: 1 when the
-line is clear.
+planner's validity (every RESOLUTION of joint motion, as OMPL checks a motion; a step's states
+in one batch when the validity has `first_invalid`); the first invalid state ends the
+candidate. A path has EE path / straight of its polyline's: 1 when the line is clear.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 
 import numpy as np
 
@@ -50,10 +50,18 @@ def candidate_polylines(start_world: np.ndarray, goal_world: np.ndarray, obstacl
                         d_min_m: float) -> list[np.ndarray]:
     """The EE polylines (k, 3) [m] to try, shortest first: the straight line, then via points;
     only those whose every segment keeps d_min + EE_LINE_MARGIN_M from every obstacle."""
+    return list(iter_candidate_polylines(start_world, goal_world, obstacles, d_min_m))
+
+
+def iter_candidate_polylines(start_world: np.ndarray, goal_world: np.ndarray, obstacles: Sequence[Obstacle],
+                             d_min_m: float) -> Iterator[np.ndarray]:
+    """`candidate_polylines` one at a time (the same polylines, the same order): a candidate's
+    obstacle clearances are computed only when the one before it has been tried (a stage that
+    spends its checks on the first candidates never pays for the rest)."""
     line = goal_world - start_world
     length = float(np.linalg.norm(line))
     if length < 1e-9:
-        return []
+        return
     axis = line / length
     helper = np.eye(3)[int(np.argmin(np.abs(axis)))]
     u = np.cross(axis, helper)
@@ -73,10 +81,12 @@ def candidate_polylines(start_world: np.ndarray, goal_world: np.ndarray, obstacl
         return all(far[k][i, j] or o.segment_clearance_m(a, b) >= need
                    for i, (a, b) in enumerate(zip(polyline[:-1], polyline[1:])) for j, o in enumerate(obstacles))
 
-    def length_m(polyline: np.ndarray) -> float:
-        return float(np.sum(np.linalg.norm(np.diff(polyline, axis=0), axis=1)))
+    def length_m(k: int) -> float:
+        return float(np.sum(np.linalg.norm(np.diff(candidates[k], axis=0), axis=1)))
 
-    return sorted((c for k, c in enumerate(candidates) if clear(k, c)), key=length_m)
+    for k in sorted(range(len(candidates)), key=length_m):     # stable: ties keep the candidates' order
+        if clear(k, candidates[k]):
+            yield candidates[k]
 
 
 BOUND_SLACK_M = 1e-9
@@ -129,6 +139,7 @@ def follow_polyline(q_start_rad: np.ndarray, polyline: np.ndarray, q_null_rad: n
     q = np.array(q_start_rad, dtype=float)
     path = [q.copy()]
     n = len(q)
+    first_invalid = getattr(valid, "first_invalid", None)      # a motion's states in one batch
 
     def step_to(x_target: np.ndarray) -> tuple[bool, float]:
         nonlocal q
@@ -143,9 +154,12 @@ def follow_polyline(q_start_rad: np.ndarray, polyline: np.ndarray, q_null_rad: n
             free &= ~blocked
         q_next = np.clip(q + dq, lower_rad, upper_rad)
         pieces = max(1, int(math.ceil(float(np.linalg.norm(q_next - q)) / resolution_rad)))
-        for k in range(1, pieces + 1):
-            if not valid(q + (q_next - q) * (k / pieces)):
+        states = q + (q_next - q) * (np.arange(1, pieces + 1) / pieces)[:, None]    # (pieces, n)
+        if first_invalid is not None:
+            if first_invalid(states) < pieces:
                 return False, math.inf
+        elif not all(valid(s) for s in states):
+            return False, math.inf
         q = q_next
         path.append(q.copy())
         return True, float(np.linalg.norm(error))

@@ -132,15 +132,33 @@ def _validity(checker: ArmClearanceChecker, budget: _Budget, ends: list[np.ndarr
     return is_valid
 
 
-def relaxed_validity(checker: ArmClearanceChecker, ends: Sequence[np.ndarray]) -> Callable[[np.ndarray], bool]:
+class RelaxedValidity:
     """The planner's validity of a configuration q [rad] (n,) outside OMPL (smoothing a plan):
-    `checker.valid`, relaxed within RELAXED_RADIUS_RAD of any of the plan's `ends`."""
-    stacked = np.array(ends)                                   # (m, n)
+    `checker.valid`, relaxed within RELAXED_RADIUS_RAD of any of the plan's `ends`. Called on
+    one configuration, or `first_invalid` on a motion's states (k, n) in one batch."""
 
-    def is_valid(q_rad: np.ndarray) -> bool:
-        near_end = float(np.min(np.max(np.abs(stacked - q_rad), axis=1))) < RELAXED_RADIUS_RAD
-        return checker.valid(q_rad, relaxed=near_end)
-    return is_valid
+    def __init__(self, checker: ArmClearanceChecker, ends: Sequence[np.ndarray]) -> None:
+        self.checker = checker
+        self._ends = np.array(ends)                            # (m, n)
+
+    def __call__(self, q_rad: np.ndarray) -> bool:
+        near_end = float(np.min(np.max(np.abs(self._ends - q_rad), axis=1))) < RELAXED_RADIUS_RAD
+        return self.checker.valid(q_rad, relaxed=near_end)
+
+    def first_invalid(self, states_rad: np.ndarray) -> int:
+        """The index of the first of the states (k, n) [rad] that is not valid, k when all are
+        (the same answers and check counts as calling this on each in turn until one fails)."""
+        states = np.asarray(states_rad, dtype=float)
+        if len(states) == 0:
+            return 0
+        near_end = np.min(np.max(np.abs(states[:, None, :] - self._ends[None]), axis=2), axis=1) < RELAXED_RADIUS_RAD
+        return self.checker.first_invalid(states, near_end)
+
+
+def relaxed_validity(checker: ArmClearanceChecker, ends: Sequence[np.ndarray]) -> RelaxedValidity:
+    """`RelaxedValidity(checker, ends)`: `checker.valid`, relaxed within RELAXED_RADIUS_RAD of
+    any of the plan's `ends` [rad]."""
+    return RelaxedValidity(checker, ends)
 
 
 def plan_joint_path(checker: ArmClearanceChecker, q_from_rad: np.ndarray, q_to_rad: np.ndarray,

@@ -60,8 +60,13 @@ def _chord_m(a: np.ndarray, b: np.ndarray, ee_position: EePosition) -> float:
 
 
 def motion_valid(a: np.ndarray, b: np.ndarray, valid: Valid, resolution_rad: float) -> bool:
-    """Every state from a to b at resolution_rad [rad] (largest joint) valid (the ends excluded)."""
-    return all(valid(q) for q in _segment(a, b, resolution_rad)[1:-1])
+    """Every state from a to b at resolution_rad [rad] (largest joint) valid (the ends excluded;
+    in one batch when `valid` has `first_invalid(states) -> index`, ompl_fallback.RelaxedValidity)."""
+    states = _segment(a, b, resolution_rad)[1:-1]
+    first_invalid = getattr(valid, "first_invalid", None)
+    if first_invalid is not None:
+        return bool(first_invalid(states) == len(states))
+    return all(valid(q) for q in states)
 
 
 def ee_shortcut(vertices: np.ndarray, valid: Valid, ee_position: EePosition, resolution_rad: float) -> np.ndarray:
