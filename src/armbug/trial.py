@@ -457,7 +457,7 @@ class _TrialLoop:
         out = self._sense_and_plan(x, ee_clearances)
         rec.mode[i_rec] = int(out.mode)
         rec.v_des[i_rec] = out.v_des_world
-        rec.tangent[i_rec] = out.tangent_world if out.tangent_world is not None else 0.0
+        rec.tangent[i_rec] = out.tangent if out.tangent is not None else 0.0
         cmd = out.v_des_world
         if self.is_arm:
             cmd = self._control(x, i_rec, out.v_des_world, ee_clearances, proximities)

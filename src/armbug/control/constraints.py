@@ -36,7 +36,10 @@ class RowBuffer:
     (`add_point_row`): n^T J_p = [n, (p - x_ee) x n]^T [J_ee; A], masked to the joints that move
     p's link (see LinkClearance), with J_ee, A the EE's linear and angular Jacobians
     (`set_ee_jacobians`). `rows` writes them with one product; the QP controller instead reads
-    the queue into its own cost-and-rows product (qp.CostAndRowStack), the same arithmetic."""
+    the queue into its own cost-and-rows product (qp.CostAndRowStack), the same arithmetic.
+
+    Rows computed on Python floats are queued whole (`add_float_row`: `float_rows`, `float_h`,
+    no obstacle term) and written after the `take` rows, before the point rows."""
 
     def __init__(self, num_joints: int, capacity: int = INITIAL_ROWS,
                  link_joint_count: tuple[int, ...] | None = None) -> None:
@@ -62,10 +65,16 @@ class RowBuffer:
         the point; already subtracted from h), for telling an outrun from a wedge."""
         self.point_v_obs: list[float] = []
         """The queued point rows' n^T v_obs [m/s]."""
+        self.float_rows: list[list[float]] = []
+        """Queued whole rows of G (n floats each), still obstacles' (n^T v_obs = 0)."""
+        self.float_h: list[float] = []
+        """Their right-hand sides [m/s]."""
 
     def clear(self) -> None:
         """Start a new step with no rows."""
         self.count = 0
+        self.float_rows.clear()
+        self.float_h.clear()
         self.point_terms.clear()
         self.point_links.clear()
         self.point_h.clear()
@@ -124,9 +133,24 @@ class RowBuffer:
         self.point_h.clear()
         self.point_v_obs.clear()
 
+    def add_float_row(self, row: list[float], h_m_s: float) -> None:
+        """Queue the row `row` (n,) qd <= h [m/s] (floats)."""
+        self.float_rows.append(row)
+        self.float_h.append(h_m_s)
+
+    def _flush_float_rows(self) -> None:
+        """Write the queued float rows (obstacle term 0)."""
+        g, h = self.take(len(self.float_rows))
+        g[:] = self.float_rows
+        h[:] = self.float_h
+        self.float_rows.clear()
+        self.float_h.clear()
+
     def rows(self) -> tuple[np.ndarray, np.ndarray]:
-        """The rows in use (the queued point rows written first): G (count, n), h (count,)
-        (views)."""
+        """The rows in use (the queued float rows, then the point rows, written first): G (count,
+        n), h (count,) (views)."""
+        if self.float_rows:
+            self._flush_float_rows()
         if self.point_terms:
             self._flush_point_rows()
         return self.g[:self.count], self.h[:self.count]
@@ -453,17 +477,20 @@ class SelfClearance(Constraint):
             return
         keep = []
         reach, floors = self.self_clearance_m + self.influence_margin_m, self._floor_m
+        with_normals = True
         for a, b, d, *points in pairs:
             if floors:
                 d_s = min(self.self_clearance_m, floors.get((int(a), int(b)), math.inf))
                 if d < d_s + self.influence_margin_m:
                     keep.append((int(a), int(b), d, d_s, points))
+                    with_normals = with_normals and len(points) >= 9
             elif d < reach:
                 keep.append((int(a), int(b), d, self.self_clearance_m, points))
+                with_normals = with_normals and len(points) >= 9
         if not keep:
             return
-        if self._joints_moving is not None and inp.ee_angular_jacobian is not None \
-                and inp.ee_position_world is not None and all(len(k[4]) >= 9 for k in keep):
+        if with_normals and self._joints_moving is not None and inp.ee_angular_jacobian is not None \
+                and inp.ee_position_world is not None:
             self._add_mesh_rows_on_floats(keep, inp.ee_jacobian, inp.ee_angular_jacobian, inp.ee_position_world,
                                           rows, inp.ee_jacobian_6)
             return
@@ -504,10 +531,9 @@ class SelfClearance(Constraint):
             (j0, j1, j2), (a0, a1, a2) = jac_ee.tolist(), angular.tolist()
         x0, x1, x2 = x_ee.tolist()
         columns = list(zip(j0, j1, j2, a0, a1, a2))
-        g, h = rows.take(len(keep))
         gain = self.approach_gain_m_s
         margin = self.influence_margin_m
-        for i, (a, b, d, d_s, points) in enumerate(keep):
+        for a, b, d, d_s, points in keep:
             pa0, pa1, pa2, pb0, pb1, pb2, n0, n1, n2 = points[:9]
             ra0, ra1, ra2 = pa0 - x0, pa1 - x1, pa2 - x2
             rb0, rb1, rb2 = pb0 - x0, pb1 - x1, pb2 - x2
@@ -525,5 +551,4 @@ class SelfClearance(Constraint):
                 d1 = (e1 + (az * ra0 - ax * ra2)) * ma - (e1 + (az * rb0 - ax * rb2)) * mb
                 d2 = (e2 + (ax * ra1 - ay * ra0)) * ma - (e2 + (ax * rb1 - ay * rb0)) * mb
                 row.append(-(0.0 + n0 * d0 + n1 * d1 + n2 * d2))      # einsum sums from +0.0
-            g[i] = row
-            h[i] = gain * (d - d_s) / margin
+            rows.add_float_row(row, gain * (d - d_s) / margin)

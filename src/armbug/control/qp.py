@@ -319,8 +319,8 @@ class QpController(Controller):
         """P = J^T J + lambda I, q = -J^T v_des and every clearance row (the rows written into
         `_rows`, then the queued point rows) into the workspace; returns the row count."""
         n, rows, ws = self._n, self._rows, self._workspace
-        generic, points = rows.count, len(rows.point_links)
-        m = generic + points
+        generic, floats, points = rows.count, len(rows.float_rows), len(rows.point_links)
+        m = generic + floats + points
         ws.reserve(m)
         product = self._stack.product(inp.ee_jacobian, inp.ee_angular_jacobian, inp.v_des_world,
                                       rows.point_terms, inp.ee_jacobian_6)
@@ -335,9 +335,12 @@ class QpController(Controller):
         g, h = views.g, views.h
         if generic:
             g[:generic], h[:generic] = rows.g[:generic], rows.h[:generic]
+        if floats:
+            g[generic:generic + floats] = rows.float_rows
+            ws.write_h(generic, rows.float_h)
         if points:
-            np.multiply(product[n + 1:], rows.point_masks(), out=g[generic:])
-            ws.write_h(generic, rows.point_h)
+            np.multiply(product[n + 1:], rows.point_masks(), out=g[generic + floats:])
+            ws.write_h(generic + floats, rows.point_h)
         return m
 
     def _add_orientation_task(self, angular: np.ndarray, error_world: np.ndarray) -> None:
@@ -417,7 +420,7 @@ class QpController(Controller):
         obstacle come on), the static ones keep sigma_max -- unless that is a pinch (`_pinched`):
         a protective stop too. If the evading step is infeasible as well, a safe stop."""
         n, rows, ws = self.spec.num_joints, self._rows, self._workspace
-        v_obs = np.concatenate((rows.v_obs[:rows.count], rows.point_v_obs))
+        v_obs = np.concatenate((rows.v_obs[:rows.count], np.zeros(len(rows.float_rows)), rows.point_v_obs))
         views = ws.views(m)
         p = self.params
         near_m_s = p.approach_gain * OUTRUN_NEAR_M / p.influence_margin

@@ -42,12 +42,26 @@ MODE_NAMES = {int(m): m.name for m in Mode}
 @dataclass(slots=True)
 class PlannerOutput:
     """What a planner commands this step, in the world frame (read-only by convention: not
-    frozen, because a frozen dataclass costs ~0.6 us more to build, every control step)."""
+    frozen, because a frozen dataclass costs ~0.6 us more to build, every control step). The
+    followed tangent and normal may be given as floats: `tangent_world` and `normal_world` make
+    the arrays when read (a loop that never reads them pays for no array)."""
 
     v_des_world: np.ndarray              # (3,) desired EE velocity [m/s]
     mode: Mode
-    tangent_world: np.ndarray | None = None   # (3,) unit direction followed, FOLLOW_BOUNDARY only
-    normal_world: np.ndarray | None = None    # (3,) unit outward obstacle normal at x
+    tangent: Sequence[float] | None = None
+    """(3,) unit direction followed [1], FOLLOW_BOUNDARY only (floats or an array)."""
+    normal: Sequence[float] | None = None
+    """(3,) unit outward obstacle normal at x [1] (floats or an array)."""
+
+    @property
+    def tangent_world(self) -> np.ndarray | None:
+        """The followed unit direction (3,) as an array (None outside FOLLOW_BOUNDARY)."""
+        return None if self.tangent is None else np.asarray(self.tangent, dtype=float)
+
+    @property
+    def normal_world(self) -> np.ndarray | None:
+        """The unit outward obstacle normal (3,) at x as an array (None when not given)."""
+        return None if self.normal is None else np.asarray(self.normal, dtype=float)
 
 
 MAX_PLANNER_SPEED_M_S = 5.0

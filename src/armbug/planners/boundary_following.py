@@ -485,7 +485,7 @@ class BoundaryFollowingPlanner(Planner):
         if len(x) == 3:
             v = fv.combine(1.0, v, -p.plane_gain, self._off_plane(x, obstacle))
         self._v_prev = v = cap_speed_floats(v, p.max_speed)
-        return PlannerOutput(np.array(v), FOLLOW, np.array(tangent), np.array(n))
+        return PlannerOutput(np.array(v), FOLLOW, tangent, n)
 
     def _corner_factor(self, x: FloatVec, tangent: FloatVec) -> float:
         """2-D, with a turn-rate limit w [rad/s]: the speed fraction at which the robot can turn with

@@ -85,7 +85,7 @@ class SmoothBoundaryFollowingPlanner(BoundaryFollowingPlanner):
         raw = super().plan(x_world, obstacles, clearances)
         v = self._filter(raw.v_des_world)
         v = self._keep_clear(x_world, obstacles, raw.v_des_world, v)
-        return PlannerOutput(cap_speed(v, self.params.max_speed), raw.mode, raw.tangent_world, raw.normal_world)
+        return PlannerOutput(cap_speed(v, self.params.max_speed), raw.mode, raw.tangent, raw.normal)
 
     def _filter(self, v_raw: np.ndarray) -> np.ndarray:
         """One semi-implicit Euler step of the critically damped filter with the acceleration cap."""
