@@ -322,7 +322,7 @@ def test_compute_writes_the_cost_rows_and_bounds_of_the_constraints() -> None:
 def test_self_rows_on_floats_equal_the_array_path_bit_for_bit() -> None:
     """SelfClearance's float path (mesh rows, the EE's Jacobians given) writes the same rows as the
     array path through point_jacobians (the Avoider's and the trial's formula), to the last bit and
-    the sign of zero, on random Jacobians, points, normals and link pairs."""
+    the sign of zero, on random Jacobians, points, normals and link pairs (either link first)."""
     from armbug.control.base import ControlInput
     from armbug.control.constraints import RowBuffer, SelfClearance
 
@@ -345,9 +345,9 @@ def test_self_rows_on_floats_equal_the_array_path_bit_for_bit() -> None:
 
         rows_in = []
         for _ in range(int(rng.integers(1, 4))):
-            a = int(rng.integers(-1, n - 1))
+            a, b = (int(k) for k in rng.choice(np.arange(-1, n), size=2, replace=False))
             normal = rng.normal(size=3)
-            rows_in.append((a, int(rng.integers(a + 1, n)), float(rng.uniform(0.0, 0.02)),
+            rows_in.append((a, b, float(rng.uniform(0.0, 0.02)),
                             *rng.normal(size=6).tolist(), *(normal / np.linalg.norm(normal)).tolist()))
         written = []
         for link_joint_count in (None, counts):
@@ -361,6 +361,49 @@ def test_self_rows_on_floats_equal_the_array_path_bit_for_bit() -> None:
         (g_arrays, h_arrays), (g_floats, h_floats) = written
         assert np.array_equal(g_arrays, g_floats) and np.array_equal(h_arrays, h_floats)
         assert np.array_equal(np.signbit(g_arrays), np.signbit(g_floats))
+
+
+def test_a_self_row_is_left_out_only_when_no_qd_in_the_box_makes_it_bind() -> None:
+    """With the speed box known (the QP's default bounds), SelfClearance's float path leaves out a
+    row only when max |g qd| over the box -- computed here from the array path's full row -- is
+    below its h; rows it keeps are the array path's. Random arms and pairs, normals along p_a - p_b
+    or tilted off it (the bound on the shared joints' entries must hold either way)."""
+    from armbug.control.base import ControlInput
+    from armbug.control.constraints import RowBuffer, SelfClearance
+
+    rng = np.random.default_rng(11)
+    n, counts = 7, tuple(range(1, 8))
+    box = rng.uniform(0.5, 2.5, n)
+    left_out = kept = 0
+    for _ in range(400):
+        jac, axes, x_ee = rng.normal(size=(3, n)), rng.normal(size=(3, n)), rng.normal(size=3)
+        axes /= np.linalg.norm(axes, axis=0)
+        a, b = (int(k) for k in rng.choice(np.arange(-1, n), size=2, replace=False))
+        normal = rng.normal(size=3)
+        normal /= np.linalg.norm(normal)
+        distance = float(rng.uniform(0.0, 0.03))
+        on_b = rng.normal(size=3) * 0.3
+        on_a = on_b + distance * normal + rng.choice([0.0, 1e-3]) * rng.normal(size=3)
+        row_in = [(a, b, distance, *on_a.tolist(), *on_b.tolist(), *normal.tolist())]
+        written = []
+        for speed_box in (None, box.tolist()):
+            inp = ControlInput(np.zeros(n), jac, np.zeros(3), 1 / 240, self_rows=row_in,
+                               point_jacobians=lambda links, points: np.zeros((len(links), 3, n)))
+            inp.ee_angular_jacobian, inp.ee_position_world = axes, x_ee
+            self_clearance = SelfClearance(0.01, 0.02, 0.5, counts)
+            self_clearance.speed_box_rad_s = speed_box
+            buffer = RowBuffer(n, link_joint_count=counts)
+            self_clearance.add_rows(inp, buffer)
+            g, h = buffer.rows()
+            written.append((g.copy(), h.copy()))
+        (g_all, h_all), (g_box, h_box) = written
+        if h_all.size and not h_box.size:
+            left_out += 1
+            assert float(np.abs(g_all[0]) @ box) < h_all[0]
+        elif h_all.size:
+            kept += 1
+            assert np.array_equal(g_all, g_box) and np.array_equal(h_all, h_box)
+    assert left_out >= 10 and kept >= 10
 
 
 def test_daqp_direct_equals_daqp_solve_bit_for_bit() -> None:

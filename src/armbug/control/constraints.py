@@ -265,6 +265,8 @@ class JointBox:
         self._room = np.zeros_like(self._limits_rad)                               # (2, n) scratch
         self._box = list(zip(*self._limits_rad.tolist(), speed_rad_s.tolist()))
         """Per joint (damper's low, high [rad], speed limit [rad/s]) as floats (`fill_bounds`)."""
+        self.speed_rad_s: list[float] = speed_rad_s.tolist()
+        """Per joint, |qd| [rad/s] within the box whatever q (the speed limit x its safety)."""
 
     def fill_bounds(self, q_rad: np.ndarray, timestep_s: float, bounds: np.ndarray) -> None:
         """Write the intersected bounds at q [rad] into bounds (2, n) = (lower; upper) [rad/s] in
@@ -439,6 +441,10 @@ class EeClearance(Constraint):
 
 SELF_START_MARGIN_M = 0.005
 """A link pair nearer than its d_s at the first step may not come nearer than it was less this [m]."""
+SELF_ROW_ROUNDOFF_M = 1e-12
+"""A bound [m] on the round-off of a self row's entry for a joint that moves both links (the
+difference of two equal columns of magnitude ~1 m: ~1e-16 m; this allows arms a thousand times
+larger), per rad/s of that joint."""
 
 
 class SelfClearance(Constraint):
@@ -461,6 +467,10 @@ class SelfClearance(Constraint):
         then mesh rows are built on floats from the EE's Jacobians (`_add_mesh_rows_on_floats`)."""
         if link_joint_count is not None:
             self._joints_moving = {-1: 0, **dict(enumerate(link_joint_count))}
+        self.speed_box_rad_s: list[float] | None = None
+        """Per joint, a bound on |qd| [rad/s] that this step's joint box keeps (the QP sets it while
+        its bounds are the speed limits and position dampers; None: none known). With it, the float
+        path leaves out a row that no qd in the box can make bind (`_add_mesh_rows_on_floats`)."""
 
     def radius_m(self) -> float:
         """Pairs nearer than this [m] must be in ControlInput.self_rows."""
@@ -519,10 +529,17 @@ class SelfClearance(Constraint):
         Jacobians made from the EE's linear Jacobian J_ee (3, n), its joint axes A (3, n) and its
         position x_ee (3,) [m] (jac_6, when given, is [J_ee; A] (6, n)): J_p[:, j] = J_ee[:, j] +
         a_j x (p - x_ee) for the joints that move p's link, else 0 (robots.iiwa / avoider.arm_model's
-        `point_jacobians_at_world`). The same arithmetic as the array path, operation by operation
-        (the products in the same order, the masks as x 1.0 and x 0.0: for the joints that move
-        both points they are left out, x 1.0 being exact), on Python floats: at one or two rows
-        numpy's per-call cost is most of the time."""
+        `point_jacobians_at_world`). The same arithmetic as the array path, operation by operation,
+        on Python floats (at one or two rows numpy's per-call cost is most of the time): the joints
+        that move both points as the difference of their two columns (einsum sums from +0.0); a
+        joint that moves one point only as that point's column (its product with the other's mask
+        0.0 is a zero, which the sum from +0.0 absorbs: the same bits); a joint moving neither -0.0.
+
+        With `speed_box_rad_s`, a row is left out when no qd in the box can make it bind: a joint
+        moving both links moves them rigidly together (its entry is n^T a_j x (p_a - p_b), zero but
+        for |(p_a - p_b) x n| and round-off, SELF_ROW_ROUNDOFF_M), so max |g qd| <= the sum of the
+        other entries' |g_j| x box_j plus that bound x their box -- below h, the row is redundant
+        (the QP's solution is the same) and its shared entries are not computed."""
         moving = self._joints_moving
         assert moving is not None
         if jac_6 is not None:
@@ -531,24 +548,35 @@ class SelfClearance(Constraint):
             (j0, j1, j2), (a0, a1, a2) = jac_ee.tolist(), angular.tolist()
         x0, x1, x2 = x_ee.tolist()
         columns = list(zip(j0, j1, j2, a0, a1, a2))
+        n_joints = len(columns)
         gain = self.approach_gain_m_s
         margin = self.influence_margin_m
+        box = self.speed_box_rad_s
         for a, b, d, d_s, points in keep:
             pa0, pa1, pa2, pb0, pb1, pb2, n0, n1, n2 = points[:9]
             ra0, ra1, ra2 = pa0 - x0, pa1 - x1, pa2 - x2
             rb0, rb1, rb2 = pb0 - x0, pb1 - x1, pb2 - x2
             count_a, count_b = moving[a], moving[b]
             both = min(count_a, count_b)
-            # both points move: the difference of the two columns (einsum sums from +0.0)
+            only = max(count_a, count_b)
+            if count_a >= count_b:       # the joints between move a's point only
+                own = [-(0.0 + n0 * (e0 + (ay * ra2 - az * ra1)) + n1 * (e1 + (az * ra0 - ax * ra2))
+                         + n2 * (e2 + (ax * ra1 - ay * ra0))) for e0, e1, e2, ax, ay, az in columns[both:only]]
+            else:                        # ... or b's: minus its column
+                own = [-(0.0 + n0 * -(e0 + (ay * rb2 - az * rb1)) + n1 * -(e1 + (az * rb0 - ax * rb2))
+                         + n2 * -(e2 + (ax * rb1 - ay * rb0))) for e0, e1, e2, ax, ay, az in columns[both:only]]
+            h_m_s = gain * (d - d_s) / margin
+            if box is not None:
+                w0, w1, w2 = pa0 - pb0, pa1 - pb1, pa2 - pb2
+                c0, c1, c2 = w1 * n2 - w2 * n1, w2 * n0 - w0 * n2, w0 * n1 - w1 * n0
+                shared_m = math.sqrt(c0 * c0 + c1 * c1 + c2 * c2) + SELF_ROW_ROUNDOFF_M
+                reach = shared_m * sum(box[:both]) + sum([abs(g) * s for g, s in zip(own, box[both:only])])
+                if reach < h_m_s:
+                    continue
             row = [-(0.0 + n0 * ((e0 + (ay * ra2 - az * ra1)) - (e0 + (ay * rb2 - az * rb1)))
                      + n1 * ((e1 + (az * ra0 - ax * ra2)) - (e1 + (az * rb0 - ax * rb2)))
                      + n2 * ((e2 + (ax * ra1 - ay * ra0)) - (e2 + (ax * rb1 - ay * rb0))))
                    for e0, e1, e2, ax, ay, az in columns[:both]]
-            for k, (e0, e1, e2, ax, ay, az) in enumerate(columns[both:], both):
-                ma = 1.0 if k < count_a else 0.0
-                mb = 1.0 if k < count_b else 0.0
-                d0 = (e0 + (ay * ra2 - az * ra1)) * ma - (e0 + (ay * rb2 - az * rb1)) * mb
-                d1 = (e1 + (az * ra0 - ax * ra2)) * ma - (e1 + (az * rb0 - ax * rb2)) * mb
-                d2 = (e2 + (ax * ra1 - ay * ra0)) * ma - (e2 + (ax * rb1 - ay * rb0)) * mb
-                row.append(-(0.0 + n0 * d0 + n1 * d1 + n2 * d2))      # einsum sums from +0.0
-            rows.add_float_row(row, gain * (d - d_s) / margin)
+            row += own
+            row += [-0.0] * (n_joints - only)
+            rows.add_float_row(row, h_m_s)

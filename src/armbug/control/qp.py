@@ -366,6 +366,9 @@ class QpController(Controller):
             found = self.ee_link_clearance_m(inp.d_min)
             self._link_clearance.ee_link_clearance_m = self.params.arm_clearance if found is None else found
         self._rows.clear()
+        if self._self_clearance is not None:          # the box its rows may be left out for
+            self._self_clearance.speed_box_rad_s = self._joint_box.speed_rad_s \
+                if self.bound_constraints == self._joint_box.constraints else None
         for constraint in self.clearance_constraints:
             constraint.add_rows(inp, self._rows)
         m = self._fill_cost_and_rows(inp)
