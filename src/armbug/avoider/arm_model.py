@@ -96,6 +96,7 @@ class PinocchioArm:
         self._q_list: list[float] = self._q.tolist()
         """The q [rad] of the last `update` (`_q`'s floats)."""
         self._jac_6: FloatArray = np.zeros((6, self.num_joints))
+        self._jac_linear, self._jac_angular = self._jac_6[:3], self._jac_6[3:]     # views, made once
         self._nearest_m: float | None = None
         self.set_obstacles([])
 
@@ -178,7 +179,7 @@ class PinocchioArm:
     def ee_jacobian_world(self) -> FloatArray:
         """Linear Jacobian (3, n) [m/rad] of the EE point, world frame (a view, valid until
         the next `update`)."""
-        return self._jac_6[:3]
+        return self._jac_linear
 
     def ee_jacobian_6_world(self) -> FloatArray:
         """[linear; angular] Jacobian (6, n) of the EE, world-aligned (a view, valid until the next
@@ -187,7 +188,7 @@ class PinocchioArm:
 
     def ee_angular_jacobian_world(self) -> FloatArray:
         """Angular Jacobian (3, n) of the EE link: its columns the joint axes in world (a view)."""
-        return self._jac_6[3:]
+        return self._jac_angular
 
     def point_jacobians_at_world(self, link_indices: FloatArray, points_world: FloatArray) -> FloatArray:
         """Linear Jacobians (m, 3, n) of m points (m, 3) [m] fixed to their links (m,): joint j
@@ -279,7 +280,7 @@ class PinocchioArm:
     def arm_clearance_m(self) -> float:
         """The smallest capsule-obstacle surface distance [m] at the last `update` (inf: no obstacle)."""
         if self._nearest_m is None:
-            self._nearest_m = min((result.min_distance + offset for _, _, offset, result in self._pairs),
+            self._nearest_m = min([result.min_distance + offset for _, _, offset, result in self._pairs],
                                   default=math.inf)
         return self._nearest_m
 

@@ -547,8 +547,7 @@ class SelfClearance(Constraint):
         else:
             (j0, j1, j2), (a0, a1, a2) = jac_ee.tolist(), angular.tolist()
         x0, x1, x2 = x_ee.tolist()
-        columns = list(zip(j0, j1, j2, a0, a1, a2))
-        n_joints = len(columns)
+        n_joints = len(j0)
         gain = self.approach_gain_m_s
         margin = self.influence_margin_m
         box = self.speed_box_rad_s
@@ -559,12 +558,13 @@ class SelfClearance(Constraint):
             count_a, count_b = moving[a], moving[b]
             both = min(count_a, count_b)
             only = max(count_a, count_b)
+            between = zip(j0[both:only], j1[both:only], j2[both:only], a0[both:only], a1[both:only], a2[both:only])
             if count_a >= count_b:       # the joints between move a's point only
                 own = [-(0.0 + n0 * (e0 + (ay * ra2 - az * ra1)) + n1 * (e1 + (az * ra0 - ax * ra2))
-                         + n2 * (e2 + (ax * ra1 - ay * ra0))) for e0, e1, e2, ax, ay, az in columns[both:only]]
+                         + n2 * (e2 + (ax * ra1 - ay * ra0))) for e0, e1, e2, ax, ay, az in between]
             else:                        # ... or b's: minus its column
                 own = [-(0.0 + n0 * -(e0 + (ay * rb2 - az * rb1)) + n1 * -(e1 + (az * rb0 - ax * rb2))
-                         + n2 * -(e2 + (ax * rb1 - ay * rb0))) for e0, e1, e2, ax, ay, az in columns[both:only]]
+                         + n2 * -(e2 + (ax * rb1 - ay * rb0))) for e0, e1, e2, ax, ay, az in between]
             h_m_s = gain * (d - d_s) / margin
             if box is not None:
                 w0, w1, w2 = pa0 - pb0, pa1 - pb1, pa2 - pb2
@@ -576,7 +576,7 @@ class SelfClearance(Constraint):
             row = [-(0.0 + n0 * ((e0 + (ay * ra2 - az * ra1)) - (e0 + (ay * rb2 - az * rb1)))
                      + n1 * ((e1 + (az * ra0 - ax * ra2)) - (e1 + (az * rb0 - ax * rb2)))
                      + n2 * ((e2 + (ax * ra1 - ay * ra0)) - (e2 + (ax * rb1 - ay * rb0))))
-                   for e0, e1, e2, ax, ay, az in columns[:both]]
+                   for e0, e1, e2, ax, ay, az in zip(j0[:both], j1[:both], j2[:both], a0[:both], a1[:both], a2[:both])]
             row += own
             row += [-0.0] * (n_joints - only)
             rows.add_float_row(row, h_m_s)

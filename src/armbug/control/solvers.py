@@ -119,8 +119,7 @@ class DaqpSolver(QpSolver):
               m: int) -> tuple[np.ndarray | None, str]:
         views = workspace.views(m)
         try:
-            found = None if self._direct is None else \
-                self._direct.solve(p_mat, q_vec, views.a, views.upper, views.lower, views.sense)
+            found = None if self._direct is None else self._direct.solve(p_mat, q_vec, *views[2:])
             if found is not None:
                 z, exitflag = found
             else:
