@@ -13,7 +13,8 @@ replays such trials; this script runs a few and prints each one's status and err
 
 Each trial's line, then per arm a summary: reached, reached with the final orientation error
 <= 1 deg replayed (PyBullet forward kinematics of the last recorded q in a fresh client, against
-the drawn quaternion), pose goals found, collisions, smallest link and self clearances.
+the drawn quaternion), pose goals found, trials a pose finish planned in (supervisors/pose_finish.py),
+collisions, smallest link and self clearances.
 """
 
 from __future__ import annotations
@@ -142,9 +143,10 @@ def main() -> None:
             result = run_trial(scenario, planner=args.planner, controller="qp", sim=args.sim, robot=robot,
                                controller_params=params, max_time=args.max_time)
             m = result.metrics
-            row = {"robot": robot, "seed": seed, "status": result.status, "final_error_m": m.get("final_error"),
+            row = {"robot": robot, "seed": seed, "status": result.status, "time_s": m.get("time"),
+                   "final_error_m": m.get("final_error"),
                    "final_orientation_error_deg": m.get("final_orientation_error_deg"),
-                   "pose_goal_found": m.get("pose_goal_found"),
+                   "pose_goal_found": m.get("pose_goal_found"), "pose_finish_plans": m.get("pose_finish_plans"),
                    "min_clearance_arm": m["min_clearance_arm"], "min_self_clearance": m["min_self_clearance"]}
             if "target_orientation" in drawn:
                 row["replayed_orientation_error_deg"] = replayed_orientation_error_deg(
@@ -156,6 +158,7 @@ def main() -> None:
         print(json.dumps({"robot": robot, "planner": args.planner, "trials": len(rows), "reached": sum(
             r["status"] == "reached" for r in rows), "reached_and_orientation_le_1deg_replayed": len(within),
             "pose_goal_found": sum(bool(r["pose_goal_found"]) for r in rows),
+            "pose_finish_trials": sum(bool(r["pose_finish_plans"]) for r in rows),
             "collisions": sum(r["status"] == "collision" for r in rows),
             "min_clearance_arm": min(r["min_clearance_arm"] for r in rows),
             "min_self_clearance": min(r["min_self_clearance"] for r in rows)}), flush=True)

@@ -12,7 +12,10 @@ target configuration (clear of the ball, so reachable), run with `--planner arm-
 pose-IK goal configuration, joint-space plans to it); replay_check then also checks the final
 orientation error <= 1 deg against the quaternion (docs/results/arms.md: the hidden draws'
 statistics). xArm6 7205 with a pose target: the arm reaches the position on another IK branch,
-66 deg off, unless the supervisor plans to the pose goal only and tracks the plan to its end."""
+66 deg off, unless the supervisor plans to the pose goal only and tracks the plan to its end.
+Panda 7102 with a pose target under boundary-following: the reactive path stops at the target
+position 4 deg off (a timeout) unless the pose finish (supervisors/pose_finish.py) plans to the
+pose goal configuration once the turn stalls."""
 
 from __future__ import annotations
 
@@ -52,7 +55,7 @@ def _hidden_scenario(name: str, seed: int, target_pose: bool) -> dict[str, objec
 @pytest.mark.slow
 @pytest.mark.parametrize(("name", "seed", "planner", "target_pose", "max_time_s"),
                          [("panda", 9105, "arm-aware", True, 12.0), ("xarm6", 9202, "boundary-following", False, 12.0),
-                          ("xarm6", 7205, "arm-aware", True, 20.0)])
+                          ("xarm6", 7205, "arm-aware", True, 20.0), ("panda", 7102, "boundary-following", True, 8.0)])
 def test_hidden_trial_replays_in_its_own_pybullet(tmp_path: Path, name: str, seed: int, planner: str,
                                                   target_pose: bool, max_time_s: float) -> None:
     scenario_file = tmp_path / "hidden.json"

@@ -23,6 +23,7 @@ from .avoider import StopRules, arm_command, plan_step
 from .control import ControlInput, Controller, ControlOutput, make_controller
 from .control.base import PairRow, ProximityArrays
 from .control.diff_drive import DiffDriveController
+from .control.qp import SELF_CLEARANCE_AUTO
 from .control.swept import corridor_rows, has_moving_ball
 from .core import husky, iiwa
 from .core.config import (
@@ -40,6 +41,7 @@ from .core.metrics import effort_metrics, straight_line_ratio, trial_metrics
 from .core.obstacles import Obstacle
 from .core.orientation import orientation_error_deg, rotation_error_world
 from .core.records import Trajectory, TrajectoryRecorder
+from .core.robot_spec import RobotSpec
 from .core.scenario import Scenario
 from .core.sensing import NoisySensor
 from .core.summary_line import summary_line
@@ -50,7 +52,15 @@ from .robots import ArmSimulation, Simulation
 from .robots.pose_ik import PoseGoalSearch
 from .robots.self_collision import min_self_clearance_m
 from .robots.wheeled import WheeledSimulation
-from .supervisors import UNSUPERVISED_METRICS, ArmAwareSupervisor, make_supervisor, supervision_clearances
+from .supervisors import (
+    UNSUPERVISED_METRICS,
+    ArmAwareSupervisor,
+    PoseFinish,
+    make_pose_finish,
+    make_supervisor,
+    pose_finish_available,
+    supervision_clearances,
+)
 from .trial_setup import check_before_building, effective_controller_params, make_sim, trial_arm
 
 __all__ = ["STATUSES", "StepObserver", "TrialConfig", "TrialObserver", "TrialResult", "run_trial",
@@ -194,6 +204,7 @@ def run_trial_config(scenario: Scenario, config: TrialConfig, seed: int | None =
                                               None if clearances is None else (*clearances, ik_rng), arm)
     supervisor = None
     pose_search = None
+    pose_finish = None
     q_pose = None
     try:
         if scenario.target_orientation is not None and arm is not None and q_start is not None:
@@ -211,6 +222,13 @@ def run_trial_config(scenario: Scenario, config: TrialConfig, seed: int | None =
             supervisor = make_supervisor(plan, scenario.obstacles, scenario.d_min, *clearances, q_target,
                                          simulation.timestep_s, arm, arm_clearance_rows=config.controller == "qp",
                                          pose_goal=q_pose is not None)
+        if q_pose is not None and arm is not None and pose_finish_available():
+            pose_finish = make_pose_finish(scenario.obstacles, scenario.d_min,
+                                           *(clearances or supervision_clearances(ctrl, scenario.d_min)), q_pose,
+                                           scenario.target, simulation.timestep_s, float(plan.params.max_speed),
+                                           ik_rng, arm, ctrl.needs_proximity and ctrl.proximity_model() == "capsules",
+                                           pose_search.near if pose_search is not None else None,
+                                           _self_clearance_m(ctrl, arm))
         watchers: list[TrialObserver] = list(observers)
         if on_step is not None:
             watchers.append(_CallbackObserver(on_step))
@@ -219,6 +237,7 @@ def run_trial_config(scenario: Scenario, config: TrialConfig, seed: int | None =
         sensor = (NoisySensor(config.noise, noise_rng, simulation.timestep_s, config.sensing_filter)
                   if config.noise > 0.0 else None)
         loop = _TrialLoop(simulation, plan, ctrl, scenario, config, sensor, watchers, supervisor)
+        loop.pose_finish = pose_finish
         loop.actuator = make_actuator(config, simulation, q_start)
         status, traj = loop.run()
         if loop.arm is not None:
@@ -234,13 +253,25 @@ def run_trial_config(scenario: Scenario, config: TrialConfig, seed: int | None =
                 supervisor.close()
             if pose_search is not None:
                 pose_search.close()
+            if pose_finish is not None:
+                pose_finish.close()
     metrics = _trial_metrics(loop, traj, supervisor)
     if scenario.target_orientation is not None:
         metrics["pose_goal_found"] = q_pose is not None        # a clear configuration at the pose exists
+        metrics["pose_finish_plans"] = 0 if pose_finish is None else pose_finish.counters.plans
     return TrialResult(status=status, metrics=metrics, trajectory=traj, scenario=scenario,
                        config=config, seed=trial_seed, q_start=q_start, q_target=q_target,
                        planner_params_used=asdict(plan.params),
                        controller_params_used=_params_of(ctrl) if loop.is_arm else {})
+
+
+def _self_clearance_m(controller: Controller, arm: RobotSpec) -> float | None:
+    """The self clearance [m] the controller's self rows keep (the QP's `self_clearance`, or the
+    arm's own), None without self rows."""
+    if controller.self_radius_m() <= 0.0:
+        return None
+    given = float(getattr(getattr(controller, "params", None), "self_clearance", SELF_CLEARANCE_AUTO))
+    return arm.self_clearance_m if given == SELF_CLEARANCE_AUTO else given
 
 
 def _params_of(controller: Controller) -> dict[str, Any]:
@@ -348,6 +379,9 @@ class _TrialLoop:
         self.safe_stop_reason = ""
         self.outrun = False
         """The controller held the arm still for an outrun (ends the trial as stopped_safe)."""
+        self.pose_finish: PoseFinish | None = None
+        """A pose target's finish (supervisors.pose_finish): a joint plan to the clear pose goal
+        configuration when the reactive layer cannot turn the EE at the target (None: none)."""
         self.actuator = VelocityActuator(sim)
         """Turns the controller's joint velocities into the simulation's command (actuation)."""
         self.swept_horizon_s = controller.swept_horizon_s() if controller.needs_proximity else 0.0
@@ -359,8 +393,9 @@ class _TrialLoop:
         status = "timeout"
         for i in range(self.max_steps):
             x, x_floats, ee_clearances, proximities, touching = self._measure()
+            finishing = self.pose_finish if self.pose_finish is not None and self.pose_finish.tracker else None
             stop = self.stop_rules.check(x_floats, self.planner, self.outrun, touching, self._orientation_reached,
-                                         self.supervisor)
+                                         self.supervisor or finishing)    # a tracked finish: no deadlock rule
             if stop is not None or i == self.max_steps - 1:
                 status = stop or status
                 self._carry_mode(self.rec.n - 1)
@@ -452,7 +487,16 @@ class _TrialLoop:
         """Plan at x, turn the plan into a command, tell the observers, step the simulation."""
         sim, rec = self.sim, self.rec
         i_rec = rec.n - 1
+        finishing = self.pose_finish is not None and self.pose_finish.tracker is not None
+        if finishing and self._finish(x, i_rec, ee_clearances, proximities):     # its plan first
+            if self.supervisor is not None:
+                self.supervisor.skip()
+            return
         if self.supervisor is not None and self._supervise(x, i_rec, ee_clearances, proximities):
+            if self.pose_finish is not None:
+                self.pose_finish.skip()
+            return
+        if not finishing and self.pose_finish is not None and self._finish(x, i_rec, ee_clearances, proximities):
             return
         out = self._sense_and_plan(x, ee_clearances)
         rec.mode[i_rec] = int(out.mode)
@@ -545,17 +589,39 @@ class _TrialLoop:
         qd = self.supervisor.override(x, self.rec.q[i_rec])
         if qd is None and self.supervisor.status is None:
             return False
+        self._drive(x, i_rec, qd, self.supervisor, ee_clearances, proximities)
+        return True
+
+    def _finish(self, x: np.ndarray, i_rec: int, ee_clearances: list[tuple[float, FloatVec]],
+                proximities: ProximityArrays | None) -> bool:
+        """Let the pose finish drive this step (True: it did, the arm has been stepped)."""
+        finish, arm = self.pose_finish, self.arm
+        if finish is None or arm is None or self.orientation_target is None:
+            return False
+        if finish.tracker is not None or self.sensor is None:    # it may drive: the world as sensed now
+            finish.observe(self._world_now(x))
+        error_deg = orientation_error_deg(arm.ee_orientation_world(), self.orientation_target)
+        qd = finish.update(x, self.rec.q[i_rec], error_deg)
+        if qd is None:
+            return False
+        self._drive(x, i_rec, qd, finish, ee_clearances, proximities)
+        return True
+
+    def _drive(self, x: np.ndarray, i_rec: int, qd: np.ndarray | None, driver: ArmAwareSupervisor | PoseFinish,
+               ee_clearances: list[tuple[float, FloatVec]], proximities: ProximityArrays | None) -> None:
+        """Step the arm with a supervisor's joint reference qd [rad/s] (None: hold still): through
+        the controller when it tracks joint references (the QP: every clearance row still binds),
+        else as the command; the EE speed capped by the driver."""
         self._carry_mode(i_rec)
         jac = self.sim.ee_jacobian_world()
         if qd is None:
             qd = np.zeros(self.sim.num_joints)            # the trial ends at the next check
         elif self.controller.tracks_joint_reference:
             qd = self._control(x, i_rec, jac @ qd, ee_clearances, proximities, qd_ref_rad_s=qd)
-        qd = self.supervisor.limit_command(qd, jac)
+        qd = driver.limit_command(qd, jac)
         v_world = jac @ qd
         self.rec.v_des[i_rec] = v_world
         out = PlannerOutput(v_world, Mode(int(self.rec.mode[i_rec])))
         for observer in self.observers:
             observer.on_step(self.sim.time_s, x, out)
         self._send(qd, i_rec)
-        return True

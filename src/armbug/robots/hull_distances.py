@@ -54,13 +54,25 @@ def _hulls(urdf_path: str) -> tuple[Any, list[tuple[int, Any, Any, np.ndarray, f
     return _hull_cache[urdf_path]
 
 
+def ee_anchor(model: Any, ee_link: str | None) -> tuple[int, np.ndarray]:
+    """Where the EE point sits in the Pinocchio model: (joint index, offset (3,) [m] in that
+    joint's frame) of the link `ee_link`'s frame origin -- a fixed child of the last joint sits
+    past it (the Panda's panda_hand: 0.107 m beyond joint 7). Without a name, or a name the model
+    does not hold, the last joint's frame (offset 0)."""
+    if ee_link is None or not model.existFrame(ee_link):
+        return model.njoints - 1, np.zeros(3)
+    frame = model.frames[model.getFrameId(ee_link)]
+    return int(frame.parentJoint), np.array(frame.placement.translation, dtype=float)
+
+
 class HullArm:
     """The arm's link hulls and the obstacles; `link_distances(q, within_m)` per link.
 
     Link k (0-based, as PyBullet's link index) is the hull attached to joint k + 1; the base
-    (joint 0's, fixed) is left out as the mesh checks leave it out."""
+    (joint 0's, fixed) is left out as the mesh checks leave it out. The EE point is the origin of
+    the link `ee_link` (ee_anchor; None: the last joint's frame)."""
 
-    def __init__(self, obstacles: Sequence[Obstacle], urdf_path: str) -> None:
+    def __init__(self, obstacles: Sequence[Obstacle], urdf_path: str, ee_link: str | None = None) -> None:
         import coal
         import pinocchio as pin
 
@@ -74,7 +86,8 @@ class HullArm:
         self._shapes = [hull for _, _, hull, *_ in links]
         self._centres = np.array([centre for *_, centre, _ in links])                       # (L, 3), joint frames
         self._radii = np.array([radius for *_, radius in links])                            # (L,)
-        self.ee_joint = self.model.njoints - 1
+        self.ee_joint, self._ee_offset = ee_anchor(self.model, ee_link)
+        self._ee_offset_zero = not np.any(self._ee_offset)
         self._request = coal.DistanceRequest()
         self._result = coal.DistanceResult()
         self._ee_memo: dict[bytes, np.ndarray] = {}
@@ -96,9 +109,12 @@ class HullArm:
         self._pin.forwardKinematics(self.model, self.data, np.asarray(q_rad, dtype=float))
 
     def ee_position_world(self) -> np.ndarray:
-        """The EE point [m] (3,): the last joint's frame (PyBullet's last link frame) after `place`."""
-        out: np.ndarray = self.data.oMi[self.ee_joint].translation.copy()
-        return out
+        """The EE point [m] (3,): the EE link's frame origin (PyBullet's EE link frame) after `place`."""
+        placement = self.data.oMi[self.ee_joint]
+        if self._ee_offset_zero:
+            out: np.ndarray = placement.translation.copy()
+            return out
+        return np.asarray(placement.translation + placement.rotation @ self._ee_offset, dtype=float)
 
     def ee_position_at(self, q_rad: np.ndarray) -> np.ndarray:
         """The EE point [m] (3,) at q [rad] (n,), read-only: `place` then `ee_position_world`,
@@ -121,7 +137,11 @@ class HullArm:
         world frame (the hulls placed at q too)."""
         pin = self._pin
         pin.computeJointJacobians(self.model, self.data, np.asarray(q_rad, dtype=float))
-        jac: np.ndarray = pin.getJointJacobian(self.model, self.data, self.ee_joint, pin.LOCAL_WORLD_ALIGNED)[:3]
+        joint_jac = pin.getJointJacobian(self.model, self.data, self.ee_joint, pin.LOCAL_WORLD_ALIGNED)
+        jac: np.ndarray = joint_jac[:3]
+        if not self._ee_offset_zero:                 # v_point = v_joint + w x r, r the offset in the world
+            r = self.data.oMi[self.ee_joint].rotation @ self._ee_offset
+            jac = jac - np.cross(r, joint_jac[3:].T).T
         return self.ee_position_world(), jac
 
     def link_distances(self, within_m: float) -> np.ndarray:

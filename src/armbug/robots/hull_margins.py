@@ -2,7 +2,8 @@
 
 The same hulls as robots/hull_distances.py (the URDF's collision meshes as coal convex hulls)
 and the obstacles go into one Pinocchio geometry model, every link paired with every obstacle,
-plus a tiny ball (EE_POINT_RADIUS_M) at the EE point paired with every obstacle. A *margin
+plus a tiny ball (EE_POINT_RADIUS_M) at the EE point (the EE link's frame origin,
+hull_distances.ee_anchor) paired with every obstacle. A *margin
 level* is a GeometryData whose pairs carry coal security margins: link k against obstacle j
 collides when their distance is below the level's margin of link k (less the obstacle's contact
 offset), the EE ball when the EE point is nearer than the level's EE-point margin.
@@ -23,7 +24,7 @@ import numpy as np
 from ..core.obstacles import Obstacle
 from .base import contact_distance_m
 from .capsule_distances import obstacle_geometry
-from .hull_distances import _hulls
+from .hull_distances import _hulls, ee_anchor
 
 EE_POINT_RADIUS_M = 1e-4
 """The EE point is checked as a ball this small [m] (its radius added back to the margins)."""
@@ -33,7 +34,7 @@ class HullMargins:
     """See the module docstring. Levels are made by `level(...)`; obstacles held where
     `set_obstacles` last put them (every level follows)."""
 
-    def __init__(self, obstacles: Sequence[Obstacle], urdf_path: str) -> None:
+    def __init__(self, obstacles: Sequence[Obstacle], urdf_path: str, ee_link: str | None = None) -> None:
         import coal
         import pinocchio as pin
 
@@ -42,6 +43,7 @@ class HullMargins:
         self.data = self.model.createData()
         self._links = [(joint, placement, hull) for joint, placement, hull, *_ in parts if joint > 0]
         self.num_links = len(self._links)
+        self._ee_joint, self._ee_offset = ee_anchor(self.model, ee_link)
         self._levels: list[tuple[Any, Any, np.ndarray, float]] = []
         self._pools: dict[int, Any] = {}
         """Per level, its one-manager broadphase pool for `clear_batch` (built when first asked)."""
@@ -54,8 +56,7 @@ class HullMargins:
         geometry = pin.GeometryModel()
         for k, (joint, placement, hull) in enumerate(self._links):
             geometry.addGeometryObject(pin.GeometryObject(f"link_{k}_hull", joint, placement, hull))
-        ee_joint = self.model.njoints - 1
-        geometry.addGeometryObject(pin.GeometryObject("ee_point", ee_joint, pin.SE3.Identity(),
+        geometry.addGeometryObject(pin.GeometryObject("ee_point", self._ee_joint, pin.SE3(np.eye(3), self._ee_offset),
                                                       coal.Sphere(EE_POINT_RADIUS_M)))
         first = self.num_links + 1
         for j, obstacle in enumerate(self.obstacles):

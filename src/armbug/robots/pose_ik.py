@@ -81,16 +81,17 @@ def pose_shortfall_m(sim: ArmSimulation, arm_clearance_m: float, ee_link_clearan
 
 def solve_clear_pose_ik(sim: ArmSimulation, x_world: NDArray[np.float64], quat_xyzw: NDArray[np.float64],
                         arm_clearance_m: float, ee_link_clearance_m: float, rng: np.random.Generator,
-                        seeds_rad: Sequence[NDArray[np.float64]], capsules: bool = False) -> NDArray[np.float64] | None:
+                        seeds_rad: Sequence[NDArray[np.float64]], capsules: bool = False,
+                        restarts: int = POSE_IK_RESTARTS) -> NDArray[np.float64] | None:
     """The first clear configuration [rad] (n,) with the EE at x [m] (0.1 mm) and at the orientation
-    [x, y, z, w] (0.05 deg): from each of `seeds_rad` in turn, then POSE_IK_RESTARTS random seeds;
+    [x, y, z, w] (0.05 deg): from each of `seeds_rad` in turn, then `restarts` random seeds;
     clear = every link within CLEAR_IK_TOLERANCE_M of its clearance [m] or farther (on the meshes,
     and with `capsules` on the QP's capsules) and no non-adjacent pair nearer than the self
     clearance. None when there is none. Moves the arm."""
     x_world = np.asarray(x_world, dtype=float)
     quat_xyzw = np.asarray(quat_xyzw, dtype=float)
     spec = sim.spec
-    randoms = (rng.uniform(spec.joint_lower_rad, spec.joint_upper_rad) for _ in range(POSE_IK_RESTARTS))
+    randoms = (rng.uniform(spec.joint_lower_rad, spec.joint_upper_rad) for _ in range(restarts))
     for seed in (*seeds_rad, *randoms):
         q, position, angle = refine_pose(sim, x_world, quat_xyzw, seed)
         if position > IK_TOLERANCE_M or angle > POSE_IK_TOLERANCE_RAD:
@@ -116,6 +117,12 @@ class PoseGoalSearch:
         """From the seeds, then the random restarts (solve_clear_pose_ik)."""
         return solve_clear_pose_ik(self._sim, self._x, self._quat, *self._clearances, self._rng, seeds_rad,
                                    self._capsules)
+
+    def near(self, q_rad: NDArray[np.float64]) -> NDArray[np.float64] | None:
+        """The clear pose goal Newton's iterations reach from q [rad] alone (no restarts: the arm's
+        own branch, near in joint space), or None."""
+        return solve_clear_pose_ik(self._sim, self._x, self._quat, *self._clearances, self._rng, [q_rad],
+                                   self._capsules, restarts=0)
 
     def close(self) -> None:
         self._sim.close()

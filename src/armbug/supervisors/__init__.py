@@ -7,6 +7,7 @@ run with an `ArmAwareSupervisor`; see supervisors.arm_aware.
 
 from __future__ import annotations
 
+import importlib.util
 from collections.abc import Sequence
 
 import numpy as np
@@ -18,6 +19,7 @@ from ..core.robot_spec import RobotSpec
 from ..planners import Planner
 from .arm_aware import ArmAwareSupervisor, SupervisorCounters
 from .clearance import ArmClearanceChecker
+from .pose_finish import NearGoal, PoseFinish, PoseFinishChecker
 
 SUPERVISOR_METRICS = ("fallback_count", "fallback_time", "planning_time", "planning_attempts", "rechoices", "handbacks",
                       "replans", "planning_capped", "planning_checks", "time_law_time",
@@ -55,5 +57,33 @@ def make_supervisor(planner: Planner, obstacles: Sequence[Obstacle], d_min_m: fl
                               look_at_start=arm_clearance_rows and planner.name == "arm-aware", pose_goal=pose_goal)
 
 
-__all__ = ["SUPERVISOR_METRICS", "UNSUPERVISED_METRICS", "ArmAwareSupervisor", "ArmClearanceChecker",
-           "SupervisorCounters", "make_supervisor", "supervision_clearances"]
+POSE_FINISH_MODULES = ("ompl", "toppra", "pinocchio")
+"""What a pose finish plans, times and checks with (the `plan` extra); without them a pose target is
+the QP's orientation task alone."""
+
+
+def pose_finish_available() -> bool:
+    """Whether the `plan` extra a PoseFinish needs is installed."""
+    return all(importlib.util.find_spec(m) is not None for m in POSE_FINISH_MODULES)
+
+
+def make_pose_finish(obstacles: Sequence[Obstacle], d_min_m: float, arm_clearance_m: float,
+                     ee_link_clearance_m: float, q_goal_rad: np.ndarray, target_world: np.ndarray, dt_s: float,
+                     ee_speed_cap_m_s: float, seed_rng: np.random.Generator, spec: RobotSpec | None = None,
+                     capsules: bool = False, near_goal: NearGoal | None = None,
+                     self_clearance_m: float | None = None) -> PoseFinish:
+    """A pose target's finish (supervisors.pose_finish): clearances [m] as the controller keeps
+    them (`capsules`: the QP keeps them on its capsule model, plans are checked on it too), the clear
+    pose goal configuration q [rad], the target position [m], the control period [s], the planner's
+    EE speed cap [m/s]; OMPL seeded from `seed_rng`; `near_goal`: q -> a clear pose goal on the arm's
+    own branch (or None); `self_clearance_m` [m]: the QP's self rows' (None: no self rows)."""
+    import toppra  # noqa: F401  (the time law's library: its import, seconds, is not a plan's)
+
+    checker = PoseFinishChecker(obstacles, d_min_m, arm_clearance_m, ee_link_clearance_m, spec=spec,
+                                capsules=capsules, self_clearance_m=self_clearance_m)
+    return PoseFinish(checker, q_goal_rad, target_world, dt_s, ee_speed_cap_m_s, seed_rng, near_goal)
+
+
+__all__ = ["POSE_FINISH_MODULES", "SUPERVISOR_METRICS", "UNSUPERVISED_METRICS", "ArmAwareSupervisor",
+           "ArmClearanceChecker", "PoseFinish", "SupervisorCounters", "make_pose_finish", "make_supervisor",
+           "pose_finish_available", "supervision_clearances"]

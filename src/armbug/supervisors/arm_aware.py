@@ -256,6 +256,12 @@ class ArmAwareSupervisor:
                 return self._track(self.tracker, q_rad)
         return None
 
+    def skip(self) -> None:
+        """Another supervisor (a pose finish) drove the arm this step: the clock runs on, the stall
+        window restarts."""
+        self.time_s += self.dt_s
+        self.stall.clear()
+
     def _track(self, tracker: PlanTracker, q_rad: np.ndarray) -> np.ndarray:
         self.counters.fallback_time_s += self.dt_s
         qd = tracker.reference(q_rad)

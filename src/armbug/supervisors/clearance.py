@@ -65,7 +65,7 @@ class ArmClearanceChecker:
                  spec: RobotSpec | None = None) -> None:
         self.obstacles = [o.clone() for o in obstacles]
         self.sim = ArmSimulation(self.obstacles, "kinematic", spec=spec)
-        self.hulls = HullArm(self.obstacles, loadable_urdf(self.sim.spec))
+        self.hulls = HullArm(self.obstacles, loadable_urdf(self.sim.spec), self.sim.spec.ee_link)
         self._hulls_now: HullArm | None = None
         self._is_ee_link = self.sim.spec.ee_body_mask[:self.hulls.num_links]
         self._ee_mask = self.sim.spec.ee_body_mask
@@ -79,7 +79,7 @@ class ArmClearanceChecker:
         self.counters = CheckCounters()
         self._lower = self.sim.spec.joint_lower_rad
         self._upper = self.sim.spec.joint_upper_rad
-        self.margins = HullMargins(self.obstacles, loadable_urdf(self.sim.spec))
+        self.margins = HullMargins(self.obstacles, loadable_urdf(self.sim.spec), self.sim.spec.ee_link)
         for _ in range(4):                   # (strict, relaxed) x (clearance + HULL_EXCESS_M, clearance)
             self.margins.level(np.zeros(self.margins.num_links), 0.0)
         self._set_levels(relaxed=False)
@@ -184,7 +184,7 @@ class ArmClearanceChecker:
         the relaxed zone's depth and RECHECK_SLACK_M (a plan's states near its ends may be that
         deep, by construction), the EE point at d_min less RELAXED_EE_POINT_M."""
         if self._hulls_now is None:
-            self._hulls_now = HullArm(obstacles, loadable_urdf(self.sim.spec))
+            self._hulls_now = HullArm(obstacles, loadable_urdf(self.sim.spec), self.sim.spec.ee_link)
         else:
             self._hulls_now.set_obstacles(obstacles)
         hulls = self._hulls_now
@@ -214,7 +214,7 @@ class ArmClearanceChecker:
             return
         self.sim.close()
         self.obstacles = [o.clone() for o in obstacles]
-        self.sim = ArmSimulation(self.obstacles, "kinematic")
+        self.sim = ArmSimulation(self.obstacles, "kinematic", spec=self.sim.spec)
         self.hulls.set_obstacles(self.obstacles)
         self.margins.set_obstacles(self.obstacles)
         self._relaxed_for = b""
