@@ -268,12 +268,12 @@ class JointBox:
         self.speed_rad_s: list[float] = speed_rad_s.tolist()
         """Per joint, |qd| [rad/s] within the box whatever q (the speed limit x its safety)."""
 
-    def fill_bounds(self, q_rad: np.ndarray, timestep_s: float, bounds: np.ndarray) -> None:
-        """Write the intersected bounds at q [rad] into bounds (2, n) = (lower; upper) [rad/s] in
-        place: per joint the arithmetic of `fill` (room = limit - q, times the rate, clipped to
-        the speed box) on Python floats, two row writes (at n = 7 numpy's per-call cost is most
-        of the time). Clipping by comparisons gives np.maximum/np.minimum's values: room is never
-        nan (q is finite), and the clip values' zeros are +0.0 as a room of exactly 0 is."""
+    def bound_lists(self, q_rad: np.ndarray, timestep_s: float) -> tuple[list[float], list[float]]:
+        """The intersected bounds at q [rad] as floats, lower (n,) and upper (n,) [rad/s]: per joint
+        the arithmetic of `fill` (room = limit - q, times the rate, clipped to the speed box) on
+        Python floats (at n = 7 numpy's per-call cost is most of the time). Clipping by comparisons
+        gives np.maximum/np.minimum's values: room is never nan (q is finite), and the clip values'
+        zeros are +0.0 as a room of exactly 0 is."""
         rate = min(self._position.gain_1_s, 1.0 / timestep_s)
         lower, upper = [], []
         for q, (low, high, speed) in zip(q_rad.tolist(), self._box):
@@ -281,8 +281,11 @@ class JointBox:
             lower.append(0.0 if a > 0.0 else (a if a > -speed else -speed))
             b = (high - q) * rate
             upper.append(speed if b > speed else (b if b > 0.0 else 0.0))
-        bounds[0] = lower
-        bounds[1] = upper
+        return lower, upper
+
+    def fill_bounds(self, q_rad: np.ndarray, timestep_s: float, bounds: np.ndarray) -> None:
+        """Write `bound_lists` at q [rad] into bounds (2, n) = (lower; upper) [rad/s] in place."""
+        bounds[0], bounds[1] = self.bound_lists(q_rad, timestep_s)
 
     def fill(self, q_rad: np.ndarray, timestep_s: float, lower: np.ndarray, upper: np.ndarray) -> None:
         """Write the intersected bounds at q [rad] into lower (n,), upper (n,) [rad/s] (the

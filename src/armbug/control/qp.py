@@ -305,14 +305,17 @@ class QpController(Controller):
         slack's are 0 and sigma_max."""
         n = self._n
         ws = self._workspace
+        if self.bound_constraints == self._joint_box.constraints:      # the box on floats, one write each
+            lower, upper = self._joint_box.bound_lists(inp.q_rad, inp.timestep_s)
+            lower.append(0.0)
+            upper.append(self.params.slack_max)
+            ws.write_bounds(lower, upper)
+            return
         lb, ub = ws.lb_qd, ws.ub_qd
-        if self.bound_constraints == self._joint_box.constraints:
-            self._joint_box.fill_bounds(inp.q_rad, inp.timestep_s, ws.bounds_qd)
-        else:
-            lb.fill(-np.inf)
-            ub.fill(np.inf)
-            for constraint in self.bound_constraints:
-                constraint.intersect_bounds(inp, lb, ub)
+        lb.fill(-np.inf)
+        ub.fill(np.inf)
+        for constraint in self.bound_constraints:
+            constraint.intersect_bounds(inp, lb, ub)
         ws.lb[n], ws.ub[n] = 0.0, self.params.slack_max
 
     def _fill_cost_and_rows(self, inp: ControlInput) -> int:

@@ -71,6 +71,11 @@ class QpWorkspace:
             self._views[m] = found
         return found
 
+    def write_bounds(self, lb: Sequence[float], ub: Sequence[float]) -> None:
+        """lb[:k], ub[:k] = lb, ub (k <= n + 1 floats each, one call each)."""
+        self._bounds_buffer.write(0, lb)
+        self._bounds_buffer.write(self._h_start - self.num_vars, ub)
+
     def write_h(self, start: int, values: Sequence[float]) -> None:
         """h[start:start + len(values)] = values [m/s] (floats, one call; rows within `reserve`'s)."""
         self._bounds_buffer.write(self._h_start + start, values)
