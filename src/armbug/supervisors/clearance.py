@@ -137,6 +137,8 @@ class ArmClearanceChecker:
         call (HullMargins.clear_batch)."""
         states = np.asarray(states_rad, dtype=float).reshape(-1, len(self._lower))
         k, start, size = len(states), 0, FIRST_BATCH
+        if k <= size:
+            return self._first_invalid_in(states, relaxed)
         while start < k:                     # batches of doubling size: an early failure wastes little
             stop = min(k, start + size)
             bad = self._first_invalid_in(states[start:stop], relaxed[start:stop])
@@ -148,6 +150,15 @@ class ArmClearanceChecker:
     def _first_invalid_in(self, states: np.ndarray, relaxed: np.ndarray) -> int:
         """`first_invalid` of one batch (k, n), the outer level in one call per relaxation."""
         k = len(states)
+        same = bool(relaxed[0]) if k and (relaxed.all() or not relaxed.any()) else None
+        if same is not None and not ((states < self._lower).any() or (states > self._upper).any()):
+            clear = self.margins.clear_batch(2 if same else 0, states) if k > 1 else \
+                np.array([self.margins.clear(2 if same else 0, states[0])])
+            if clear.all():                  # the common case: every state inside the limits and clear
+                self.counters.checks += k
+                self.counters.hull_checks += k
+                return k
+            return self._first_invalid_after(states, relaxed, np.ones(k, dtype=bool), clear)
         inside = ~(np.any(states < self._lower, axis=1) | np.any(states > self._upper, axis=1))   # (k,)
         clear = np.zeros(k, dtype=bool)
         for level, wanted in ((0, False), (2, True)):
@@ -156,7 +167,13 @@ class ArmClearanceChecker:
                 clear[rows[0]] = self.margins.clear(level, states[rows[0]])
             elif len(rows) > 1:
                 clear[rows] = self.margins.clear_batch(level, states[rows])
-        done = 0
+        return self._first_invalid_after(states, relaxed, inside, clear)
+
+    def _first_invalid_after(self, states: np.ndarray, relaxed: np.ndarray, inside: np.ndarray,
+                             clear: np.ndarray) -> int:
+        """`first_invalid` of a batch (k, n) whose states inside the limits and clearing the outer
+        level are known ((k,) bool each): the others asked in turn, the counters kept."""
+        k, done = len(states), 0
         for i in np.flatnonzero(~clear).tolist():
             self.counters.checks += i - done + 1
             self.counters.hull_checks += i - done + (1 if inside[i] else 0)

@@ -112,10 +112,14 @@ def _far_pairs(candidates: Sequence[np.ndarray], obstacles: Sequence[Obstacle], 
     return out
 
 
+_DAMPED_EYE = DAMPING_M ** 2 * np.eye(3)
+"""The least-squares step's damping term (3, 3) [m^2]."""
+
+
 def _step(jac: np.ndarray, error_m: np.ndarray, null_rad: np.ndarray) -> np.ndarray:
     """The damped least-squares joint step [rad] for the EE error [m], plus NULL_GAIN of null_rad
     [rad] in the Jacobian's (3, n) null space."""
-    gram = jac @ jac.T + DAMPING_M ** 2 * np.eye(3)
+    gram = jac @ jac.T + _DAMPED_EYE
     projector = np.eye(jac.shape[1]) - jac.T @ np.linalg.solve(gram, jac)
     out: np.ndarray = jac.T @ np.linalg.solve(gram, error_m) + projector @ (NULL_GAIN * null_rad)
     return out
@@ -146,13 +150,14 @@ def follow_polyline(q_start_rad: np.ndarray, polyline: np.ndarray, q_null_rad: n
         x, jac = kinematics(q)
         error = x_target - x
         free = np.ones(n, dtype=bool)
-        for _ in range(LIMIT_PASSES):       # joints a step would push through a limit are held
-            dq = _step(jac * free, error, (q_null_rad - q) * free)
-            blocked = free & (((q + dq) < lower_rad) | ((q + dq) > upper_rad))
-            if not np.any(blocked):
+        for held in range(LIMIT_PASSES):    # joints a step would push through a limit are held
+            dq = _step(jac * free, error, (q_null_rad - q) * free) if held else _step(jac, error, q_null_rad - q)
+            moved = q + dq
+            blocked = free & ((moved < lower_rad) | (moved > upper_rad))
+            if not blocked.any():
                 break
             free &= ~blocked
-        q_next = np.clip(q + dq, lower_rad, upper_rad)
+        q_next = np.minimum(np.maximum(q + dq, lower_rad), upper_rad)    # np.clip's values, without its dispatch
         pieces = max(1, int(math.ceil(float(np.linalg.norm(q_next - q)) / resolution_rad)))
         states = q + (q_next - q) * (np.arange(1, pieces + 1) / pieces)[:, None]    # (pieces, n)
         if first_invalid is not None:
