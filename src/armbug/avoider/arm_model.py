@@ -14,6 +14,7 @@ with the joints' motion). Pinocchio and coal are the `dynamics` extra.
 from __future__ import annotations
 
 import math
+import operator
 from collections.abc import Sequence
 from typing import Any
 
@@ -242,7 +243,7 @@ class PinocchioArm:
             self._self_due = [-math.inf] * count
             meshes.last_distance_m = [-math.inf] * count
         else:
-            self._self_motion_rad += sum([abs(a - b) for a, b in zip(q, self._self_q)])
+            self._self_motion_rad += sum(map(abs, map(operator.sub, q, self._self_q)))   # the sum of |dq|, in order
         self._self_q = q
         floor_m = within_m + SELF_BOUND_TOLERANCE_M
         due = self._self_due
