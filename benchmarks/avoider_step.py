@@ -15,8 +15,8 @@ The two alternate scenario by scenario, so that a drift of the machine's speed f
 Each step is timed with time.perf_counter_ns; medians [us]. `parts` times the Avoider's
 pieces in a second, instrumented pass (its own medians; they sum to a little less than the
 step): `kinematics` (Pinocchio: joint placements, EE Jacobian, every capsule-obstacle
-distance and the self-row pairs' capsule screens), `planner`, `self_rows` (the QP's self-clearance
-rows: the screened pairs' link meshes, avoider.self_meshes), `controller` (input built, QP or DLS
+distance), `planner`, `self_rows` (the QP's self-clearance rows: the link meshes of the pairs
+that may have come near, avoider.self_meshes), `controller` (input built, QP or DLS
 solved) and, for the QP,
 `qp_solve` (its daqp call alone, part of `controller`) and `daqp_internal` (daqp's own setup
 + solve time from its result: the C part of `qp_solve`). For the QP, `step_no_self_rows_us`
