@@ -23,6 +23,7 @@ from armbug.robots.hull_margins import HullMargins
 from armbug.supervisors import arm_aware
 from armbug.supervisors.clearance import ArmClearanceChecker
 from armbug.supervisors.ee_line import candidate_polylines, follow_polyline
+from armbug.supervisors.ee_points import EePoints
 from armbug.supervisors.ompl_fallback import plan_joint_path
 from armbug.supervisors.plan_tracking import PlanTracker, PlanValidity, predicted
 from armbug.supervisors.smoothing import ee_length_m, random_ee_shortcut, round_corners
@@ -127,6 +128,24 @@ def test_batched_checks_answer_and_count_as_one_check_at_a_time() -> None:
         batched.close()
         single.close()
     assert outcomes == {0, 1, 2}                     # failing at once, later, and never all seen
+
+
+def test_remembered_ee_points_give_the_same_ee_lengths_bit_for_bit() -> None:
+    """`ee_length_m` through EePoints (remembered configurations and sampled segments) equals it
+    through the plain forward kinematics exactly, asked twice (the second time from the memo)."""
+    hulls = HullArm([], urdf_file_path())
+    points, fresh = EePoints(hulls), HullArm([], urdf_file_path())
+
+    def plain(q: np.ndarray) -> np.ndarray:
+        fresh.place(q)
+        return fresh.ee_position_world()
+
+    rng = np.random.default_rng(5)
+    for _ in range(20):
+        vertices = rng.uniform(iiwa.JOINT_LOWER_RAD, iiwa.JOINT_UPPER_RAD, size=(int(rng.integers(2, 6)), 7))
+        expected = ee_length_m(vertices, plain)
+        assert ee_length_m(vertices, points) == expected
+        assert ee_length_m(vertices, points) == expected
 
 
 def test_ee_line_follows_the_straight_line_and_stops_at_an_invalid_state() -> None:

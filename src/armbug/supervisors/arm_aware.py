@@ -61,6 +61,7 @@ from ..planners import Mode, Planner
 from ..robots.ik import clear_ik_near, position_ik_near
 from .clearance import ArmClearanceChecker
 from .ee_line import follow_polyline, iter_candidate_polylines
+from .ee_points import EePoints
 from .ompl_fallback import STATE_RESOLUTION, JointPlan, densify, plan_joint_path, relaxed_validity
 from .plan_tracking import ObstaclesAt, PlanTracker, PlanValidity
 from .plan_watch import WATCH_HORIZON_S, WatchClock
@@ -190,6 +191,9 @@ class ArmAwareSupervisor:
                  plan_at_start: bool, time_cap_s: float = PLANNING_TIME_CAP_S, look_at_start: bool = False,
                  pose_goal: bool = False) -> None:
         self.planner, self.checker = planner, checker
+        self._ee_position = EePoints(checker.hulls)
+        """q [rad] -> the EE point [m] (3,) (the checker's hull model: no PyBullet; remembered, as are
+        the smoothing's sampled segments: supervisors/ee_points.py)."""
         self.q_target_rad = np.array(q_target_rad, dtype=float)
         self.pose_goal = pose_goal
         """q_target is a pose target's goal configuration (position and orientation): plans end there
@@ -495,10 +499,6 @@ class ArmAwareSupervisor:
         acceleration (ACCEL_TIME_S) limits and the planner's EE speed cap."""
         limits = self.checker.sim.spec.joint_speed_limit_rad_s
         return time_plan(path_rad, limits, limits / ACCEL_TIME_S, self._ee_position, self.ee_speed_cap_m_s)
-
-    def _ee_position(self, q_rad: np.ndarray) -> np.ndarray:
-        """The EE point [m] (3,) at q [rad] (the checker's hull model: no PyBullet; read-only, remembered)."""
-        return self.checker.hulls.ee_position_at(q_rad)
 
     def _plan(self, q_rad: np.ndarray, backoff_rad: list[np.ndarray]) -> JointPlan:
         """One planning attempt in up to five stages, within the attempt's time cap in all:

@@ -45,10 +45,26 @@ def _segment(a: np.ndarray, b: np.ndarray, step_rad: float) -> np.ndarray:
     return out
 
 
+def segment_states(a: np.ndarray, b: np.ndarray, step_rad: float) -> np.ndarray:
+    """States (k + 1, n) from a to b, no joint moving more than step_rad between neighbours (`_segment`)."""
+    return _segment(a, b, step_rad)
+
+
+def _sampled_ee(states: np.ndarray, ee_position: EePosition) -> np.ndarray:
+    """The EE points (k, 3) [m] of the joint states (m, n) sampled at EE_SAMPLE_RAD per segment
+    (every segment's samples, its end left out, then the last state): from the callable's
+    remembered segments when it has `segment_points` (supervisors/ee_points.py: the same values)."""
+    segment_points = getattr(ee_position, "segment_points", None)
+    if segment_points is not None:
+        return np.vstack([segment_points(a, b, EE_SAMPLE_RAD) for a, b in zip(states[:-1], states[1:])]
+                         + [ee_position(states[-1])[None]])
+    dense = np.vstack([_segment(a, b, EE_SAMPLE_RAD)[:-1] for a, b in zip(states[:-1], states[1:])] + [states[-1:]])
+    return np.array([ee_position(q) for q in dense])
+
+
 def ee_length_m(states: np.ndarray, ee_position: EePosition) -> float:
     """The EE path length [m] through the joint states (k, n), each segment sampled at EE_SAMPLE_RAD."""
-    dense = np.vstack([_segment(a, b, EE_SAMPLE_RAD)[:-1] for a, b in zip(states[:-1], states[1:])] + [states[-1:]])
-    x = np.array([ee_position(q) for q in dense])
+    x = _sampled_ee(states, ee_position)
     return float(np.sum(np.linalg.norm(np.diff(x, axis=0), axis=1)))
 
 
@@ -141,8 +157,8 @@ def random_ee_shortcut(vertices: np.ndarray, valid: Valid, ee_position: EePositi
 
 def _ee_arc(path: np.ndarray, ee_position: EePosition) -> tuple[np.ndarray, np.ndarray]:
     """The polyline's sample parameters (k,) and the EE's arc length [m] (k,) at each."""
-    samples, params = _knots(path, EE_SAMPLE_RAD)
-    x = np.array([ee_position(q) for q in samples])
+    _, params = _knots(path, EE_SAMPLE_RAD)
+    x = _sampled_ee(path, ee_position)                       # the EE points of those samples
     return params, np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(x, axis=0), axis=1))])
 
 
