@@ -464,6 +464,8 @@ class BoundaryFollowingPlanner(Planner):
 
     def _follow(self, x: FloatVec, d: float, n: FloatVec, obstacle: Obstacle) -> PlannerOutput:
         """Velocity along the boundary in the following plane [m/s]."""
+        if len(x) == 3:
+            return self._follow_3d(x, d, n, obstacle)
         p = self.params
         tangent, norm = rotate_in_plane_floats(n, self._e1, self._e2)
         if norm <= PARALLEL_EPS:                         # n along the plane normal: re-plan
@@ -485,6 +487,43 @@ class BoundaryFollowingPlanner(Planner):
         if len(x) == 3:
             v = fv.combine(1.0, v, -p.plane_gain, self._off_plane(x, obstacle))
         self._v_prev = v = cap_speed_floats(v, p.max_speed)
+        return PlannerOutput(np.array(v), FOLLOW, tangent, n)
+
+    def _follow_3d(self, x: FloatVec, d: float, n: FloatVec, obstacle: Obstacle) -> PlannerOutput:
+        """`_follow` in 3-D with its float helpers written out (rotate_in_plane_floats, fv.combine,
+        fv.scale, cap_speed_floats: the same operations in the same order, without ten calls)."""
+        p = self.params
+        n0, n1, n2 = n
+        (a0, a1, a2), (b0, b1, b2) = self._e1, self._e2
+        k1, k2 = n0 * a0 + n1 * a1 + n2 * a2, -(n0 * b0 + n1 * b1 + n2 * b2)     # n . e1, -(n . e2)
+        c0, c1, c2 = k1 * b0 + k2 * a0, k1 * b1 + k2 * a1, k1 * b2 + k2 * a2
+        norm = math.sqrt(c0 * c0 + c1 * c1 + c2 * c2)
+        if norm > PARALLEL_EPS:
+            tangent: FloatVec = (c0 / norm, c1 / norm, c2 / norm)
+        else:                                            # n along the plane normal: re-plan
+            self._set_frame(n, fv.sub(self._goal, x), obstacle)
+            tangent = rotate_in_plane_floats(n, self._e1, self._e2)[0]
+        t0, t1, t2 = tangent
+        excess = d - self.d_min
+        if excess > 0.0:
+            # Head along the tangent from x to the boundary (ball of radius R round the centre).
+            radius = obstacle.curvature_radius_m + self.d_min
+            sin_a = radius / (radius + excess)
+            cos_a = -math.sqrt(max(0.0, 1.0 - sin_a * sin_a))
+            speed = p.max_speed
+            v0, v1, v2 = (speed * (sin_a * t0 + cos_a * n0), speed * (sin_a * t1 + cos_a * n1),
+                          speed * (sin_a * t2 + cos_a * n2))
+        else:
+            speed, radial = p.max_speed, -(p.radial_gain * excess)
+            v0, v1, v2 = speed * t0 + radial * n0, speed * t1 + radial * n1, speed * t2 + radial * n2
+        o0, o1, o2 = self._off_plane(x, obstacle)
+        pull = -p.plane_gain
+        v0, v1, v2 = 1.0 * v0 + pull * o0, 1.0 * v1 + pull * o1, 1.0 * v2 + pull * o2
+        length = math.sqrt(v0 * v0 + v1 * v1 + v2 * v2)
+        if length > p.max_speed:
+            k = p.max_speed / length
+            v0, v1, v2 = k * v0, k * v1, k * v2
+        self._v_prev = v = (v0, v1, v2)
         return PlannerOutput(np.array(v), FOLLOW, tangent, n)
 
     def _corner_factor(self, x: FloatVec, tangent: FloatVec) -> float:
