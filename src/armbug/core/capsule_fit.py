@@ -216,3 +216,36 @@ def capsule_pair_rows(ends_a: tuple[np.ndarray, np.ndarray, np.ndarray], ends_b:
     length = np.sqrt(np.sum(gap * gap, axis=1))
     unit = gap / np.maximum(length, SEGMENT_EPS)[:, None]
     return length - ends_a[2] - ends_b[2], on_a - unit * ends_a[2][:, None], on_b + unit * ends_b[2][:, None]
+
+
+def pairs_near_at(arm: UrdfArm, q_rad: NDArray[np.float64], pairs: tuple[tuple[int, int], ...],
+                  within_m: float) -> tuple[tuple[int, int], ...]:
+    """The link pairs (PyBullet indices, -1 the root) whose single fitted capsules (`fit_capsules`,
+    one per link, as the QP's model) are nearer than `within_m` [m] at q [rad]: for a plain URDF
+    arm, the pairs that touch by design at its home posture (a wrist whose meshes overlap), left
+    out of the self checks as MoveIt's setup assistant disables its "default" collisions."""
+    frames = link_frames(arm, q_rad)
+    capsules: dict[int, tuple[np.ndarray, np.ndarray, float] | None] = {}
+
+    def world_capsule(k: int) -> tuple[np.ndarray, np.ndarray, float] | None:
+        if k not in capsules:
+            name = arm.root if k < 0 else arm.link_names[k]
+            vertices = link_collision_vertices(arm, name)
+            if vertices.size == 0:
+                capsules[k] = None
+            else:
+                rotation, position = (np.eye(3), np.zeros(3)) if k < 0 else frames[k]
+                a, b, radius = fit_capsules(vertices, 1)[0]
+                capsules[k] = (rotation @ a + position, rotation @ b + position, radius)
+        return capsules[k]
+
+    near = []
+    for a, b in pairs:
+        ca, cb = world_capsule(a), world_capsule(b)
+        if ca is None or cb is None:
+            continue
+        gap = capsule_pair_rows((ca[0][None], ca[1][None], np.array([ca[2]])),
+                                (cb[0][None], cb[1][None], np.array([cb[2]])))[0]
+        if float(gap[0]) < within_m:
+            near.append((a, b))
+    return tuple(near)

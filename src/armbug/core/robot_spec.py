@@ -36,6 +36,9 @@ SELF_CLEARANCE_M = 0.01
 """Non-adjacent links keep at least this apart [m] unless the arm's data says otherwise."""
 SELF_PAIR_MIN_BODIES = 2
 """Two links are checked against each other when their counts of moving joints differ by this or more."""
+NO_EFFORT_MOTOR_FORCE_N_M = 300.0
+"""Force of the dynamic simulation's velocity motors [N m] on an arm whose URDF gives no positive
+efforts (the iiwa URDF's value)."""
 MAX_SPEED_LIMIT_RAD_S = 100.0
 """A joint speed limit above this [rad/s] is not a real arm's."""
 
@@ -85,6 +88,10 @@ class RobotSpec:
     """The non-adjacent pairs that can meet inside the joint limits (the data file's `self_pairs`,
     from robots.self_pairs); None: every non-adjacent pair (`self_row_pairs`)."""
     speed_source: str = ""
+    self_pairs_excluded: tuple[tuple[int, int], ...] = ()
+    """Non-adjacent pairs left out of every self check: for a plain URDF arm, those whose capsules
+    are nearer than `self_clearance_m` at the home posture (they touch by design,
+    `capsule_fit.pairs_near_at`); a named arm's data file lists its own `self_pairs` instead."""
 
     @property
     def num_joints(self) -> int:
@@ -114,7 +121,7 @@ class RobotSpec:
         counts = {-1: 0, **dict(enumerate(self.link_joint_count))}
         links = sorted(counts)
         return tuple((a, b) for i, a in enumerate(links) for b in links[i + 1:]
-                     if abs(counts[a] - counts[b]) >= SELF_PAIR_MIN_BODIES)
+                     if abs(counts[a] - counts[b]) >= SELF_PAIR_MIN_BODIES and (a, b) not in self.self_pairs_excluded)
 
     @property
     def self_row_pairs(self) -> tuple[tuple[int, int], ...]:
@@ -196,6 +203,8 @@ def _from_urdf(arm: UrdfArm, name: str, urdf: str, data: dict[str, Any], speed_l
         torque = efforts
     force = limits.get("motor_force", "urdf")
     motor = torque if force == "torque" else (efforts if np.all(np.isfinite(efforts) & (efforts > 0.0)) else None)
+    if motor is None:                                   # a URDF with efforts 0 or none (ROS-Industrial's)
+        motor = np.full(n, NO_EFFORT_MOTOR_FORCE_N_M)
     home = _vector(data, "home_q_rad", n, where)
     if home is None:
         home = np.clip(np.zeros(n), lower, upper) if np.all(lower <= 0.0) and np.all(upper >= 0.0) \
@@ -222,6 +231,12 @@ def _from_urdf(arm: UrdfArm, name: str, urdf: str, data: dict[str, Any], speed_l
 
         mesh_reach, capsule_reach = ee_body_reach_m(arm, home, spec_links, n)
     frozen = tuple((k, _frozen(arm, k)) for k in arm.frozen)
+    self_clearance = float(data.get("self_clearance_m", SELF_CLEARANCE_M))
+    excluded: tuple[tuple[int, int], ...] = ()
+    if not data:                                            # a plain URDF: its by-design contacts
+        from .capsule_fit import pairs_near_at
+
+        excluded = pairs_near_at(arm, home, _non_adjacent_pairs(spec_links), self_clearance)
     return RobotSpec(
         name=name, joint_lower_rad=lower, joint_upper_rad=upper, joint_speed_limit_rad_s=speed, home_q_rad=home,
         ee_link_index=ee_index, joint_torque_limit_n_m=torque, urdf=urdf, urdf_file=arm.path, ee_link=arm.ee_link,
@@ -229,10 +244,18 @@ def _from_urdf(arm: UrdfArm, name: str, urdf: str, data: dict[str, Any], speed_l
         joint_names=tuple(j.name for j in chain), motor_force_n_m=motor, frozen_joints=frozen,
         shoulder_world_m=shoulder, reach_m=float(reach), workspace_yaw_rad=math.radians(workspace.get("yaw_deg", 0.0)),
         ee_link_reach_mesh_m=mesh_reach, ee_link_reach_capsule_m=capsule_reach, tangent=str(data.get("tangent", "up")),
-        self_clearance_m=float(data.get("self_clearance_m", SELF_CLEARANCE_M)),
+        self_clearance_m=self_clearance, self_pairs_excluded=excluded,
         self_row_pairs_given=_self_pairs(arm, data, spec_links),
         speed_source=str(limits.get("speed_source", "the URDF's velocity limits" if speed_limit_rad_s is None
                                     else "--speed-limit")))
+
+
+def _non_adjacent_pairs(link_joint_count: tuple[int, ...]) -> tuple[tuple[int, int], ...]:
+    """Every link pair (a < b, -1 the root) with at least one rigid body between them."""
+    counts = {-1: 0, **dict(enumerate(link_joint_count))}
+    links = sorted(counts)
+    return tuple((a, b) for i, a in enumerate(links) for b in links[i + 1:]
+                 if abs(counts[a] - counts[b]) >= SELF_PAIR_MIN_BODIES)
 
 
 def _self_pairs(arm: UrdfArm, data: dict[str, Any],

@@ -116,21 +116,29 @@ def _attr_float(element: ET.Element | None, name: str) -> float:
 
 def resolve_mesh_path(filename: str, urdf_dir: str) -> str:
     """An absolute mesh path: `package://PKG/rest` and relative names are looked up from the
-    URDF's folder and its parents (as PyBullet does); the name as given when nothing exists."""
+    URDF's folder and its parents (as PyBullet does), then, for a `package://` name, `rest`
+    without the package's name from the same folders (a URDF shipped inside its own package,
+    whose folder is named otherwise, e.g. `abb_irb140_support` meshes in
+    `abb_irb140_description/`); the name as given from the URDF's folder when nothing exists."""
     rest = filename[len("package://"):] if filename.startswith("package://") else filename
     if filename.startswith("file://"):
         rest = filename[len("file://"):]
     if os.path.isabs(rest):
         return rest
-    folder = urdf_dir
-    while True:
-        candidate = os.path.join(folder, rest)
-        if os.path.exists(candidate):
-            return os.path.abspath(candidate)
-        parent = os.path.dirname(folder)
-        if parent == folder:
-            return os.path.abspath(os.path.join(urdf_dir, rest))
-        folder = parent
+    tries = [rest]
+    if filename.startswith("package://") and "/" in rest:
+        tries.append(rest.split("/", 1)[1])
+    for name in tries:
+        folder = urdf_dir
+        while True:
+            candidate = os.path.join(folder, name)
+            if os.path.isfile(candidate):
+                return os.path.abspath(candidate)
+            parent = os.path.dirname(folder)
+            if parent == folder:
+                break
+            folder = parent
+    return os.path.abspath(os.path.join(urdf_dir, rest))
 
 
 def _collision(element: ET.Element, urdf_dir: str, where: str) -> UrdfCollision | None:
@@ -143,8 +151,11 @@ def _collision(element: ET.Element, urdf_dir: str, where: str) -> UrdfCollision 
     shape = geometry[0]
     if shape.tag == "mesh":
         scale = _floats(shape.get("scale"), 3, where, 1.0)
-        return UrdfCollision(xyz, rpy, "mesh", resolve_mesh_path(shape.get("filename", ""), urdf_dir),
-                             scale=scale)
+        mesh_file = resolve_mesh_path(shape.get("filename", ""), urdf_dir)
+        if not os.path.isfile(mesh_file):
+            raise InputError("urdf", f"{where}: collision mesh {shape.get('filename', '')!r} not found "
+                                     f"(looked in the URDF's folder and its parents)")
+        return UrdfCollision(xyz, rpy, "mesh", mesh_file, scale=scale)
     if shape.tag == "box":
         return UrdfCollision(xyz, rpy, "box", size_m=_floats(shape.get("size"), 3, where))
     if shape.tag in ("cylinder", "capsule"):

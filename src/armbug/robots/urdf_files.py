@@ -8,6 +8,7 @@ into a temporary folder removed at exit; mesh paths made absolute.
 from __future__ import annotations
 
 import atexit
+import functools
 import math
 import os
 import shutil
@@ -90,6 +91,14 @@ def _absolute_meshes(tree: Any, urdf_dir: str) -> None:
             mesh.set("filename", resolve_mesh_path(name, urdf_dir))
 
 
+@functools.lru_cache(maxsize=32)
+def _has_package_meshes(path: str) -> bool:
+    """True when the URDF names a mesh by a URI (`package://`, `file://`) that PyBullet and
+    Pinocchio would not find from the file's own folder."""
+    return any((mesh.get("filename") or "").startswith(("package://", "file://"))
+               for mesh in ET.parse(path).getroot().iter("mesh"))
+
+
 def _write(tree: Any, name: str) -> str:
     path = os.path.join(_temp_folder(), name)
     tree.write(path, encoding="unicode")
@@ -97,9 +106,10 @@ def _write(tree: Any, name: str) -> str:
 
 
 def loadable_urdf(spec: RobotSpec) -> str:
-    """The file to load for `spec`: its URDF, or the copy with the frozen joints fixed."""
+    """The file to load for `spec`: its URDF, or a copy with the frozen joints fixed and the mesh
+    paths absolute (when it has frozen joints or names meshes by `package://`)."""
     source = spec.pybullet_file()
-    if not spec.frozen_joints:
+    if not spec.frozen_joints and not _has_package_meshes(source):
         return source
     key = _spec_key(spec, "loadable")
     if key not in _cache or not os.path.exists(_cache[key]):

@@ -1,0 +1,112 @@
+"""Any serial URDF as users ship them (docs/results/arms.md, "Unseen URDFs"): `package://` meshes
+whose package folder is named otherwise, missing meshes, links that touch by design at home.
+
+Small synthetic URDFs written by each test; checked against PyBullet loading the file armbug
+hands it, and against the geometry written out here."""
+
+from __future__ import annotations
+
+import struct
+from pathlib import Path
+
+import numpy as np
+import pybullet as pb
+import pytest
+
+from armbug.core.errors import InputError
+from armbug.core.robot_spec import urdf_robot
+from armbug.core.urdf import read_urdf
+
+TETRA = np.array([[0.0, 0.0, 0.0], [0.05, 0.0, 0.0], [0.0, 0.05, 0.0], [0.0, 0.0, 0.2]])
+
+
+def _write_stl(path: Path) -> None:
+    """A binary STL of the tetrahedron TETRA [m]."""
+    faces = [(0, 2, 1), (0, 1, 3), (0, 3, 2), (1, 2, 3)]
+    data = bytearray(80) + struct.pack("<I", len(faces))
+    for face in faces:
+        data += struct.pack("<3f", 0.0, 0.0, 0.0)
+        for k in face:
+            data += struct.pack("<3f", *TETRA[k])
+        data += struct.pack("<H", 0)
+    path.write_bytes(bytes(data))
+
+
+def _arm(mesh_uri: str, wrist_gap_m: float = 0.0) -> str:
+    """Four revolute joints; links l1 and l3 each carry a 0.1 m box whose centres sit
+    `wrist_gap_m` + 0.1 m apart at q = 0 (touching at gap 0), l2 the mesh."""
+    box = '<collision><geometry><box size="0.1 0.1 0.1"/></geometry></collision>'
+    joints = "".join(
+        f'<joint name="j{k}" type="revolute"><parent link="l{k - 1}"/><child link="l{k}"/>'
+        f'<origin xyz="0 0 {z}"/><axis xyz="0 {k % 2} {1 - k % 2}"/>'
+        f'<limit lower="-2" upper="2" effort="10" velocity="1"/></joint>'
+        for k, z in ((1, 0.1), (2, 0.0), (3, 0.1 + wrist_gap_m), (4, 0.0)))
+    return (f'<robot name="w"><link name="l0"/><link name="l1">{box}</link>'
+            f'<link name="l2"><collision><geometry><mesh filename="{mesh_uri}"/></geometry></collision></link>'
+            f'<link name="l3">{box}</link><link name="l4"/>{joints}</robot>')
+
+
+def test_package_mesh_in_a_folder_named_otherwise_loads(tmp_path: Path) -> None:
+    """`package://arm_support/meshes/x.stl` with the URDF in arm_description/urdf/ and the mesh in
+    arm_description/meshes/ (as ROS description packages ship): read, and the copy PyBullet
+    loads carries the mesh (its AABB spans the tetrahedron's 0.2 m)."""
+    (tmp_path / "arm_description" / "urdf").mkdir(parents=True)
+    (tmp_path / "arm_description" / "meshes").mkdir()
+    _write_stl(tmp_path / "arm_description" / "meshes" / "x.stl")
+    urdf = tmp_path / "arm_description" / "urdf" / "arm.urdf"
+    urdf.write_text(_arm("package://arm_support/meshes/x.stl", wrist_gap_m=0.05))
+    arm = read_urdf(str(urdf), "l4")
+    assert arm.collisions["l2"][0].mesh_file == str(tmp_path / "arm_description" / "meshes" / "x.stl")
+    from armbug.robots.urdf_files import loadable_urdf
+
+    loaded = loadable_urdf(urdf_robot(str(urdf), "l4"))
+    assert loaded != str(urdf) and "package://" not in Path(loaded).read_text()
+    cid = pb.connect(pb.DIRECT)
+    try:
+        body = pb.loadURDF(loaded, useFixedBase=True, physicsClientId=cid)
+        low, high = pb.getAABB(body, 1, physicsClientId=cid)
+        assert high[2] - low[2] == pytest.approx(0.2, abs=0.03)
+    finally:
+        pb.disconnect(physicsClientId=cid)
+
+
+def test_missing_collision_mesh_is_input_error(tmp_path: Path) -> None:
+    urdf = tmp_path / "arm.urdf"
+    urdf.write_text(_arm("package://nowhere/meshes/gone.stl"))
+    with pytest.raises(InputError, match="collision mesh .*gone.stl.* not found") as info:
+        read_urdf(str(urdf), "l4")
+    assert info.value.field == "urdf"
+
+
+def test_links_touching_at_home_leave_the_self_checks(tmp_path: Path) -> None:
+    """l1 and l3 touch at home (boxes face to face): that pair, and only pairs near at home,
+    leave the self checks; 20 cm apart, they stay in."""
+    _write_stl(tmp_path / "x.stl")
+    touching = tmp_path / "touch.urdf"
+    touching.write_text(_arm("x.stl", wrist_gap_m=0.0))
+    apart = tmp_path / "apart.urdf"
+    apart.write_text(_arm("x.stl", wrist_gap_m=0.2))
+    spec = urdf_robot(str(touching), "l4")
+    assert (0, 2) in spec.self_pairs_excluded and (0, 2) not in spec.self_link_pairs
+    assert urdf_robot(str(apart), "l4").self_pairs_excluded == ()
+    assert (0, 2) in urdf_robot(str(apart), "l4").self_link_pairs
+
+
+def test_dynamic_sim_runs_an_arm_whose_urdf_gives_no_efforts(tmp_path: Path) -> None:
+    """effort="0" on every joint (ROS-Industrial's URDFs): the velocity motors still get one force
+    per joint, and a commanded joint speed moves the arm in the dynamic simulation."""
+    _write_stl(tmp_path / "x.stl")
+    urdf = tmp_path / "noeffort.urdf"
+    urdf.write_text(_arm("x.stl", wrist_gap_m=0.2).replace('effort="10"', 'effort="0"'))
+    spec = urdf_robot(str(urdf), "l4")
+    assert spec.motor_force_n_m is not None and spec.motor_force_n_m.shape == (4,)
+    from armbug.robots.iiwa import ArmSimulation
+
+    sim = ArmSimulation([], mode="dynamic", spec=spec)
+    try:
+        sim.reset(np.zeros(4))
+        for _ in range(24):
+            sim.step(np.array([0.5, 0.0, 0.0, 0.0]))
+        assert float(sim.joint_positions_rad()[0]) == pytest.approx(0.05, abs=0.01)
+    finally:
+        sim.close()
