@@ -300,6 +300,7 @@ def test_a_plan_from_a_backoff_configuration_retraces_the_recorded_path(monkeypa
     monkeypatch.setattr(arm_aware, "plan_joint_path", fake_plan)
     monkeypatch.setattr(arm_aware.ArmAwareSupervisor, "_task_plan", lambda self, q: None)   # no EE-line stage
     monkeypatch.setattr(arm_aware.ArmAwareSupervisor, "_direct_plan", lambda self, q: None)  # nor direct one
+    monkeypatch.setattr(arm_aware, "ee_smooth", lambda vertices, *args: vertices)   # nor the EE smoothing
     planner = make_planner("arm-aware", np.array([0.5, 0.0, 0.5]), 0.1)
     planner.reset(np.random.default_rng(0))
     checker = ArmClearanceChecker([], 0.1, ARM_CLEARANCE_M, 0.04)

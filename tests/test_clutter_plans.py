@@ -26,7 +26,7 @@ from armbug.supervisors.ee_line import candidate_polylines, follow_polyline
 from armbug.supervisors.ee_points import EePoints
 from armbug.supervisors.ompl_fallback import plan_joint_path
 from armbug.supervisors.plan_tracking import PlanTracker, PlanValidity, predicted
-from armbug.supervisors.smoothing import ee_length_m, random_ee_shortcut, round_corners
+from armbug.supervisors.smoothing import ee_length_m, ee_smooth, random_ee_shortcut, round_corners
 from armbug.supervisors.time_law import LIMIT_FRACTION, time_plan
 from armbug.trial import run_trial
 
@@ -228,6 +228,46 @@ def test_random_shortcut_never_lengthens_the_ee_path_and_repeats_with_the_seed()
     np.testing.assert_array_equal(runs[0][0], vertices[0])
     np.testing.assert_array_equal(runs[0][-1], vertices[-1])
     assert checked
+
+
+def test_ee_smoothing_shortens_the_ee_path_and_keeps_every_checked_state_valid() -> None:
+    """A straight joint motion that swings the EE: in free space the smoothed knots' EE path
+    (sampled densely, independently of the smoothing's own sampling) is within 2 % of the EE's
+    chord; with a forbidden ball on the EE's chord (the joint motion passes beside it) every knot
+    and every state between knots at the resolution stays outside it,
+    the ends stay, and the same input gives the same path."""
+    hulls = HullArm([], urdf_file_path())
+
+    def ee(q: np.ndarray) -> np.ndarray:
+        hulls.place(q)
+        return hulls.ee_position_world()
+    a = np.array([0.3, 0.5, -0.2, -1.2, 0.3, 0.8, 0.1])
+    b = a + np.array([1.4, -0.3, 0.6, 0.5, -0.4, 0.3, 0.2])
+    vertices = np.array([a, b])
+    lower, upper = iiwa.IIWA14.joint_lower_rad, iiwa.IIWA14.joint_upper_rad
+
+    def dense_m(path: np.ndarray) -> float:
+        x = np.array([ee(q) for q in round_corners(path, lambda q: True)])
+        return float(np.sum(np.linalg.norm(np.diff(x, axis=0), axis=1)))
+    free = ee_smooth(vertices, lambda q: True, hulls.ee_point_and_jacobian, 0.05, lower, upper, lambda: False)
+    chord_m = float(np.linalg.norm(ee(b) - ee(a)))
+    assert dense_m(vertices) > 1.15 * chord_m                   # the joint motion swings the EE ...
+    assert dense_m(free) < 1.02 * chord_m                       # ... the smoothed one goes nearly straight
+    centre = 0.5 * (ee(a) + ee(b))
+    radius_m = 0.8 * min(float(np.linalg.norm(ee(q) - centre)) for q in round_corners(vertices, lambda q: True))
+
+    def outside(q: np.ndarray) -> bool:
+        return float(np.linalg.norm(ee(q) - centre)) > radius_m
+    runs = [ee_smooth(vertices, outside, hulls.ee_point_and_jacobian, 0.05, lower, upper, lambda: False)
+            for _ in range(2)]
+    np.testing.assert_array_equal(runs[0], runs[1])
+    path = runs[0]
+    np.testing.assert_array_equal(path[0], a)
+    np.testing.assert_array_equal(path[-1], b)
+    for p, q in zip(path[:-1], path[1:]):
+        steps = max(1, int(np.ceil(np.max(np.abs(q - p)) / 0.05)))
+        assert all(outside(p + (q - p) * k / steps) for k in range(steps + 1))
+    assert dense_m(path) <= dense_m(vertices)
 
 
 def _random_corner_path(rng: np.random.Generator) -> np.ndarray:

@@ -24,11 +24,12 @@ the clear target configuration from where the arm is, from a backoff configurati
 oldest recorded one (after a retrace; the cheapest for the EE first, `_direct_plan`), then the
 RRT-Connect stages. At the trial's first step `arm-aware` with the QP in a static scene looks
 ahead (`_look_at_start`): when no EE line holds from the start configuration but the straight
-joint segment to the clear target configuration does, with an EE path at most
-START_PLAN_MAX_RATIO times the straight line, that segment is tracked at once (the arm would
+joint segment to the clear target configuration does, with an EE path (after the smoothing
+below) at most START_PLAN_MAX_RATIO times the straight line, that segment is tracked at once (the arm would
 likely wedge; `planned_at_start`). A joint-space plan's vertices are
 shortened for the EE's path (greedy vertex removal, then SHORTCUT_ATTEMPTS random shortcuts
-seeded from the trial) and its corners rounded (supervisors/smoothing.py),
+seeded from the trial), then its knots moved for the EE's path within EE_SMOOTH_CHECKS checks
+(`ee_smooth`; or, when that gains nothing, its corners rounded; supervisors/smoothing.py),
 timed by TOPP-RA within the joint speed and acceleration limits and the EE speed cap
 (supervisors/time_law.py), and tracked as the joint-velocity reference of the trial's QP
 (supervisors/plan_tracking.py; `override` returns the reference, the QP keeps every link
@@ -62,10 +63,10 @@ from ..robots.ik import clear_ik_near, position_ik_near
 from .clearance import ArmClearanceChecker
 from .ee_line import follow_polyline, iter_candidate_polylines
 from .ee_points import EePoints
-from .ompl_fallback import STATE_RESOLUTION, JointPlan, densify, plan_joint_path, relaxed_validity
+from .ompl_fallback import LIMIT_MARGIN_RAD, STATE_RESOLUTION, JointPlan, densify, plan_joint_path, relaxed_validity
 from .plan_tracking import ObstaclesAt, PlanTracker, PlanValidity
 from .plan_watch import WATCH_HORIZON_S, WatchClock
-from .smoothing import ee_length_m, ee_shortcut, motion_valid, random_ee_shortcut, round_corners
+from .smoothing import ee_length_m, ee_shortcut, ee_smooth, motion_valid, random_ee_shortcut, round_corners
 from .time_law import TimedPlan, time_plan
 from .tracking import StallDetector
 
@@ -119,7 +120,12 @@ far apart [s] of the recording."""
 SHORTCUT_ATTEMPTS = 150
 """Random shortcut attempts (EE path as the cost) on a joint-space plan after the greedy pass ..."""
 SHORTCUT_CHECKS = 600
-"""... within this many validity checks."""
+"""... within this many validity checks; then `smoothing.ee_smooth` moves its knots for the EE's path ..."""
+EE_SMOOTH_CHECKS = 700
+"""... within this many more (kept when it shortens the EE's path), its knots also keeping the
+arm's self clearance plus SMOOTH_SELF_MARGIN_M [m] (the knots: the QP's self-clearance rows hold
+a plan that folds the arm -- clutter-hard 9 timed out so) and LIMIT_MARGIN_RAD inside the joint limits."""
+SMOOTH_SELF_MARGIN_M = 0.005
 GOAL_EXTRA_CLEARANCE_M = 0.015
 """Those goals are moved in the null space to keep this much [m] beyond the arm clearance."""
 GOAL_DISTINCT_RAD = 0.1
@@ -141,11 +147,18 @@ iiwa's datasheet gives no acceleration figure)."""
 COMMAND_SPEED_FRACTION = 0.95
 """A tracked plan's command keeps the EE within this fraction of the speed cap (the dynamic
 simulation's motors overshoot a command by a little)."""
-START_PLAN_MAX_RATIO = 2.0
+START_PLAN_MAX_RATIO = 1.5
 """The look at the trial's start (`arm-aware`): when no EE line holds from the start
 configuration but the straight joint segment from it to the clear target configuration is
-valid, that segment is tracked at once if its EE path is at most this times the straight line
-(else the reactive layer goes on, and the fallback plans where it stalls)."""
+valid, that segment, shortened and smoothed for the EE (`_shorten`), is tracked at once if its
+EE path is at most this times the straight line -- clearly short: the reactive layer's paths
+are 1.0-1.2 where it does not stall (it was 2.0 before the EE smoothing; at 2.0 smoothed plans of
+1.6-2.0 would replace them) -- else the reactive layer goes on, and the fallback plans where it
+stalls ..."""
+START_PLAN_SMOOTH_RATIO = 2.5
+"""... a segment whose EE path is over this times the straight line is not smoothed (on clutter
+0-49 the smoothing shortened the start segments by 7-39 %: it would not come under
+START_PLAN_MAX_RATIO)."""
 DIRECT_STAGE_CHECKS = 400
 """Validity checks of an attempt's direct stage: straight joint segments to the clear target
 configuration from the stall, the backoff configurations or the oldest recorded one."""
@@ -398,7 +411,8 @@ class ArmAwareSupervisor:
         started, checks, cpu_started = time.perf_counter(), self.checker.counters.checks, time.process_time()
         plan = None if self._task_plan(q_rad) is not None else self._start_plan(q_rad)
         path = None
-        if plan is not None and plan.vertices_rad is not None:
+        if plan is not None and plan.vertices_rad is not None and (
+                ee_length_m(plan.vertices_rad, self._ee_position) <= START_PLAN_SMOOTH_RATIO * goal_m):
             path = self._shorten(plan, [q_rad, self.q_target_rad])
             ratio = ee_length_m(plan.vertices_rad, self._ee_position) / max(goal_m, 1e-9)
             if ratio > START_PLAN_MAX_RATIO:
@@ -492,7 +506,23 @@ class ArmAwareSupervisor:
         plan.vertices_rad = random_ee_shortcut(
             shortened, valid, self._ee_position, resolution, rng, SHORTCUT_ATTEMPTS,
             lambda: self.checker.counters.checks - first >= SHORTCUT_CHECKS)
+        first = self.checker.counters.checks
+        smoothed = ee_smooth(plan.vertices_rad, valid, self.checker.hulls.ee_point_and_jacobian, resolution,
+                             spec.joint_lower_rad + LIMIT_MARGIN_RAD, spec.joint_upper_rad - LIMIT_MARGIN_RAD,
+                             lambda: self.checker.counters.checks - first >= EE_SMOOTH_CHECKS, self._self_clear)
+        if ee_length_m(smoothed, self._ee_position) < ee_length_m(plan.vertices_rad, self._ee_position):
+            plan.vertices_rad = smoothed                 # knots 0.15 rad apart: the time law's spline rounds them
+            return densify(smoothed)
         return round_corners(plan.vertices_rad, valid)
+
+    def _self_clear(self, q_rad: np.ndarray) -> bool:
+        """Whether the arm at q [rad] keeps its self clearance plus SMOOTH_SELF_MARGIN_M between
+        non-adjacent links (PyBullet's meshes in the checker's client): the EE smoothing may fold
+        the arm, and the QP's self-clearance rows would hold a plan that does."""
+        sim = self.checker.sim
+        need = sim.spec.self_clearance_m + SMOOTH_SELF_MARGIN_M
+        sim.reset(q_rad)
+        return sim.self_clearance_m(need) >= need
 
     def _time(self, path_rad: np.ndarray) -> TimedPlan:
         """TOPP-RA's time law of the dense path (k, n) [rad] within the joint speed and

@@ -5,7 +5,11 @@ After OMPL's simplification a plan is a polyline in joint space with a few verti
 EE_SAMPLE_RAD steps), when the straight joint segment that replaces them is valid (the same
 checker and resolution as the planner's). `random_ee_shortcut` then joins random pairs of
 points of the polyline by straight joint segments when that shortens the EE's path between them
-and the segment is valid (a seeded generator, a check budget). `round_corners` replaces each interior vertex by a
+and the segment is valid (a seeded generator, a check budget). `ee_smooth` then optimises the
+path's knots for the EE's path length with the clearance as the constraint (damped least-squares
+steps of each knot's EE towards the EE's straight line, then towards its neighbours' middle,
+kept where the arm stays valid): a joint-space path swings the EE, and moving the knots in
+task space takes much of the swing out. `round_corners` replaces each interior vertex by a
 quadratic Bézier arc from CORNER_RAD before it to CORNER_RAD after it (bounded curvature: the
 time law does not stop at a corner), checks the arc's states, and halves the rounding
 (CORNER_HALVINGS times) where an arc is not valid -- at the last halving the corner stays sharp.
@@ -196,3 +200,81 @@ def round_corners(vertices: np.ndarray, valid: Valid) -> np.ndarray:
         cursor = arc[-1]
     pieces.append(_segment(cursor, vertices[-1], WAYPOINT_STEP_RAD))
     return np.vstack(pieces)
+
+
+EE_SMOOTH_KNOT_RAD = 0.15
+"""`ee_smooth` moves knots this far apart [rad] (largest joint) along the path."""
+LINE_PULL = (0.3, 0.3, 10)
+"""Its first stage: each knot's EE moved this fraction of the way to its place on the EE's straight
+line (the point at the same fraction of the EE's arc length), its joints this fraction of the way
+to their neighbours' middle in the null space, for at most this many sweeps ..."""
+MIDDLE_PULL = (1.0, 0.5, 10)
+"""... then the EE towards the middle of its neighbours' EE points (curve shortening) likewise."""
+EE_SMOOTH_DAMPING_M = 0.01
+"""Damping of a knot's least-squares step [m]."""
+EE_SMOOTH_GAIN = 0.005
+"""A stage ends after a sweep that shortens the EE path by less than this fraction."""
+
+Kinematics = Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]]
+"""q [rad] (n,) -> the EE point (3,) [m] and its linear Jacobian (3, n) [m/rad]."""
+
+
+def _resample(vertices: np.ndarray, step_rad: float) -> np.ndarray:
+    """The polyline's states (k, n), no joint moving more than step_rad between neighbours."""
+    return np.vstack([_segment(a, b, step_rad)[:-1] for a, b in zip(vertices[:-1], vertices[1:])]
+                     + [vertices[-1:]])
+
+
+def ee_smooth(vertices: np.ndarray, valid: Valid, kinematics: Kinematics, resolution_rad: float,
+              lower_rad: np.ndarray, upper_rad: np.ndarray, check_budget: Callable[[], bool],
+              knot_valid: Valid | None = None) -> np.ndarray:
+    """A short optimisation of the path's knots for the EE's path length, the clearance as the
+    constraint: (k, n) -> (k', n), the path resampled into knots EE_SMOOTH_KNOT_RAD apart, its
+    ends fixed. Each sweep moves every interior knot by one damped least-squares step of its EE
+    (LINE_PULL: towards the EE's straight line; then MIDDLE_PULL: towards its neighbours' middle)
+    plus a null-space step of its joints towards its neighbours' middle (the knots stay spread);
+    a move is kept when the knot (also by `knot_valid`, if given: a dearer test asked of the knots
+    only) and both motions to its neighbours are valid (checked at resolution_rad [rad]), so an
+    obstacle stops the EE where the arm would not keep its clearance. Returns the shortest path
+    (by `ee_length_m`) of the sweeps; stops when `check_budget()` says the checks are spent.
+    Deterministic."""
+    path: np.ndarray = _resample(np.asarray(vertices, dtype=float), EE_SMOOTH_KNOT_RAD)
+    if len(path) < 3:
+        return path
+
+    def ee_position(q: np.ndarray) -> np.ndarray:
+        x: np.ndarray = kinematics(q)[0]
+        return x
+
+    ee = np.array([ee_position(q) for q in path])
+    best: np.ndarray = path.copy()
+    best_m = ee_length_m(path, ee_position)
+    for to_line, (ee_step, joint_step, sweeps) in ((True, LINE_PULL), (False, MIDDLE_PULL)):
+        before_m = best_m
+        for _ in range(sweeps):
+            arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(ee, axis=0), axis=1))])
+            for i in range(1, len(path) - 1):
+                if check_budget():
+                    return best
+                prev, q, nxt = path[i - 1], path[i], path[i + 1]
+                x, jac = kinematics(q)
+                if to_line:
+                    aim = ee[0] + (arc[i] / max(float(arc[-1]), 1e-12)) * (ee[-1] - ee[0])
+                else:
+                    aim = 0.5 * (ee[i - 1] + ee[i + 1])
+                gram = jac @ jac.T + EE_SMOOTH_DAMPING_M ** 2 * np.eye(3)
+                projector = np.eye(len(q)) - jac.T @ np.linalg.solve(gram, jac)
+                step = (jac.T @ np.linalg.solve(gram, ee_step * (aim - x))
+                        + projector @ (joint_step * (0.5 * (prev + nxt) - q)))
+                moved = np.clip(q + step, lower_rad, upper_rad)
+                if valid(moved) and motion_valid(prev, moved, valid, resolution_rad) and motion_valid(
+                        moved, nxt, valid, resolution_rad) and (knot_valid is None or knot_valid(moved)):
+                    path[i], ee[i] = moved, ee_position(moved)
+            after_m = ee_length_m(path, ee_position)
+            if after_m < best_m:
+                best, best_m = path.copy(), after_m
+            if after_m > (1.0 - EE_SMOOTH_GAIN) * before_m:
+                break
+            before_m = after_m
+        path, ee = best.copy(), np.array([ee_position(q) for q in best])
+    return best
