@@ -88,6 +88,7 @@ def test_effort_metrics_of_a_synthetic_record() -> None:
     assert m["effort_accel"] == pytest.approx((4 + 16 + 20) * 0.5)   # qdd: (2,0), (0,4), (-2,-4)
     assert m["jerk_ee"] == pytest.approx(1.0 * 0.5)
     assert m["max_torque_ratio"] == pytest.approx(0.75)
+    assert effort_metrics(rec.finish(), None)["max_torque_ratio"] is None    # an arm without torque limits
     assert m["tracking_error"] == pytest.approx(0.003)
 
 

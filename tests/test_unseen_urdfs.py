@@ -110,3 +110,38 @@ def test_dynamic_sim_runs_an_arm_whose_urdf_gives_no_efforts(tmp_path: Path) -> 
         assert float(sim.joint_positions_rad()[0]) == pytest.approx(0.05, abs=0.01)
     finally:
         sim.close()
+
+
+FACING_Y = """<robot name="facing"><link name="base"/><link name="turret"/><link name="upper"/><link name="fore"/>
+<link name="tip"/>
+<joint name="j1" type="revolute"><parent link="base"/><child link="turret"/><origin xyz="0 0 0.3" rpy="0 0 1.5708"/>
+<axis xyz="0 0 1"/><limit lower="-0.8" upper="0.8" effort="10" velocity="1"/></joint>
+<joint name="j2" type="revolute"><parent link="turret"/><child link="upper"/><axis xyz="0 1 0"/>
+<limit lower="-0.3" upper="1.5" effort="10" velocity="1"/></joint>
+<joint name="j3" type="revolute"><parent link="upper"/><child link="fore"/><origin xyz="0.3 0 0"/><axis xyz="0 1 0"/>
+<limit lower="-2.5" upper="2.5" effort="10" velocity="1"/></joint>
+<joint name="tipj" type="fixed"><parent link="fore"/><child link="tip"/><origin xyz="0.3 0 0"/></joint></robot>"""
+
+
+def test_suites_face_and_centre_on_a_plain_urdfs_workspace(tmp_path: Path) -> None:
+    """An arm facing +y at home whose shoulder turns only +-0.8 rad and mostly down: the seed
+    suite turns to +y (the iiwa's face -x at its home) and drops to the arm's sampled workspace,
+    and every start and target is then reachable (PyBullet IK on the arm itself)."""
+    urdf = tmp_path / "facing.urdf"
+    urdf.write_text(FACING_Y)
+    spec = urdf_robot(str(urdf), "tip")
+    assert spec.workspace_yaw_rad == pytest.approx(-0.5 * np.pi, abs=1e-3)
+    assert spec.workspace_anchor_m is not None and spec.workspace_anchor_m[2] < spec.shoulder_world_m[2]
+    from armbug.core.scenario import make_scenario
+    from armbug.robots.iiwa import ArmSimulation
+    from armbug.robots.ik import solve_position_ik
+
+    sim = ArmSimulation([], mode="kinematic", spec=spec)
+    try:
+        for seed in range(3):
+            scenario = make_scenario("seed", seed, spec)
+            for point in (scenario.start, scenario.target):
+                assert point[1] > 0.0
+                solve_position_ik(sim, point)
+    finally:
+        sim.close()

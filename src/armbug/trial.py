@@ -286,8 +286,7 @@ def _trial_metrics(loop: _TrialLoop, traj: Trajectory, supervisor: ArmAwareSuper
     arm = loop.sim.spec if loop.sim.num_joints > 0 else None
     metrics = trial_metrics(traj, scenario, GOAL_TOLERANCE_M, loop.planner.params.max_speed, arm)
     metrics.update(_controller_metrics(loop, traj))
-    torque_limits = arm.joint_torque_limit_n_m if arm is not None else None
-    metrics.update(effort_metrics(traj, iiwa.JOINT_TORQUE_LIMIT_NM if torque_limits is None else torque_limits))
+    metrics.update(effort_metrics(traj, arm.joint_torque_limit_n_m if arm is not None else iiwa.JOINT_TORQUE_LIMIT_NM))
     metrics["saturated_steps"] = loop.actuator.saturated_steps
     metrics["min_self_clearance"] = loop.self_clearance_m
     if scenario.target_orientation is not None:

@@ -98,11 +98,13 @@ def trial_metrics(traj: Trajectory, scenario: Scenario, goal_tolerance_m: float,
     }
 
 
-def effort_metrics(traj: Trajectory, torque_limit_n_m: NDArray[np.float64]) -> dict[str, Any]:
+def effort_metrics(traj: Trajectory, torque_limit_n_m: NDArray[np.float64] | None) -> dict[str, Any]:
     """The effort metrics of DESIGN.md ("Actuation and effort"), JSON-ready: the torque ones
     (effort_torque [N^2 m^2 s], effort_dynamic, energy [J], max_torque_ratio) where the record
     holds every step's torque (dynamic iiwa), else None; effort_accel [rad^2/s^3] for an arm;
-    jerk_ee [m^2/s^5] always; tracking_error [m] where the record holds a reference (torque)."""
+    jerk_ee [m^2/s^5] always; tracking_error [m] where the record holds a reference (torque).
+    max_torque_ratio is None, too, for an arm with no torque limits (`torque_limit_n_m` None: a
+    URDF whose efforts are 0 or absent)."""
     stepped = slice(0, max(len(traj) - 1, 0))               # the rows a step was taken from
     tau, gravity = traj.tau[stepped], traj.tau_gravity[stepped]
     has_tau = traj.q.shape[1] > 0 and tau.shape[0] > 0 and bool(np.all(np.isfinite(tau)))
@@ -114,7 +116,8 @@ def effort_metrics(traj: Trajectory, torque_limit_n_m: NDArray[np.float64]) -> d
         "energy": effort.energy(traj.t, traj.tau, traj.qd) if has_tau else None,
         "effort_accel": effort.effort_accel(traj.t, traj.qd) if traj.q.shape[1] > 0 else None,
         "jerk_ee": effort.jerk_ee(traj.t, traj.x),
-        "max_torque_ratio": effort.max_torque_ratio(tau, torque_limit_n_m) if has_tau else None,
+        "max_torque_ratio": (effort.max_torque_ratio(tau, torque_limit_n_m)
+                             if has_tau and torque_limit_n_m is not None else None),
         "tracking_error": (float(np.max(np.linalg.norm(traj.x - traj.x_ref, axis=1))) if has_ref else None),
     }
     return out

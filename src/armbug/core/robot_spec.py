@@ -80,6 +80,10 @@ class RobotSpec:
     """The EE point's largest distance from the shoulder [m]: the suites scale by it."""
     workspace_yaw_rad: float = 0.0
     """The suites are turned about z by this [rad] for this arm (the iiwa's: 0)."""
+    workspace_anchor_m: NDArray[np.float64] | None = None
+    """Where the iiwa's shoulder maps to when the suites are drawn for this arm [m] (None: this
+    arm's shoulder; a plain URDF's: its shoulder moved up or down so that its sampled EE centroid
+    sits as high, relative to its reach, as the iiwa's, `_suite_placement`)."""
     ee_link_reach_mesh_m: float = 0.056
     ee_link_reach_capsule_m: float = 0.062
     tangent: str = "up"
@@ -217,10 +221,15 @@ def _from_urdf(arm: UrdfArm, name: str, urdf: str, data: dict[str, Any], speed_l
         from .urdf import link_frames
 
         frames = link_frames(arm, home)
-        shoulder = frames[arm.chain[1]][1] if n > 1 else frames[arm.chain[0]][1]
+        shoulder = frames[arm.chain[1]][1] if n > 2 else frames[arm.chain[0]][1]     # n <= 2: the EE is joint 2's
     reach = workspace.get("reach_m")
-    if reach is None:
-        reach = _estimated_reach_m(arm, lower, upper, shoulder)
+    yaw_rad, anchor = math.radians(workspace.get("yaw_deg", 0.0)), None
+    if reach is None or not data:
+        samples = _sampled_ee_m(arm, lower, upper)                 # (REACH_SAMPLES, 3)
+        if reach is None:
+            reach = float(np.max(np.linalg.norm(samples - shoulder, axis=1)))
+        if not data:                                        # a plain URDF: face and centre the suites
+            yaw_rad, anchor = _suite_placement(arm, home, samples, shoulder, float(reach))
     ee_index = arm.link_index(arm.ee_link)
     spec_links = tuple(arm.link_joint_count)
     reaches = data.get("ee_reach", {})
@@ -242,7 +251,7 @@ def _from_urdf(arm: UrdfArm, name: str, urdf: str, data: dict[str, Any], speed_l
         ee_link_index=ee_index, joint_torque_limit_n_m=torque, urdf=urdf, urdf_file=arm.path, ee_link=arm.ee_link,
         joint_indices=tuple(arm.chain), link_joint_count=spec_links, link_names=arm.link_names, root_link=arm.root,
         joint_names=tuple(j.name for j in chain), motor_force_n_m=motor, frozen_joints=frozen,
-        shoulder_world_m=shoulder, reach_m=float(reach), workspace_yaw_rad=math.radians(workspace.get("yaw_deg", 0.0)),
+        shoulder_world_m=shoulder, reach_m=float(reach), workspace_yaw_rad=yaw_rad, workspace_anchor_m=anchor,
         ee_link_reach_mesh_m=mesh_reach, ee_link_reach_capsule_m=capsule_reach, tangent=str(data.get("tangent", "up")),
         self_clearance_m=self_clearance, self_pairs_excluded=excluded,
         self_row_pairs_given=_self_pairs(arm, data, spec_links),
@@ -291,18 +300,56 @@ REACH_SAMPLES = 2000
 REACH_SEED = 0
 
 
-def _estimated_reach_m(arm: UrdfArm, lower: NDArray[np.float64], upper: NDArray[np.float64],
-                       shoulder: NDArray[np.float64]) -> float:
-    """max |EE - shoulder| [m] over REACH_SAMPLES configurations drawn inside the limits (fixed seed)."""
+def _sampled_ee_m(arm: UrdfArm, lower: NDArray[np.float64], upper: NDArray[np.float64]) -> NDArray[np.float64]:
+    """The EE point (REACH_SAMPLES, 3) [m] at REACH_SAMPLES configurations drawn inside the limits
+    (fixed seed)."""
     from .urdf import link_frames
 
     rng = np.random.default_rng(REACH_SEED)
     ee = arm.link_index(arm.ee_link)
-    best = 0.0
-    for _ in range(REACH_SAMPLES):
-        position = link_frames(arm, rng.uniform(lower, upper))[ee][1]
-        best = max(best, float(np.linalg.norm(position - shoulder)))
-    return best
+    return np.array([link_frames(arm, rng.uniform(lower, upper))[ee][1] for _ in range(REACH_SAMPLES)])
+
+
+HOME_AZIMUTH_MIN_FRACTION = 0.1
+"""A home EE point nearer the shoulder's vertical than this fraction of the reach (an arm standing
+straight up) names no facing direction: the suites keep the iiwa's side."""
+
+
+@functools.lru_cache(maxsize=1)
+def _reference_placement() -> tuple[float, float]:
+    """The iiwa's (the suites' own arm): its home EE point's azimuth about its shoulder [rad], and
+    its sampled EE centroid's height above the shoulder over its reach."""
+    ref = named_robot("iiwa")
+    arm = read_urdf(ref.pybullet_file(), ref.ee_link)
+    samples = _sampled_ee_m(arm, ref.joint_lower_rad, ref.joint_upper_rad)
+    return _placement(arm, ref.home_q_rad, samples, ref.shoulder_world_m, ref.reach_m)
+
+
+def _placement(arm: UrdfArm, home: NDArray[np.float64], samples_m: NDArray[np.float64],
+               shoulder: NDArray[np.float64], reach_m: float) -> tuple[float, float]:
+    """The home EE point's azimuth about the shoulder [rad] (NaN when it stands over the shoulder)
+    and the sampled EE points' centroid height above the shoulder over the reach."""
+    from .urdf import link_frames
+
+    home_ee = link_frames(arm, home)[arm.link_index(arm.ee_link)][1] - shoulder
+    azimuth = math.atan2(float(home_ee[1]), float(home_ee[0])) \
+        if math.hypot(float(home_ee[0]), float(home_ee[1])) >= HOME_AZIMUTH_MIN_FRACTION * reach_m else math.nan
+    centroid = samples_m.mean(axis=0) - shoulder
+    return azimuth, float(centroid[2]) / reach_m if reach_m > 0.0 else 0.0
+
+
+def _suite_placement(arm: UrdfArm, home: NDArray[np.float64], samples_m: NDArray[np.float64],
+                     shoulder: NDArray[np.float64], reach_m: float) -> tuple[float, NDArray[np.float64]]:
+    """A plain URDF arm's suite yaw [rad] and anchor [m] (`RobotSpec.workspace_anchor_m`): the suites
+    turned to the side its home posture faces, as the iiwa's face its home (the named arms' data
+    files do the same by hand: the Panda's and xArm6's 180 deg), and moved up or down so that the
+    arm's sampled EE centroid sits where the iiwa's does relative to the reach (a PUMA whose
+    joint limits keep the EE below the shoulder gets its suites lower)."""
+    ref_azimuth, ref_height = _reference_placement()
+    azimuth, height = _placement(arm, home, samples_m, shoulder, reach_m)
+    yaw = 0.0 if math.isnan(azimuth) or math.isnan(ref_azimuth) else azimuth - ref_azimuth
+    yaw = math.atan2(math.sin(yaw), math.cos(yaw))
+    return yaw, shoulder + np.array([0.0, 0.0, (height - ref_height) * reach_m])
 
 
 @functools.lru_cache(maxsize=8)

@@ -5,7 +5,9 @@ arm with another reach they are mapped about the shoulders,
 
 every length (d_min, radii, half extents, speeds) scaled by k and every orientation turned by
 the yaw. The map is a similarity: a scenario solvable by the iiwa's geometry stays one of the
-same shape, at the arm's size, on the side of it the arm's data file names (`[workspace]`).
+same shape, at the arm's size, on the side of it the arm's data file names (`[workspace]`). A
+plain URDF's suites are turned to the side its home posture faces and centred on its sampled
+workspace (s_arm is then `RobotSpec.workspace_anchor_m`).
 """
 
 from __future__ import annotations
@@ -39,7 +41,8 @@ class WorkspaceMap:
         c, s = math.cos(self.yaw_rad), math.sin(self.yaw_rad)
         self.rotation = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
         self.quat_xyzw = np.array([0.0, 0.0, math.sin(0.5 * self.yaw_rad), math.cos(0.5 * self.yaw_rad)])
-        self.from_m, self.to_m = ref.shoulder_world_m, spec.shoulder_world_m
+        self.from_m = ref.shoulder_world_m if ref.workspace_anchor_m is None else ref.workspace_anchor_m
+        self.to_m = spec.shoulder_world_m if spec.workspace_anchor_m is None else spec.workspace_anchor_m
 
     @property
     def identity(self) -> bool:
