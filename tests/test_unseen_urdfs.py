@@ -112,8 +112,8 @@ def test_dynamic_sim_runs_an_arm_whose_urdf_gives_no_efforts(tmp_path: Path) -> 
         sim.close()
 
 
-FACING_Y = """<robot name="facing"><link name="base"/><link name="turret"/><link name="upper"/><link name="fore"/>
-<link name="tip"/>
+FACING_Y = """<robot name="facing"><link name="base"/><link name="turret"/><link name="upper"/><link name="fore">
+<collision><origin xyz="0.15 0 0"/><geometry><box size="0.3 0.04 0.04"/></geometry></collision></link><link name="tip"/>
 <joint name="j1" type="revolute"><parent link="base"/><child link="turret"/><origin xyz="0 0 0.3" rpy="0 0 1.5708"/>
 <axis xyz="0 0 1"/><limit lower="-0.8" upper="0.8" effort="10" velocity="1"/></joint>
 <joint name="j2" type="revolute"><parent link="turret"/><child link="upper"/><axis xyz="0 1 0"/>
@@ -145,3 +145,28 @@ def test_suites_face_and_centre_on_a_plain_urdfs_workspace(tmp_path: Path) -> No
                 solve_position_ik(sim, point)
     finally:
         sim.close()
+
+
+def test_visual_only_urdf_is_checked_on_its_visuals_and_bare_one_refused(tmp_path: Path) -> None:
+    """No <collision> anywhere (Robotics Toolbox's PUMA 560, AL5D): the visuals stand in, in core and
+    in the file PyBullet loads (link l1's AABB is its 0.1 m box); no geometry at all: refused."""
+    visual = tmp_path / "visual.urdf"
+    visual.write_text(_arm("x.stl", wrist_gap_m=0.2).replace("collision>", "visual>"))
+    _write_stl(tmp_path / "x.stl")
+    spec = urdf_robot(str(visual), "l4")
+    assert read_urdf(str(visual), "l4").collisions["l1"][0].kind == "box"
+    from armbug.robots.urdf_files import loadable_urdf
+
+    cid = pb.connect(pb.DIRECT)
+    try:
+        body = pb.loadURDF(loadable_urdf(spec), useFixedBase=True, physicsClientId=cid)
+        low, high = pb.getAABB(body, 0, physicsClientId=cid)
+        assert high[0] - low[0] == pytest.approx(0.1, abs=0.02)
+    finally:
+        pb.disconnect(physicsClientId=cid)
+    bare = tmp_path / "bare.urdf"
+    bare.write_text(FACING_Y.replace('<collision><origin xyz="0.15 0 0"/><geometry><box size="0.3 0.04 0.04"/>'
+                                     '</geometry></collision>', ""))
+    with pytest.raises(InputError, match="no link the arm's joints move has") as info:
+        urdf_robot(str(bare), "tip")
+    assert info.value.field == "urdf"

@@ -232,6 +232,9 @@ def _from_urdf(arm: UrdfArm, name: str, urdf: str, data: dict[str, Any], speed_l
             yaw_rad, anchor = _suite_placement(arm, home, samples, shoulder, float(reach))
     ee_index = arm.link_index(arm.ee_link)
     spec_links = tuple(arm.link_joint_count)
+    if not any(arm.collisions.get(name) for name, count in zip(arm.link_names, spec_links) if count > 0):
+        raise InputError("urdf", f"{arm.path}: no link the arm's joints move has <collision> or <visual> geometry "
+                                 "(the links are kept clear of obstacles by it)")
     reaches = data.get("ee_reach", {})
     if "mesh_m" in reaches and "capsule_m" in reaches:
         mesh_reach, capsule_reach = float(reaches["mesh_m"]), float(reaches["capsule_m"])

@@ -6,7 +6,9 @@ their joints in the file, and gives every link the index of the joint that carri
 is -1). `UrdfArm` keeps that order, so its indices are PyBullet's (tests/test_robots.py checks
 them against `getJointInfo` for every named arm). The controlled joints are the movable joints
 on the path from the root to the end-effector link; every other movable joint (a gripper's
-fingers) is held at its `frozen_value`. Bad files raise InputError naming the field.
+fingers) is held at its `frozen_value`. A URDF with no <collision> element at all (the PUMA 560's
+and AL5D's of Robotics Toolbox) is checked on its <visual> geometry instead (robots.urdf_files
+loads it so). Bad files raise InputError naming the field.
 """
 
 from __future__ import annotations
@@ -188,9 +190,10 @@ def read_urdf(path: str, ee_link: str, field_name: str = "urdf") -> UrdfArm:
     if not links:
         raise InputError(field_name, f"{path}: no <link>")
     collisions = {}
+    tag = "collision" if robot.find("link/collision") is not None else "visual"    # none: the visuals stand in
     for element in robot.findall("link"):
         name = element.get("name", "")
-        found = [_collision(c, urdf_dir, f"link {name}") for c in element.findall("collision")]
+        found = [_collision(c, urdf_dir, f"link {name}") for c in element.findall(tag)]
         collisions[name] = tuple(c for c in found if c is not None)
     raw = [_joint(j) for j in robot.findall("joint")]
     children = {j.child for j in raw}

@@ -8,6 +8,7 @@ into a temporary folder removed at exit; mesh paths made absolute.
 from __future__ import annotations
 
 import atexit
+import copy
 import functools
 import math
 import os
@@ -99,6 +100,24 @@ def _has_package_meshes(path: str) -> bool:
                for mesh in ET.parse(path).getroot().iter("mesh"))
 
 
+@functools.lru_cache(maxsize=32)
+def _visual_only(path: str) -> bool:
+    """True when the URDF has <visual> but no <collision> geometry (core.urdf then reads the visuals)."""
+    root = ET.parse(path).getroot()
+    return root.find("link/collision") is None and root.find("link/visual") is not None
+
+
+def _visuals_as_collisions(tree: Any) -> None:
+    """Give every link a <collision> copy of each of its <visual> elements (origin and geometry)."""
+    for link in tree.getroot().findall("link"):
+        for visual in link.findall("visual"):
+            collision = ET.SubElement(link, "collision")
+            for tag in ("origin", "geometry"):
+                part = visual.find(tag)
+                if part is not None:
+                    collision.append(copy.deepcopy(part))
+
+
 def _write(tree: Any, name: str) -> str:
     path = os.path.join(_temp_folder(), name)
     tree.write(path, encoding="unicode")
@@ -106,16 +125,19 @@ def _write(tree: Any, name: str) -> str:
 
 
 def loadable_urdf(spec: RobotSpec) -> str:
-    """The file to load for `spec`: its URDF, or a copy with the frozen joints fixed and the mesh
-    paths absolute (when it has frozen joints or names meshes by `package://`)."""
+    """The file to load for `spec`: its URDF, or a copy with the frozen joints fixed, the mesh
+    paths absolute and, in a URDF with visuals only, the visuals copied as collisions (when it
+    has frozen joints, names meshes by `package://` or has no <collision>)."""
     source = spec.pybullet_file()
-    if not spec.frozen_joints and not _has_package_meshes(source):
+    if not spec.frozen_joints and not _has_package_meshes(source) and not _visual_only(source):
         return source
     key = _spec_key(spec, "loadable")
     if key not in _cache or not os.path.exists(_cache[key]):
         tree = ET.parse(source)
         _absolute_meshes(tree, os.path.dirname(os.path.abspath(source)))
         _freeze(tree, spec)
+        if _visual_only(source):
+            _visuals_as_collisions(tree)
         _cache[key] = _write(tree, f"{spec.name}_{len(_cache)}.urdf")
     return _cache[key]
 
