@@ -170,3 +170,67 @@ def test_visual_only_urdf_is_checked_on_its_visuals_and_bare_one_refused(tmp_pat
     with pytest.raises(InputError, match="no link the arm's joints move has") as info:
         urdf_robot(str(bare), "tip")
     assert info.value.field == "urdf"
+
+
+def _three(j2: str = 'type="revolute"', limit2: str = 'lower="-2" upper="2"', axis2: str = "0 1 0",
+           extra: str = "", mesh: str = "") -> str:
+    """Three revolute joints, box links (or `mesh` on l1), with joint 2's type, limits and axis given."""
+    geometry = f'<mesh filename="{mesh}"/>' if mesh else '<box size="0.05 0.05 0.2"/>'
+    box = f"<collision><geometry>{geometry}</geometry></collision>"
+    return (f'<robot name="h"><link name="base"/><link name="l1">{box}</link><link name="l2">{box}</link>'
+            f'<link name="l3">{box}</link><link name="tip"/>'
+            '<joint name="j1" type="revolute"><parent link="base"/><child link="l1"/><origin xyz="0 0 0.1"/>'
+            '<axis xyz="0 0 1"/><limit lower="-3" upper="3" effort="10" velocity="1"/></joint>'
+            f'<joint name="j2" {j2}><parent link="l1"/><child link="l2"/><origin xyz="0 0 0.2"/>'
+            f'<axis xyz="{axis2}"/><limit {limit2} effort="10" velocity="1"/></joint>'
+            '<joint name="j3" type="revolute"><parent link="l2"/><child link="l3"/><origin xyz="0 0 0.3"/>'
+            '<axis xyz="0 1 0"/><limit lower="-2.5" upper="2.5" effort="10" velocity="1"/></joint>'
+            f'<joint name="jt" type="fixed"><parent link="l3"/><child link="tip"/><origin xyz="0 0 0.3"/></joint>'
+            f'{extra}</robot>')
+
+
+@pytest.mark.parametrize(("text", "problem"), [
+    (_three(extra='<joint name="jx" type="fixed"><parent link="tip"/><child link="tip"/></joint>'), "to itself"),
+    (_three(extra='<link name="o"/><joint name="jg" type="fixed"><parent link="ghost"/><child link="o"/></joint>'),
+     "'ghost' is not a link"),
+    (_three().replace('<link name="tip"/>', '<link name="tip"/><link name="l2"/>'), "two links are named 'l2'"),
+    (_three(extra='<link name="a"/><link name="b"/><joint name="ja" type="fixed"><parent link="a"/><child link="b"/>'
+                  '</joint><joint name="jb" type="fixed"><parent link="b"/><child link="a"/></joint>'),
+     "not connected to the root"),
+    (_three(extra='<joint name="jd" type="fixed"><parent link="base"/><child link="l3"/></joint>'), "child of two"),
+    (_three(axis2="0 0 0"), "zero axis"),
+    (_three(limit2='lower="0.5" upper="0.5"'), "no range"),
+    (_three(mesh="arm.dae"), "not an STL or OBJ"),
+])
+def test_hostile_trees_are_input_errors(tmp_path: Path, text: str, problem: str) -> None:
+    """Loops, strays, twins, zero axes, locked chain joints and unread mesh formats: one InputError
+    naming the URDF (before: a RecursionError, PyBullet's 'Cannot load URDF', a hang, a segfault)."""
+    (tmp_path / "arm.dae").write_text("<COLLADA/>")
+    urdf = tmp_path / "arm.urdf"
+    urdf.write_text(text)
+    with pytest.raises(InputError, match=problem) as info:
+        read_urdf(str(urdf), "tip")
+    assert info.value.field == "urdf"
+
+
+def test_continuous_joint_and_box_links_reach_pinocchio_and_the_capsules(tmp_path: Path) -> None:
+    """A continuous chain joint loads as one configuration number per joint (Pinocchio's nq: before,
+    4 for 3 joints), and box-only links get capsules (before: getMeshData's empty answer crashed)."""
+    import pinocchio as pin
+
+    from armbug.robots.link_capsules import link_capsules
+    from armbug.robots.urdf_files import loadable_urdf
+
+    urdf = tmp_path / "cont.urdf"
+    urdf.write_text(_three(j2='type="continuous"', limit2=""))
+    spec = urdf_robot(str(urdf), "tip")
+    assert np.allclose(spec.joint_upper_rad[1], np.pi)
+    assert pin.buildModelFromUrdf(loadable_urdf(spec)).nq == spec.num_joints == 3
+    cid = pb.connect(pb.DIRECT)
+    try:
+        body = pb.loadURDF(loadable_urdf(spec), useFixedBase=True, physicsClientId=cid)
+        capsules = link_capsules(cid, body, spec)
+        assert all(len(capsules[k]) == 1 for k in range(3))
+        assert capsules[0][0][2] >= 0.5 * np.hypot(0.05, 0.05)              # holds the 5 cm box's cross-section
+    finally:
+        pb.disconnect(physicsClientId=cid)

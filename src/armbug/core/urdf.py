@@ -28,6 +28,10 @@ MOVABLE_TYPES = ("revolute", "continuous", "prismatic")
 SUPPORTED_TYPES = (*MOVABLE_TYPES, "fixed")
 MAX_URDF_BYTES = 20_000_000
 """A URDF larger than this [bytes] is refused (the named arms' are ~20 kB)."""
+MIN_AXIS_NORM = 1e-9
+"""A joint axis shorter than this names no direction."""
+MESH_FORMATS = (".stl", ".obj")
+"""Collision mesh files armbug reads (core.capsule_fit) and PyBullet collides."""
 CONTINUOUS_LIMIT_RAD = math.pi
 """A continuous joint's position range is taken as +-this [rad] (one turn)."""
 
@@ -157,6 +161,9 @@ def _collision(element: ET.Element, urdf_dir: str, where: str) -> UrdfCollision 
         if not os.path.isfile(mesh_file):
             raise InputError("urdf", f"{where}: collision mesh {shape.get('filename', '')!r} not found "
                                      f"(looked in the URDF's folder and its parents)")
+        if not mesh_file.lower().endswith(MESH_FORMATS):
+            raise InputError("urdf", f"{where}: collision mesh {shape.get('filename', '')!r} is not an STL or OBJ "
+                                     "file (convert it, or give a primitive)")
         return UrdfCollision(xyz, rpy, "mesh", mesh_file, scale=scale)
     if shape.tag == "box":
         return UrdfCollision(xyz, rpy, "box", size_m=_floats(shape.get("size"), 3, where))
@@ -196,19 +203,22 @@ def read_urdf(path: str, ee_link: str, field_name: str = "urdf") -> UrdfArm:
         found = [_collision(c, urdf_dir, f"link {name}") for c in element.findall(tag)]
         collisions[name] = tuple(c for c in found if c is not None)
     raw = [_joint(j) for j in robot.findall("joint")]
+    _check_tree(path, links, raw, field_name)
     children = {j.child for j in raw}
     roots = [name for name in links if name not in children]
     if len(roots) != 1:
         raise InputError(field_name, f"{path}: {len(roots)} root links ({roots[:3]}); a serial arm has one")
     ordered: list[UrdfJoint] = []
-
-    def visit(link_name: str) -> None:
-        for joint in raw:
-            if joint.parent == link_name:
-                ordered.append(joint)
-                visit(joint.child)
-
-    visit(roots[0])
+    stack = [roots[0]]                                  # depth first, each link's joints in file order
+    while stack:
+        link_name = stack.pop()
+        below = [joint for joint in raw if joint.parent == link_name]
+        for joint in below:
+            ordered.append(joint)
+        stack.extend(joint.child for joint in reversed(below))
+    if len(ordered) != len(raw):
+        stray = next(j.name for j in raw if j not in ordered)
+        raise InputError(field_name, f"{path}: joint {stray!r} is not connected to the root {roots[0]!r} (a loop?)")
     if ee_link not in links:
         raise InputError("ee_link", f"{ee_link!r} is not a link of {path} (links: {', '.join(links[:12])}"
                                     f"{', ...' if len(links) > 12 else ''})")
@@ -222,6 +232,12 @@ def read_urdf(path: str, ee_link: str, field_name: str = "urdf") -> UrdfArm:
     chain = tuple(k for k in reversed(path_joints) if ordered[k].type in MOVABLE_TYPES)
     if not chain:
         raise InputError(field_name, f"{path}: no movable joint between the root {roots[0]!r} and {ee_link!r}")
+    for joint in (ordered[k] for k in chain):
+        if joint.lower == joint.upper:
+            raise InputError(field_name, f"{path}: joint {joint.name!r} has no range (lower = upper = "
+                                         f"{joint.lower:g}); make it fixed")
+        if math.hypot(*joint.axis) < MIN_AXIS_NORM:
+            raise InputError(field_name, f"{path}: joint {joint.name!r} has a zero axis")
     count: list[int] = []
     for joint in ordered:
         moved = 0
@@ -234,6 +250,27 @@ def read_urdf(path: str, ee_link: str, field_name: str = "urdf") -> UrdfArm:
         count.append(moved)
     return UrdfArm(path=os.path.abspath(path), root=roots[0], joints=tuple(ordered), collisions=collisions,
                    ee_link=ee_link, chain=chain, link_joint_count=tuple(count))
+
+
+def _check_tree(path: str, links: list[str], joints: list[UrdfJoint], field_name: str) -> None:
+    """InputError unless the links are named once each and the joints join them as a tree: every
+    joint's parent and child a link, no link the child of two joints, none its own parent."""
+    seen: set[str] = set()
+    for name in links:
+        if name in seen:
+            raise InputError(field_name, f"{path}: two links are named {name!r}")
+        seen.add(name)
+    parents: dict[str, str] = {}
+    for joint in joints:
+        for role, link in (("parent", joint.parent), ("child", joint.child)):
+            if link not in seen:
+                raise InputError(field_name, f"{path}: joint {joint.name!r}'s {role} {link!r} is not a link")
+        if joint.parent == joint.child:
+            raise InputError(field_name, f"{path}: joint {joint.name!r} joins link {joint.child!r} to itself")
+        if joint.child in parents:
+            raise InputError(field_name, f"{path}: link {joint.child!r} is the child of two joints "
+                                         f"({parents[joint.child]!r}, {joint.name!r}); a serial arm is a tree")
+        parents[joint.child] = joint.name
 
 
 def _joint(element: ET.Element) -> UrdfJoint:

@@ -49,11 +49,13 @@ instead of 12/30) and cost ~1.7x the query, so one."""
 
 def collision_hull_vertices(client_id: int, robot_id: int, link_index: int) -> np.ndarray:
     """The vertices (k, 3) [m] of the convex hull PyBullet built for a link's collision mesh,
-    in the link's URDF frame (getMeshData answers in the link's inertial frame)."""
+    in the link's URDF frame (getMeshData answers in the link's inertial frame); none for a link
+    whose collision geometry is a primitive (a box, cylinder, sphere: its own vertices stand)."""
     _, vertices = pb.getMeshData(robot_id, link_index, physicsClientId=client_id)
     info = pb.getDynamicsInfo(robot_id, link_index, physicsClientId=client_id)
     rotation = np.array(pb.getMatrixFromQuaternion(info[4])).reshape(3, 3)   # inertial -> link
-    out: np.ndarray = np.asarray(vertices, dtype=float) @ rotation.T + np.asarray(info[3], dtype=float)
+    points = np.asarray(vertices, dtype=float).reshape(-1, 3)          # (0, 3) for a primitive (no mesh data)
+    out: np.ndarray = points @ rotation.T + np.asarray(info[3], dtype=float)
     return out
 
 

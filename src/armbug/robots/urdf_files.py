@@ -21,7 +21,7 @@ import numpy as np
 
 from ..core.proximity import Capsules
 from ..core.robot_spec import RobotSpec
-from ..core.urdf import axis_rotation, resolve_mesh_path, rotation_rpy, rpy_from_rotation
+from ..core.urdf import CONTINUOUS_LIMIT_RAD, axis_rotation, resolve_mesh_path, rotation_rpy, rpy_from_rotation
 
 _folder: list[str] = []
 _cache: dict[tuple[str, ...], str] = {}
@@ -118,6 +118,30 @@ def _visuals_as_collisions(tree: Any) -> None:
                     collision.append(copy.deepcopy(part))
 
 
+@functools.lru_cache(maxsize=32)
+def _has_continuous(path: str) -> bool:
+    """True when the URDF has a continuous joint."""
+    return any(joint.get("type") == "continuous" for joint in ET.parse(path).getroot().iter("joint"))
+
+
+def _continuous_as_revolute(tree: Any) -> None:
+    """Every continuous joint made revolute within +-CONTINUOUS_LIMIT_RAD (the range core.urdf gives
+    it): Pinocchio models a continuous joint by (cos, sin), two configuration numbers for one
+    joint, and the stack passes one angle per joint."""
+    for joint in tree.getroot().iter("joint"):
+        if joint.get("type") != "continuous":
+            continue
+        joint.set("type", "revolute")
+        limit = joint.find("limit")
+        if limit is None:
+            limit = ET.SubElement(joint, "limit")
+        limit.set("lower", repr(-CONTINUOUS_LIMIT_RAD))
+        limit.set("upper", repr(CONTINUOUS_LIMIT_RAD))
+        for name in ("effort", "velocity"):                 # Pinocchio's parser wants both
+            if limit.get(name) is None:
+                limit.set(name, "0")
+
+
 def _write(tree: Any, name: str) -> str:
     path = os.path.join(_temp_folder(), name)
     tree.write(path, encoding="unicode")
@@ -126,10 +150,12 @@ def _write(tree: Any, name: str) -> str:
 
 def loadable_urdf(spec: RobotSpec) -> str:
     """The file to load for `spec`: its URDF, or a copy with the frozen joints fixed, the mesh
-    paths absolute and, in a URDF with visuals only, the visuals copied as collisions (when it
-    has frozen joints, names meshes by `package://` or has no <collision>)."""
+    paths absolute, continuous joints revolute within one turn each way and, in a URDF with
+    visuals only, the visuals copied as collisions (when it has frozen joints, names meshes by
+    `package://`, has a continuous joint or has no <collision>)."""
     source = spec.pybullet_file()
-    if not spec.frozen_joints and not _has_package_meshes(source) and not _visual_only(source):
+    if not spec.frozen_joints and not _has_package_meshes(source) and not _visual_only(source) \
+            and not _has_continuous(source):
         return source
     key = _spec_key(spec, "loadable")
     if key not in _cache or not os.path.exists(_cache[key]):
@@ -138,6 +164,7 @@ def loadable_urdf(spec: RobotSpec) -> str:
         _freeze(tree, spec)
         if _visual_only(source):
             _visuals_as_collisions(tree)
+        _continuous_as_revolute(tree)
         _cache[key] = _write(tree, f"{spec.name}_{len(_cache)}.urdf")
     return _cache[key]
 
