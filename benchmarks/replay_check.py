@@ -12,7 +12,8 @@ joint at 0, and check
   a 2 mm ball, as armbug models it) against result.json's min_clearance_arm;
 - the smallest distance between links with two or more joints between them (self-clearance):
   no pair touches, and under the QP (whose self rows are on by default) every pair keeps the
-  arm's self_clearance_m (1 cm) less 2 mm;
+  arm's self_clearance_m (1 cm) less 2 mm; for a plain URDF (no data file), the pairs whose
+  meshes touch at its zero pose touch by design and are left out (`touching_at_home`);
 - the final orientation error against target_orientation, where the scenario has one (checked
   on a reached trial).
 
@@ -28,7 +29,9 @@ import argparse
 import json
 import math
 import os
+import re
 import sys
+import tempfile
 from pathlib import Path
 from typing import Any
 
@@ -49,6 +52,27 @@ SELF_TOLERANCE_M = 2e-3
 ORIENTATION_TOLERANCE_DEG = 1.0
 POINT_RADIUS_M = 0.002
 DATA_DIR = Path(__file__).resolve().parents[1] / "src" / "armbug" / "core" / "robot_data"
+
+
+def _package_free(urdf: str, folder: str) -> str:
+    """`urdf`, or a copy in `folder` whose `package://PKG/rest` mesh names are absolute: PKG/rest, then
+    rest, looked up from the URDF's folder and its parents (PyBullet does not read package:// URIs)."""
+    text = Path(urdf).read_text()
+    if "package://" not in text:
+        return urdf
+    here = Path(urdf).resolve().parent
+
+    def found(match: re.Match[str]) -> str:
+        rest = match.group(1)
+        for name in (rest, rest.split("/", 1)[-1]):
+            for base in (here, *here.parents):
+                if (base / name).is_file():
+                    return str(base / name)
+        return match.group(0)
+
+    out = Path(folder) / Path(urdf).name
+    out.write_text(re.sub(r"package://([^\"']+)", found, text))
+    return str(out)
 
 
 def _body(cid: int, obstacle: dict[str, Any]) -> int:
@@ -94,7 +118,8 @@ def replay(run: Path, stride: int) -> dict[str, Any]:
         pb.setAdditionalSearchPath(pybullet_data.getDataPath(), physicsClientId=cid)
         urdf = robot["urdf"]
         urdf = urdf if os.path.isabs(urdf) else os.path.join(pybullet_data.getDataPath(), urdf)
-        body = pb.loadURDF(urdf, useFixedBase=True, physicsClientId=cid)
+        with tempfile.TemporaryDirectory() as folder:
+            body = pb.loadURDF(_package_free(urdf, folder), useFixedBase=True, physicsClientId=cid)
         chain, ee, counts = _chain(cid, body, robot["ee_link"])
         checks: dict[str, Any] = {"dof": len(chain) == robot["dof"] == q.shape[1]}
         infos = [pb.getJointInfo(body, j, physicsClientId=cid) for j in chain]
@@ -112,6 +137,13 @@ def replay(run: Path, stride: int) -> dict[str, Any]:
         obstacles = [_body(cid, o) for o in scenario["obstacles"]]
         pairs = [(a, b) for a in range(-1, len(counts)) for b in range(a + 1, len(counts))
                  if abs((counts[a] if a >= 0 else 0) - counts[b]) >= 2]
+        if not sheet.exists():                      # a plain URDF: pairs that touch at its zero pose touch by design
+            for j, lo, hi in zip(chain, lower, upper):
+                pb.resetJointState(body, j, float(min(max(0.0, lo), hi)), physicsClientId=cid)
+            by_design = [(a, b) for a, b in pairs
+                         if any(c[8] <= 0.0 for c in pb.getClosestPoints(body, body, 0.0, a, b, physicsClientId=cid))]
+            pairs = [pair for pair in pairs if pair not in by_design]
+            checks["touching_at_home"] = by_design
         fk_error, link_min, self_min = 0.0, math.inf, math.inf
         for k in range(q.shape[0]):
             for j, v in zip(chain, q[k]):

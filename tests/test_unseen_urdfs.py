@@ -234,3 +234,13 @@ def test_continuous_joint_and_box_links_reach_pinocchio_and_the_capsules(tmp_pat
         assert capsules[0][0][2] >= 0.5 * np.hypot(0.05, 0.05)              # holds the 5 cm box's cross-section
     finally:
         pb.disconnect(physicsClientId=cid)
+
+
+def test_a_named_arms_file_given_as_urdf_is_not_named_as_that_arm() -> None:
+    """pybullet_data's panda.urdf with --ee-link panda_link8 has the URDF's limits and another EE:
+    result.json's robot name must not say it is the named Panda."""
+    import pybullet_data
+
+    spec = urdf_robot(str(Path(pybullet_data.getDataPath()) / "franka_panda" / "panda.urdf"), "panda_link8")
+    assert spec.record() == {"name": "panda-urdf", "urdf": "franka_panda/panda.urdf", "ee_link": "panda_link8",
+                             "dof": 7}

@@ -218,34 +218,51 @@ def capsule_pair_rows(ends_a: tuple[np.ndarray, np.ndarray, np.ndarray], ends_b:
     return length - ends_a[2] - ends_b[2], on_a - unit * ends_a[2][:, None], on_b + unit * ends_b[2][:, None]
 
 
-def pairs_near_at(arm: UrdfArm, q_rad: NDArray[np.float64], pairs: tuple[tuple[int, int], ...],
-                  within_m: float) -> tuple[tuple[int, int], ...]:
-    """The link pairs (PyBullet indices, -1 the root) whose single fitted capsules (`fit_capsules`,
-    one per link, as the QP's model) are nearer than `within_m` [m] at q [rad]: for a plain URDF
-    arm, the pairs that touch by design at its home posture (a wrist whose meshes overlap), left
-    out of the self checks as MoveIt's setup assistant disables its "default" collisions."""
+def _hull_points(vertices: np.ndarray) -> np.ndarray:
+    """The vertices (k, 3) of the convex hull of `vertices` (all of them when qhull cannot build one:
+    a flat or tiny set)."""
+    from scipy.spatial import ConvexHull, QhullError
+
+    try:
+        hull: np.ndarray = vertices[ConvexHull(vertices).vertices]
+        return hull
+    except (QhullError, ValueError):
+        return vertices
+
+
+def hulls_touch(a_m: np.ndarray, b_m: np.ndarray) -> bool:
+    """True when the convex hulls of the point sets a (m, 3) and b (k, 3) [m] share a point (what
+    PyBullet collides): a linear feasibility problem, sum(l) = sum(u) = 1, l, u >= 0, a' l = b' u."""
+    from scipy.optimize import linprog
+
+    m, k = len(a_m), len(b_m)
+    equality = np.zeros((5, m + k))
+    equality[:3, :m], equality[:3, m:] = a_m.T, -b_m.T
+    equality[3, :m], equality[4, m:] = 1.0, 1.0
+    answer = linprog(np.zeros(m + k), A_eq=equality, b_eq=[0.0, 0.0, 0.0, 1.0, 1.0], bounds=(0.0, None),
+                     method="highs")
+    return bool(answer.status == 0)
+
+
+def pairs_touching_at(arm: UrdfArm, q_rad: NDArray[np.float64],
+                      pairs: tuple[tuple[int, int], ...]) -> tuple[tuple[int, int], ...]:
+    """The link pairs (PyBullet indices, -1 the root) whose collision geometry's convex hulls touch
+    at q [rad]: for a plain URDF arm at its home posture, the pairs that touch by design (a wrist
+    whose meshes overlap), left out of the self checks as MoveIt's setup assistant disables its
+    "default" collisions. The fitted capsules (which hold the hulls) screen out the far pairs."""
     frames = link_frames(arm, q_rad)
-    capsules: dict[int, tuple[np.ndarray, np.ndarray, float] | None] = {}
-
-    def world_capsule(k: int) -> tuple[np.ndarray, np.ndarray, float] | None:
-        if k not in capsules:
-            name = arm.root if k < 0 else arm.link_names[k]
-            vertices = link_collision_vertices(arm, name)
-            if vertices.size == 0:
-                capsules[k] = None
-            else:
-                rotation, position = (np.eye(3), np.zeros(3)) if k < 0 else frames[k]
-                a, b, radius = fit_capsules(vertices, 1)[0]
-                capsules[k] = (rotation @ a + position, rotation @ b + position, radius)
-        return capsules[k]
-
-    near = []
+    world: dict[int, np.ndarray] = {}
+    for k in {link for pair in pairs for link in pair}:
+        vertices = link_collision_vertices(arm, arm.root if k < 0 else arm.link_names[k])
+        rotation, position = (np.eye(3), np.zeros(3)) if k < 0 else frames[k]
+        world[k] = _hull_points(vertices) @ rotation.T + position if vertices.size else vertices
+    touching = []
     for a, b in pairs:
-        ca, cb = world_capsule(a), world_capsule(b)
-        if ca is None or cb is None:
+        if world[a].size == 0 or world[b].size == 0:
             continue
+        ca, cb = fit_capsule(world[a], 0.0), fit_capsule(world[b], 0.0)
         gap = capsule_pair_rows((ca[0][None], ca[1][None], np.array([ca[2]])),
                                 (cb[0][None], cb[1][None], np.array([cb[2]])))[0]
-        if float(gap[0]) < within_m:
-            near.append((a, b))
-    return tuple(near)
+        if float(gap[0]) <= 0.0 and hulls_touch(world[a], world[b]):
+            touching.append((a, b))
+    return tuple(touching)

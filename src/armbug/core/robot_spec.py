@@ -93,9 +93,9 @@ class RobotSpec:
     from robots.self_pairs); None: every non-adjacent pair (`self_row_pairs`)."""
     speed_source: str = ""
     self_pairs_excluded: tuple[tuple[int, int], ...] = ()
-    """Non-adjacent pairs left out of every self check: for a plain URDF arm, those whose capsules
-    are nearer than `self_clearance_m` at the home posture (they touch by design,
-    `capsule_fit.pairs_near_at`); a named arm's data file lists its own `self_pairs` instead."""
+    """Non-adjacent pairs left out of every self check: for a plain URDF arm, those whose collision
+    hulls touch at the home posture (they touch by design, `capsule_fit.pairs_touching_at`); a
+    named arm's data file lists its own `self_pairs` instead."""
 
     @property
     def num_joints(self) -> int:
@@ -246,9 +246,9 @@ def _from_urdf(arm: UrdfArm, name: str, urdf: str, data: dict[str, Any], speed_l
     self_clearance = float(data.get("self_clearance_m", SELF_CLEARANCE_M))
     excluded: tuple[tuple[int, int], ...] = ()
     if not data:                                            # a plain URDF: its by-design contacts
-        from .capsule_fit import pairs_near_at
+        from .capsule_fit import pairs_touching_at
 
-        excluded = pairs_near_at(arm, home, _non_adjacent_pairs(spec_links), self_clearance)
+        excluded = pairs_touching_at(arm, home, _non_adjacent_pairs(spec_links))
     return RobotSpec(
         name=name, joint_lower_rad=lower, joint_upper_rad=upper, joint_speed_limit_rad_s=speed, home_q_rad=home,
         ee_link_index=ee_index, joint_torque_limit_n_m=torque, urdf=urdf, urdf_file=arm.path, ee_link=arm.ee_link,
@@ -371,10 +371,14 @@ def named_robot(name: str) -> RobotSpec:
 @functools.lru_cache(maxsize=8)
 def urdf_robot(path: str, ee_link: str, speed_limit_rad_s: float | None = None) -> RobotSpec:
     """Any serial arm: limits from the URDF (`speed_limit_rad_s` [rad/s] on every joint when the
-    URDF gives none), the EE point at `ee_link`'s frame origin; InputError for a missing or bad
-    file, an unknown link, no movable joint, or no velocity limits without `speed_limit_rad_s`."""
+    URDF gives none), the EE point at `ee_link`'s frame origin, named by the file (`NAME-urdf` when
+    that is a named robot's name: its limits and EE link are not the data file's); InputError for
+    a missing or bad file, an unknown link, no movable joint, or no velocity limits without
+    `speed_limit_rad_s`."""
     arm = read_urdf(path, ee_link)
     name = os.path.splitext(os.path.basename(path))[0]
+    if name in (*NAMED_ARMS, "husky", "auto"):           # pybullet_data's panda.urdf is not the named Panda
+        name = f"{name}-urdf"
     return _from_urdf(arm, name, _recorded_urdf(path), {}, speed_limit_rad_s, "urdf")
 
 
