@@ -244,3 +244,21 @@ def test_a_named_arms_file_given_as_urdf_is_not_named_as_that_arm() -> None:
     spec = urdf_robot(str(Path(pybullet_data.getDataPath()) / "franka_panda" / "panda.urdf"), "panda_link8")
     assert spec.record() == {"name": "panda-urdf", "urdf": "franka_panda/panda.urdf", "ee_link": "panda_link8",
                              "dof": 7}
+
+
+def test_link_order_is_pybullets_with_a_branch_at_the_root(tmp_path: Path) -> None:
+    """A fixed side link off the root declared after the chain (ROS-Industrial's `base`): core's
+    link order is PyBullet's depth-first one (the IRB140 ran into a RuntimeError with a
+    breadth-first walk)."""
+    urdf = tmp_path / "branch.urdf"
+    text = _three(extra='<link name="side"/><joint name="js" type="fixed"><parent link="base"/><child link="side"/>'
+                        '</joint>')
+    urdf.write_text(text)
+    cid = pb.connect(pb.DIRECT)
+    try:
+        body = pb.loadURDF(str(urdf), useFixedBase=True, physicsClientId=cid)
+        names = [pb.getJointInfo(body, k, physicsClientId=cid)[12].decode() for k in
+                 range(pb.getNumJoints(body, physicsClientId=cid))]
+    finally:
+        pb.disconnect(physicsClientId=cid)
+    assert read_urdf(str(urdf), "tip").link_names == tuple(names) == ("l1", "l2", "l3", "tip", "side")

@@ -209,13 +209,11 @@ def read_urdf(path: str, ee_link: str, field_name: str = "urdf") -> UrdfArm:
     if len(roots) != 1:
         raise InputError(field_name, f"{path}: {len(roots)} root links ({roots[:3]}); a serial arm has one")
     ordered: list[UrdfJoint] = []
-    stack = [roots[0]]                                  # depth first, each link's joints in file order
-    while stack:
-        link_name = stack.pop()
-        below = [joint for joint in raw if joint.parent == link_name]
-        for joint in below:
-            ordered.append(joint)
-        stack.extend(joint.child for joint in reversed(below))
+    stack = [joint for joint in reversed(raw) if joint.parent == roots[0]]   # depth first, as PyBullet
+    while stack:                                        # a joint, then its child's subtree, then its sibling
+        joint = stack.pop()
+        ordered.append(joint)
+        stack.extend(below for below in reversed(raw) if below.parent == joint.child)
     if len(ordered) != len(raw):
         stray = next(j.name for j in raw if j not in ordered)
         raise InputError(field_name, f"{path}: joint {stray!r} is not connected to the root {roots[0]!r} (a loop?)")
