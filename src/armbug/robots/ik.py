@@ -217,8 +217,11 @@ def solve_clear_ik(sim: ArmSimulation, x_world: NDArray[np.float64], arm_clearan
     if best <= CLEAR_IK_TOLERANCE_M:
         sim.reset(q)
         return q
+    best_found = f"best: {best * 1000:.0f} mm short" if math.isfinite(best) else \
+        f"no restart reached it within {IK_TOLERANCE_M * 1000:g} mm"
     raise InputError(field, f"no configuration puts the end effector at {x_world.round(4).tolist()} with every "
-                            f"link {arm_clearance_m:.3f} m from the obstacles (best: {best * 1000:.0f} mm short)")
+                            f"link {arm_clearance_m:.3f} m from the obstacles and the links "
+                            f"{sim.spec.self_clearance_m:.3f} m apart ({best_found})")
 
 
 def clear_ik_shortfall_m(sim: ArmSimulation, arm_clearance_m: float, ee_link_clearance_m: float) -> float:
