@@ -5,7 +5,7 @@ refactor (wall times dropped). A refactor must not change a status or a metric: 
 integers exactly, floats to 1e-9 relative (the trials are deterministic; the tolerance only
 absorbs the CSV's decimal round trip).
 
-The test runs the first SEED_TRIALS seed and WIDE_TRIALS wide trials of every planner (90 of the
+The test runs the first SEED_TRIALS seed and WIDE_TRIALS wide trials of every planner (54 of the
 table's 180: a change to a planner, the controller or the simulation moves many of them) to keep
 the suite within its 3-minute budget; `ARMBUG_FULL_REGRESSION=1` runs and compares all 180.
 """
@@ -26,7 +26,7 @@ FLOAT_RTOL = 1e-9
 REFERENCE_SEED_TRIALS, REFERENCE_WIDE_TRIALS = 50, 10
 """The reference table's trials per planner (`armbug bench`'s defaults)."""
 FULL = os.environ.get("ARMBUG_FULL_REGRESSION") == "1"
-SEED_TRIALS, WIDE_TRIALS = (REFERENCE_SEED_TRIALS, REFERENCE_WIDE_TRIALS) if FULL else (25, 5)
+SEED_TRIALS, WIDE_TRIALS = (REFERENCE_SEED_TRIALS, REFERENCE_WIDE_TRIALS) if FULL else (15, 3)
 
 
 def _key(row: dict[str, str]) -> tuple[str, str, str]:
