@@ -111,7 +111,8 @@ def cmd_scenario(args: argparse.Namespace) -> int:
     """Print the scenario's JSON (a slow suite's generation shows progress on stderr)."""
     from ..experiments.progress import working
 
-    with working(f"scenario: generating {args.suite} seed {args.seed}", enabled=not args.quiet):
+    label = f"{args.suite}-{args.seed} (suite {args.suite}, seed {args.seed})"
+    with working(f"scenario: generating {label}", enabled=not args.quiet):
         scenario = scenario_from_args(args, arm_from_args(args))
     print(scenario.to_json())
     return EXIT_OK
