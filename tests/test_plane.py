@@ -32,6 +32,8 @@ DT = 1.0 / 240.0
 D_MIN = 1.0
 SPEED = 0.5
 SETTINGS = settings(max_examples=60, deadline=None)
+FOLLOW_SETTINGS = settings(max_examples=25, deadline=None)
+"""For the properties that integrate a whole boundary-following trial per example (~0.2 s each)."""
 PLANNER_DIR = Path(armbug.__file__).parent / "planners"
 
 
@@ -74,7 +76,7 @@ def test_one_planner_class_reaches_round_a_point_in_both_dimensions(dim: int) ->
     assert np.sum(np.linalg.norm(np.diff(xs, axis=0), axis=1)) / shortest < 1.01   # the look-ahead's tangent path
 
 
-@SETTINGS
+@FOLLOW_SETTINGS
 @given(angle=st.floats(0.0, 2.0 * math.pi), offset=st.floats(-0.3, 0.3), seed=st.integers(0, 50))
 def test_2d_tangent_is_orthogonal_continuous_and_keeps_its_side(angle: float, offset: float, seed: int) -> None:
     """Round a disc: |t| = 1, t . n = 0, t changes little per step, and the side -- the sign of
