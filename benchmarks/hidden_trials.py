@@ -94,11 +94,9 @@ def hidden_scenario(name: str, seed: int, turn_deg: float | None = None,
 
 
 
-def replayed_orientation_error_deg(name: str, q_rad: np.ndarray, target_xyzw: list[float]) -> float:
-    """The EE's orientation error [deg] at q [rad], from PyBullet's forward kinematics in a fresh
-    client (the replay check of a pose target: not the trial's own reading)."""
-    from armbug.core.orientation import orientation_error_deg
-
+def replayed_ee_pose(name: str, q_rad: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The EE link's frame origin [m] (3,) and orientation quaternion [x, y, z, w] at q [rad], from
+    PyBullet's forward kinematics in a fresh client (an independent reading, not the trial's)."""
     spec = named_robot(name)
     cid = pb.connect(pb.DIRECT)
     try:
@@ -106,9 +104,17 @@ def replayed_orientation_error_deg(name: str, q_rad: np.ndarray, target_xyzw: li
         for j, v in zip(spec.joint_indices, q_rad):
             pb.resetJointState(body, j, float(v), physicsClientId=cid)
         state = pb.getLinkState(body, spec.ee_link_index, computeForwardKinematics=True, physicsClientId=cid)
-        return orientation_error_deg(np.array(state[5]), np.array(target_xyzw))
+        return np.array(state[4]), np.array(state[5])
     finally:
         pb.disconnect(physicsClientId=cid)
+
+
+def replayed_orientation_error_deg(name: str, q_rad: np.ndarray, target_xyzw: list[float]) -> float:
+    """The EE's orientation error [deg] at q [rad], from `replayed_ee_pose` (the replay check of a
+    pose target: not the trial's own reading)."""
+    from armbug.core.orientation import orientation_error_deg
+
+    return orientation_error_deg(replayed_ee_pose(name, q_rad)[1], np.array(target_xyzw))
 
 
 def seed_list(text: str) -> list[int]:

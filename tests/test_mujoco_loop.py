@@ -3,7 +3,6 @@ MuJoCo's own distance queries (not armbug's) find the links clear."""
 
 from __future__ import annotations
 
-import importlib.util
 import sys
 from pathlib import Path
 from types import ModuleType
@@ -13,6 +12,8 @@ import pytest
 pytest.importorskip("mujoco")
 pytest.importorskip("pinocchio")
 
+from script_loader import load_script  # noqa: E402
+
 EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "mujoco_loop.py"
 ARM_CLEARANCE_M = 0.1
 LINK_CLEARANCE_FLOOR_M = 0.09
@@ -20,11 +21,7 @@ LINK_CLEARANCE_FLOOR_M = 0.09
 
 
 def _example() -> ModuleType:
-    spec = importlib.util.spec_from_file_location("mujoco_loop", EXAMPLE)
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return load_script(EXAMPLE, "mujoco_loop")
 
 
 @pytest.mark.slow

@@ -19,7 +19,6 @@ pose goal configuration once the turn stalls."""
 
 from __future__ import annotations
 
-import importlib.util
 import json
 import os
 from pathlib import Path
@@ -29,6 +28,7 @@ import pybullet_data
 import pytest
 
 from armbug.cli import main
+from script_loader import load_script
 
 REPLAY = Path(__file__).resolve().parents[1] / "benchmarks" / "replay_check.py"
 ARM_CLEARANCE_M = 0.05
@@ -36,19 +36,13 @@ HIDDEN = Path(__file__).resolve().parents[1] / "benchmarks" / "hidden_trials.py"
 
 
 def _replay_check() -> ModuleType:
-    return _load(REPLAY, "replay_check")
+    return load_script(REPLAY, "replay_check")
 
 
-def _load(path: Path, name: str) -> ModuleType:
-    spec = importlib.util.spec_from_file_location(name, path)
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
 
 
 def _hidden_scenario(name: str, seed: int, target_pose: bool) -> dict[str, object]:
-    return _load(HIDDEN, "hidden_trials").hidden_scenario(  # type: ignore[no-any-return]
+    return load_script(HIDDEN, "hidden_trials").hidden_scenario(  # type: ignore[no-any-return]
         name, seed, target_pose=target_pose)
 
 
